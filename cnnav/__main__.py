@@ -1,0 +1,3 @@
+from cnnav.cli import main
+
+main()

@@ -1,0 +1,362 @@
+"""Experiment configuration: frozen pydantic models, read from YAML, overridden with ``--set``.
+
+The flow is the one of fastapi-cli's config: read the YAML file -> apply ``--set key.path=value``
+overrides to the raw mapping -> validate once with :meth:`ExperimentConfig.model_validate`.
+Every number carries its unit in the field description. Defaults are the paper's values as
+settled by SPEC.md (section numbers in the descriptions point into SPEC).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from cnnav.errors import ConfigError, located, pydantic_problems
+
+DEFAULT_CONFIG = Path("configs/default.yaml")
+
+
+class Frozen(BaseModel):
+    """Base of every config section: immutable, unknown keys rejected."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
+
+
+# --------------------------------------------------------------------------- RD-CNN (SPEC §4)
+class RDCNNConfig(Frozen):
+    """Two-layer 4x4 reaction-diffusion CNN (Eq. 1) and how it is integrated until it settles."""
+
+    mu: float = Field(-0.7, description="mu of Eq. 1 [dimensionless]")
+    eps: float = Field(1.1, description="epsilon of Eq. 1 [dimensionless]")
+    s: float = Field(0.9, description="cross-layer coupling s of Eq. 1 [dimensionless]")
+    d1: float = Field(0.05, ge=0, description="diffusion of layer 1, D1 [1/time unit]")
+    d2: float = Field(15.0, ge=0, description="diffusion of layer 2, D2 [1/time unit]")
+    integrator: Literal["etd", "euler"] = Field(
+        "etd",
+        description="'etd': exponential time differencing (exact for the stiff linear "
+        "decay+diffusion part, explicit reaction); 'euler': forward Euler (needs dt <= 0.01)",
+    )
+    dt: float = Field(
+        0.05, gt=0, le=1.0, description="integration step [time units of Eq. 1]"
+    )
+    t_max: float = Field(
+        400.0, gt=0, description="give up after this time; the pattern is sign(x1) [time units]"
+    )
+    deriv_tol: float = Field(
+        1e-2, gt=0, description="settled when max |dx/dt| < deriv_tol and every |x1| > 1 [1/time]"
+    )
+    check_every: int = Field(
+        4, ge=1, le=1000, description="test the settle condition every this many steps [steps]"
+    )
+    x2_init: float = Field(
+        0.005, ge=0, description="x2 starts ~ U(-x2_init, x2_init), fresh every settle [state]"
+    )
+
+    @model_validator(mode="after")
+    def _stable_step(self) -> RDCNNConfig:
+        if self.integrator == "euler" and self.dt > 0.01:
+            raise ValueError("dt: forward Euler diverges for dt > 0.01 (stiffest eigenvalue ~ -104)")
+        return self
+
+
+# --------------------------------------------------------------------------- sensing neurons (SPEC §3)
+class SensingConfig(Frozen):
+    """Sensing neurons: SN(u) = u + theta_i(u), ten equal bins on [-1, 1]."""
+
+    bins: int = Field(10, ge=1, le=1000, description="steps of each SN [count]")
+    theta_min: float = Field(-3.0, description="lowest step amplitude [state]")
+    theta_max: float = Field(3.0, description="highest step amplitude [state]")
+    m0: float = Field(0.5, ge=0, description="initial half-width of the afferent noise [state]")
+    aging: float = Field(
+        0.999, gt=0, le=1, description="m <- aging * m after every action [dimensionless]"
+    )
+
+    @model_validator(mode="after")
+    def _range(self) -> SensingConfig:
+        if not self.theta_min <= 0 <= self.theta_max:
+            raise ValueError("theta_min <= 0 <= theta_max is required (untrained SN is identity)")
+        return self
+
+
+# --------------------------------------------------------------------------- selection / motor map (SPEC §5)
+class LearningConfig(Frozen):
+    """Selection network (pattern vector) and motor-map learning, with the stop rules."""
+
+    sigma0: float = Field(1.0, gt=0, description="initial exploration std of a pattern [weight]")
+    lam: float = Field(0.99, gt=0, le=1, description="sigma <- lam * sigma at every use [dimensionless]")
+    eps: float = Field(0.1, gt=0, description="motor-map learning rate epsilon (Eq. 5) [dimensionless]")
+    beta: float = Field(0.1, gt=0, le=1, description="rate of the DRF baseline b_q [dimensionless]")
+    stop_sigma: float = Field(1e-4, ge=0, description="stop when mean sigma over the window drops below [weight]")
+    stop_window: int = Field(1000, ge=1, description="window of the sigma stop rule [actions]")
+    stop_targets: int = Field(5000, ge=1, description="stop after this many targets found [count]")
+    max_actions: int = Field(15000, ge=1, description="stop after this many actions [count]")
+
+
+# --------------------------------------------------------------------------- reward (SPEC §7)
+class RewardConfig(Frozen):
+    """RF = h_o RF_o + h_a RF_a + h_p RF_p (Eq. 2-3)."""
+
+    h_o: float = Field(1.0, ge=0, description="weight of the optomotor term [dimensionless]")
+    h_a: float = Field(10.0, ge=0, description="weight of the avoidance term [dimensionless]")
+    h_p: float = Field(10.0, ge=0, description="weight of the phonotaxis term [dimensionless]")
+    obstacle_gain: float = Field(
+        8.0, gt=0, description="r_i = -exp(-gain (d_i + 1)) on scaled distances [dimensionless]"
+    )
+
+
+# --------------------------------------------------------------------------- behaviours (SPEC §6)
+class Weights(Frozen):
+    """Behaviour weights (k_o, k_a, k_p)."""
+
+    k_o: float = Field(ge=0, description="optomotor weight [dimensionless]")
+    k_a: float = Field(ge=0, description="obstacle-avoidance weight [dimensionless]")
+    k_p: float = Field(ge=0, description="phonotaxis weight [dimensionless]")
+
+
+class BehaviourConfig(Frozen):
+    """Basic behaviours and the final action."""
+
+    max_turn_deg: float = Field(90.0, gt=0, le=180, description="|A_F| is clipped to this [deg]")
+    forward_m: float = Field(0.25, gt=0, le=2, description="forward move of every action [m]")
+    avoid_gain: float = Field(0.25, gt=0, description="w = gain (1/D^2 - 1/D_max^2) [m^2]")
+    side_bearing_deg: float = Field(40.0, gt=0, lt=90, description="bearing of the L/R pairs [deg]")
+    fixed: Weights = Field(
+        Weights(k_o=0.05, k_a=0.35, k_p=0.2),
+        description="weights of the 'fixed' policy (paper §4.3)",
+    )
+
+
+# --------------------------------------------------------------------------- robot and sensors (SPEC §8)
+class SonarSpec(Frozen):
+    """One sonar transducer of the front ring."""
+
+    x_mm: float = Field(description="position forward of the rotation centre [mm]")
+    y_mm: float = Field(description="position to the left of the rotation centre [mm]")
+    heading_deg: float = Field(ge=-180, le=180, description="beam axis, CCW from forward [deg]")
+
+
+P3AT_SONARS = (
+    SonarSpec(x_mm=147, y_mm=136, heading_deg=90),
+    SonarSpec(x_mm=193, y_mm=119, heading_deg=50),
+    SonarSpec(x_mm=227, y_mm=79, heading_deg=30),
+    SonarSpec(x_mm=245, y_mm=27, heading_deg=10),
+    SonarSpec(x_mm=245, y_mm=-27, heading_deg=-10),
+    SonarSpec(x_mm=227, y_mm=-79, heading_deg=-30),
+    SonarSpec(x_mm=193, y_mm=-119, heading_deg=-50),
+    SonarSpec(x_mm=147, y_mm=-136, heading_deg=-90),
+)
+
+P3AT_BODY = (
+    (0.313, 0.18),
+    (0.18, 0.2525),
+    (-0.18, 0.2525),
+    (-0.313, 0.18),
+    (-0.313, -0.18),
+    (-0.18, -0.2525),
+    (0.18, -0.2525),
+    (0.313, -0.18),
+)
+
+
+class SonarConfig(Frozen):
+    """The sonar ring and its grouping into the L / F / R pairs."""
+
+    ring: tuple[SonarSpec, ...] = Field(P3AT_SONARS, min_length=1, description="sonar geometry")
+    left: tuple[int, int] = Field((1, 2), description="sonar numbers of the left pair")
+    front: tuple[int, int] = Field((3, 4), description="sonar numbers of the front pair")
+    right: tuple[int, int] = Field((5, 6), description="sonar numbers of the right pair")
+    min_m: float = Field(0.15, ge=0, description="shortest range [m]")
+    max_m: float = Field(5.0, gt=0, description="longest range; saturates here [m]")
+    beam_deg: float = Field(30.0, ge=0, le=90, description="full beam width [deg]")
+    rays: int = Field(5, ge=1, le=64, description="rays across the beam, nearest hit wins [count]")
+    noise_m: float = Field(0.0, ge=0, description="std of Gaussian range noise [m]")
+
+    @model_validator(mode="after")
+    def _pairs(self) -> SonarConfig:
+        n = len(self.ring)
+        for name in ("left", "front", "right"):
+            for i in getattr(self, name):
+                if not 0 <= i < n:
+                    raise ValueError(f"{name}: sonar {i} does not exist (ring has {n})")
+        if self.min_m >= self.max_m:
+            raise ValueError("min_m must be below max_m")
+        return self
+
+
+class TargetSensorConfig(Frozen):
+    """Target (sound) sensor, §4.1."""
+
+    range_m: float = Field(3.0, gt=0, description="detection range [m]")
+    cone_deg: float = Field(90.0, gt=0, le=180, description="detects within +-cone of the heading [deg]")
+    occluded: bool = Field(False, description="walls block the target sensor")
+
+
+class RobotConfig(Frozen):
+    """The robot's body and sensors (Pioneer P3-AT)."""
+
+    body: tuple[tuple[float, float], ...] = Field(
+        P3AT_BODY, min_length=3, description="body polygon about the rotation centre [m]"
+    )
+    sonar: SonarConfig = SonarConfig()
+    target: TargetSensorConfig = TargetSensorConfig()
+
+
+class SimConfig(Frozen):
+    """The pymunk simulator: how one action is driven physically."""
+
+    substep_s: float = Field(0.02, gt=0, le=0.1, description="fixed physics step [s]")
+    speed_m_s: float = Field(0.5, gt=0, description="forward speed while driving [m/s]")
+    turn_deg_s: float = Field(180.0, gt=0, description="rotation speed while turning [deg/s]")
+    max_substeps: int = Field(400, ge=1, description="an action gives up after this many steps [count]")
+
+
+# --------------------------------------------------------------------------- phases
+PAPER_SEQUENCES = {
+    "P0": (1, 2, 3, 4, 5, 6),
+    "P1": (2, 4, 6, 1, 3, 5),
+    "P2": (1, 3, 5, 2, 4, 6),
+    "P3": (3, 5, 2, 4, 6, 1),
+}
+
+
+class TestPhaseConfig(Frozen):
+    """Test phase (§4.3): target sequences and the action cap."""
+
+    __test__ = False  # not a pytest class
+
+    sequences: dict[str, tuple[int, ...]] = Field(
+        PAPER_SEQUENCES, description="named target sequences (Table 2)"
+    )
+    max_actions: int = Field(
+        2000, ge=1, description="a run that has not found every target by then is unfinished [count]"
+    )
+
+
+class ExperimentConfig(Frozen):
+    """One experiment: every parameter of the model, the robot, the world and the phases."""
+
+    seed: int = Field(0, ge=0, description="seed of the run's one numpy Generator")
+    arena: str = Field(
+        "arenas/three_rooms.yaml",
+        description="arena file; a relative path is relative to the config file",
+    )
+    output_dir: str = Field("runs", description="where fresh run directories are created")
+    rdcnn: RDCNNConfig = RDCNNConfig()
+    sensing: SensingConfig = SensingConfig()
+    learning: LearningConfig = LearningConfig()
+    reward: RewardConfig = RewardConfig()
+    behaviours: BehaviourConfig = BehaviourConfig()
+    robot: RobotConfig = RobotConfig()
+    sim: SimConfig = SimConfig()
+    test: TestPhaseConfig = TestPhaseConfig()
+
+    def digest(self) -> str:
+        """sha256 of the canonical JSON of the whole config (what model files record)."""
+        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+    def to_yaml(self) -> str:
+        """The resolved config, every default included, as YAML that loads back to the same."""
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+# --------------------------------------------------------------------------- loading
+Override = Annotated[str, "key.path=value"]
+
+
+def _read_yaml(path: Path) -> dict[str, Any]:
+    if not path.exists():
+        raise ConfigError(located(path, None, "file not found"))
+    if not path.is_file():
+        raise ConfigError(located(path, None, "not a file"))
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(located(path, where, f"YAML syntax error: {problem}")) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(located(path, None, f"cannot read: {exc}")) from None
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise ConfigError(located(path, None, "the top level must be a mapping of keys"))
+    return data
+
+
+def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[str, Any], list[str]]:
+    """Apply ``key.path=value`` overrides (values parsed as YAML) to a copy of ``data``.
+
+    Returns the new mapping and the list of overridden key paths.
+    """
+    out = json.loads(json.dumps(data, default=str))
+    paths = []
+    for item in overrides:
+        if "=" not in item:
+            raise ConfigError(located("--set", item, "expected KEY.PATH=VALUE"))
+        key, raw = item.split("=", 1)
+        key = key.strip()
+        parts = [p for p in key.split(".") if p]
+        if not parts:
+            raise ConfigError(located("--set", item, "empty key"))
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError:
+            value = raw
+        node = out
+        for i, part in enumerate(parts[:-1]):
+            nxt = node.get(part)
+            if nxt is None:
+                nxt = node[part] = {}
+            if not isinstance(nxt, dict):
+                raise ConfigError(
+                    located("--set", ".".join(parts[: i + 1]), "is a value, not a section")
+                )
+            node = nxt
+        node[parts[-1]] = value
+        paths.append(".".join(parts))
+    return out, paths
+
+
+def validate_config(data: dict[str, Any], source: str | Path, overridden=()) -> ExperimentConfig:
+    """Validate a raw mapping; errors name ``source`` (or ``--set`` for overridden keys)."""
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as exc:
+        lines = []
+        for err, line in zip(exc.errors(), pydantic_problems(exc, None), strict=True):
+            key = ".".join(str(p) for p in err.get("loc", ()))
+            src = "--set" if any(key == p or key.startswith(p + ".") for p in overridden) else source
+            lines.append(f"{src}: {line}")
+        raise ConfigError(*lines) from None
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> ExperimentConfig:
+    """Read, override and validate a config file.
+
+    ``path=None`` means ``configs/default.yaml`` of the working directory. The ``arena`` path
+    is resolved against the config file's directory, so the returned config is self-contained.
+    """
+    p = Path(path) if path is not None else DEFAULT_CONFIG
+    if path is None and not p.exists():
+        raise ConfigError(
+            located(p, None, "no --config given and the default config is not here; "
+                    "run from the cnnav checkout or pass --config FILE")
+        )
+    data = _read_yaml(p)
+    data, overridden = apply_overrides(data, list(overrides or []))
+    arena = data.get("arena", ExperimentConfig.model_fields["arena"].default)
+    if isinstance(arena, str) and not Path(arena).is_absolute():
+        data["arena"] = str((p.parent / arena).resolve())
+    return validate_config(data, p, overridden)
+
+
+def config_schema() -> dict[str, Any]:
+    """JSON Schema of the config file (for editor completion)."""
+    return ExperimentConfig.model_json_schema()

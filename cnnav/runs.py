@@ -1,0 +1,146 @@
+"""Run directories: one fresh directory per command that writes results, files written atomically.
+
+A run directory holds ``config.yaml`` (the resolved config), ``manifest.json`` (cnnav version,
+git commit, seed, command line, start and end time) and the command's results. An existing
+non-empty directory is never written into.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cnnav import __version__
+from cnnav.errors import CnnavError
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace`` (never half a file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def atomic_write_text(path: Path, text: str) -> Path:
+    return atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_json(path: Path, obj: Any) -> Path:
+    return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+def _now() -> str:
+    return _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds")
+
+
+def git_commit(start: Path | None = None) -> str | None:
+    """The commit of the cnnav checkout (``+dirty`` if modified), or None outside git."""
+    here = Path(start or Path(__file__).resolve().parent)
+    try:
+        rev = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5
+        )
+        if rev.returncode != 0:
+            return None
+        dirty = subprocess.run(
+            ["git", "status", "--porcelain", "--untracked-files=no"],
+            cwd=here, capture_output=True, text=True, timeout=5,
+        )
+        return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def fresh_run_dir(base: Path | str, command: str, out: Path | str | None = None) -> Path:
+    """Create and return a new run directory.
+
+    With ``out``: that directory, which must not exist or be empty. Without: ``base/<UTC
+    timestamp>-<command>``, with ``-2``, ``-3``... appended if that name is taken.
+    """
+    if out is not None:
+        path = Path(out)
+        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+            raise CnnavError(
+                f"--out {path}: exists and is not empty; cnnav never overwrites a run "
+                "(choose another directory or remove it)"
+            )
+        path.mkdir(parents=True, exist_ok=True)
+        return path
+    stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
+    base = Path(base)
+    base.mkdir(parents=True, exist_ok=True)
+    for i in range(1, 10_000):
+        path = base / (f"{stamp}-{command}" + (f"-{i}" if i > 1 else ""))
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            continue
+    raise CnnavError(f"{base}: cannot create a fresh run directory")
+
+
+@dataclass
+class Run:
+    """An open run directory. Use as a context manager: the manifest's end time and status are
+    written on exit, also on Ctrl-C or an error (status ``interrupted`` / ``failed``)."""
+
+    path: Path
+    seed: int
+    command: str
+    argv: list[str] = field(default_factory=lambda: list(sys.argv))
+    started: str = field(default_factory=_now)
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def create(cls, config, command: str, out: Path | str | None = None, **extra) -> Run:
+        """A fresh run directory for ``command`` with ``config.yaml`` and a first manifest."""
+        path = fresh_run_dir(config.output_dir, command, out)
+        run = cls(path=path, seed=config.seed, command=command, extra=dict(extra))
+        atomic_write_text(path / "config.yaml", config.to_yaml())
+        run.write_manifest(status="running")
+        return run
+
+    def manifest(self, status: str, ended: str | None = None) -> dict[str, Any]:
+        return {
+            "cnnav_version": __version__,
+            "git_commit": git_commit(),
+            "command": self.command,
+            "command_line": self.argv,
+            "seed": self.seed,
+            "started": self.started,
+            "ended": ended,
+            "status": status,
+            **self.extra,
+        }
+
+    def write_manifest(self, status: str, ended: str | None = None) -> None:
+        atomic_write_json(self.path / "manifest.json", self.manifest(status, ended))
+
+    def __enter__(self) -> Run:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            status = "complete"
+        elif issubclass(exc_type, KeyboardInterrupt):
+            status = "interrupted"
+        else:
+            status = "failed"
+        self.write_manifest(status=status, ended=_now())

@@ -1,0 +1,68 @@
+# cnnav default experiment: the paper's values (Arena et al. 2009) as settled by SPEC.md.
+# Every key is optional; `cnnav config show` prints the resolved config with every default,
+# `cnnav config schema` the JSON Schema. Override one value with --set, e.g. --set rdcnn.dt=0.02
+seed: 0
+arena: arenas/three_rooms.yaml   # relative to this file
+output_dir: runs
+
+rdcnn:            # SPEC §4, Eq. 1
+  mu: -0.7
+  eps: 1.1
+  s: 0.9
+  d1: 0.05
+  d2: 15.0
+  integrator: etd   # etd (fast, exact linear part) or euler (dt <= 0.01)
+  dt: 0.05          # [time units]
+  t_max: 400.0
+  deriv_tol: 0.01
+  x2_init: 0.005
+
+sensing:          # SPEC §3
+  bins: 10
+  theta_min: -3.0
+  theta_max: 3.0
+  m0: 0.5
+  aging: 0.999
+
+learning:         # SPEC §5
+  sigma0: 1.0
+  lam: 0.99
+  eps: 0.1
+  beta: 0.1
+  stop_sigma: 1.0e-4
+  stop_window: 1000
+  stop_targets: 5000
+  max_actions: 15000
+
+reward:           # SPEC §7
+  h_o: 1.0
+  h_a: 10.0
+  h_p: 10.0
+
+behaviours:       # SPEC §6
+  max_turn_deg: 90.0
+  forward_m: 0.25
+  fixed: {k_o: 0.05, k_a: 0.35, k_p: 0.2}
+
+robot:            # SPEC §8 (sonar ring geometry: see `cnnav config show`)
+  sonar:
+    left: [1, 2]
+    front: [3, 4]
+    right: [5, 6]
+    min_m: 0.15
+    max_m: 5.0
+    beam_deg: 30.0
+    rays: 5
+    noise_m: 0.0
+  target:
+    range_m: 3.0
+    cone_deg: 90.0
+    occluded: false
+
+test:
+  sequences:
+    P0: [1, 2, 3, 4, 5, 6]
+    P1: [2, 4, 6, 1, 3, 5]
+    P2: [1, 3, 5, 2, 4, 6]
+    P3: [3, 5, 2, 4, 6, 1]
+  max_actions: 2000
