@@ -89,6 +89,90 @@ def config_schema_cmd() -> None:
     typer.echo(json.dumps(config_schema(), indent=2))
 
 
+# basins ------------------------------------------------------------------------------------------
+@app.command("basins")
+def basins_cmd(
+    grid: Annotated[int, typer.Option("--grid", help="grid points per axis (N x N map)")] = 41,
+    model: Annotated[
+        Path | None,
+        typer.Option("--model", help="model.json (or its run directory): learned sensing neurons"),
+    ] = None,
+    seed: SeedOpt = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    out: OutOpt = None,
+) -> None:
+    """Fig. 3: basins of attraction of the patterns over C(1,4) x C(4,1) in [-1, 1]."""
+    from cnnav.jobs.basins import run_basins
+
+    cfg = _config(config, set_, seed)
+    with _progress("basins") as bar:
+        path, summary = run_basins(cfg, grid, model, out, progress=bar)
+    typer.echo(f"{grid}x{grid} grid: {summary['distinct_patterns']} distinct patterns -> {path}")
+
+
+# bench -------------------------------------------------------------------------------------------
+@app.command("bench")
+def bench_cmd(
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON with stable keys")] = False,
+    only: Annotated[
+        list[str] | None, typer.Option("--only", help="run only benchmarks whose name contains this")
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Speed figures of this machine (after JIT warm-up), with the targets."""
+    from cnnav.jobs.bench import bench_json, run_bench
+
+    cfg = _config(config, set_)
+    rows = run_bench(cfg, only, progress=None if as_json else _status)
+    if as_json:
+        typer.echo(json.dumps(bench_json(rows, cfg), indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title="cnnav bench")
+    for col in ("benchmark", "value", "unit", "target", "ok"):
+        table.add_column(col, justify="right" if col in ("value",) else "left")
+    for r in rows:
+        mark = "" if r.ok is None else ("yes" if r.ok else "NO")
+        table.add_row(r.label, f"{r.value:,.1f}", r.unit, r.target, mark)
+    Console().print(table)
+
+
+# progress helpers --------------------------------------------------------------------------------
+def _status(name: str) -> None:
+    typer.echo(f"running {name} ...", err=True)
+
+
+class _progress:
+    """A rich progress bar on stderr, called as ``bar(done, total)``; silent when not a TTY."""
+
+    def __init__(self, label: str):
+        self.label = label
+        self._bar = None
+
+    def __enter__(self):
+        if sys.stderr.isatty():
+            from rich.console import Console
+            from rich.progress import Progress
+
+            self._bar = Progress(console=Console(stderr=True), transient=True)
+            self._bar.start()
+            self._task = self._bar.add_task(self.label, total=None)
+        return self
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._bar is not None:
+            self._bar.update(self._task, completed=done, total=total)
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.stop()
+        return False
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="cnnav")

@@ -36,14 +36,13 @@ class RDCNNConfig(Frozen):
     s: float = Field(0.9, description="cross-layer coupling s of Eq. 1 [dimensionless]")
     d1: float = Field(0.05, ge=0, description="diffusion of layer 1, D1 [1/time unit]")
     d2: float = Field(15.0, ge=0, description="diffusion of layer 2, D2 [1/time unit]")
-    integrator: Literal["etd", "euler"] = Field(
-        "etd",
-        description="'etd': exponential time differencing (exact for the stiff linear "
-        "decay+diffusion part, explicit reaction); 'euler': forward Euler (needs dt <= 0.01)",
+    integrator: Literal["etd2", "euler"] = Field(
+        "etd2",
+        description="'etd2': second-order exponential time differencing (ETD2RK) with the "
+        "linear-region dynamics integrated exactly per DCT mode; 'euler': forward Euler "
+        "(needs dt <= 0.01)",
     )
-    dt: float = Field(
-        0.05, gt=0, le=1.0, description="integration step [time units of Eq. 1]"
-    )
+    dt: float = Field(0.2, gt=0, le=1.0, description="integration step [time units of Eq. 1]")
     t_max: float = Field(
         400.0, gt=0, description="give up after this time; the pattern is sign(x1) [time units]"
     )
@@ -51,7 +50,7 @@ class RDCNNConfig(Frozen):
         1e-2, gt=0, description="settled when max |dx/dt| < deriv_tol and every |x1| > 1 [1/time]"
     )
     check_every: int = Field(
-        4, ge=1, le=1000, description="test the settle condition every this many steps [steps]"
+        2, ge=1, le=1000, description="test the settle condition every this many steps [steps]"
     )
     x2_init: float = Field(
         0.005, ge=0, description="x2 starts ~ U(-x2_init, x2_init), fresh every settle [state]"
@@ -212,7 +211,45 @@ class SimConfig(Frozen):
     substep_s: float = Field(0.02, gt=0, le=0.1, description="fixed physics step [s]")
     speed_m_s: float = Field(0.5, gt=0, description="forward speed while driving [m/s]")
     turn_deg_s: float = Field(180.0, gt=0, description="rotation speed while turning [deg/s]")
-    max_substeps: int = Field(400, ge=1, description="an action gives up after this many steps [count]")
+    max_substeps: int = Field(
+        400, ge=1, description="a rotation or a forward move gives up after this many steps [count]"
+    )
+    mass_kg: float = Field(12.0, gt=0, description="robot mass (P3-AT ~12 kg) [kg]")
+    drive_force_n: float = Field(
+        2000.0, gt=0, description="max force of the linear drive (PivotJoint max_force) [N]"
+    )
+    drive_torque_nm: float = Field(
+        500.0, gt=0, description="max torque of the angular drive (GearJoint max_force) [N m]"
+    )
+    friction: float = Field(0.5, ge=0, description="Coulomb friction robot-wall [dimensionless]")
+    iterations: int = Field(10, ge=1, le=100, description="pymunk solver iterations per step [count]")
+    collision_slop_m: float = Field(
+        0.002, ge=0, le=0.05, description="overlap pymunk tolerates between shapes [m]"
+    )
+    collision_bias: float = Field(
+        1e-6,
+        gt=0,
+        lt=1,
+        description="fraction of an overlap left uncorrected after 1 s (pymunk collision_bias) "
+        "[dimensionless]",
+    )
+    heading_tol_deg: float = Field(
+        0.05, gt=0, le=5, description="a rotation is done within this of its goal [deg]"
+    )
+    distance_tol_m: float = Field(
+        0.0005, gt=0, le=0.05, description="a forward move is done within this of its goal [m]"
+    )
+    stall_m: float = Field(
+        0.001,
+        ge=0,
+        description="a forward move stalls when it advances less than this per step [m/step]",
+    )
+    stall_deg: float = Field(
+        0.05, ge=0, description="a rotation stalls when it turns less than this per step [deg/step]"
+    )
+    stall_substeps: int = Field(
+        3, ge=1, description="... for this many consecutive steps (blocked by a wall) [count]"
+    )
 
 
 # --------------------------------------------------------------------------- phases

@@ -11,8 +11,9 @@ rdcnn:            # SPEC §4, Eq. 1
   s: 0.9
   d1: 0.05
   d2: 15.0
-  integrator: etd   # etd (fast, exact linear part) or euler (dt <= 0.01)
-  dt: 0.05          # [time units]
+  integrator: etd2  # etd2 (ETD2RK, linear region exact) or euler (needs dt <= 0.01)
+  dt: 0.2           # [time units]
+  check_every: 2    # test the settle condition every 2 steps
   t_max: 400.0
   deriv_tol: 0.01
   x2_init: 0.005

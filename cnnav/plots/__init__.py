@@ -1,0 +1,5 @@
+"""Figures (matplotlib, Agg backend). Model code never imports this package."""
+
+import matplotlib
+
+matplotlib.use("Agg")

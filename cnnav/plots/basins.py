@@ -1,0 +1,56 @@
+"""Fig. 3: the basins map and the legend of its patterns."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+
+from cnnav.basins import BasinsMap
+from cnnav.plots.common import distinct_colours, draw_pattern, save_png
+
+
+def _colour_index(bmap: BasinsMap):
+    pats = bmap.patterns()
+    order = {code: i for i, (code, _) in enumerate(pats)}
+    idx = np.vectorize(order.__getitem__)(bmap.codes)
+    return pats, idx, distinct_colours(len(pats))
+
+
+def plot_basins(bmap: BasinsMap, path: Path) -> Path:
+    """The basins map: one colour per pattern, C(1,4) on x, C(4,1) on y, count in the title."""
+    pats, idx, colours = _colour_index(bmap)
+    fig, ax = plt.subplots(figsize=(6, 5.4))
+    ax.imshow(idx, origin="lower", extent=(-1, 1, -1, 1), cmap=ListedColormap(colours),
+              vmin=-0.5, vmax=len(pats) - 0.5, interpolation="nearest", aspect="equal")
+    n = bmap.codes.shape[0]
+    if bmap.learned:
+        ax.set_xlabel("L stimulus -> SN_L -> initial condition of C(1,4)")
+        ax.set_ylabel("R stimulus -> SN_R -> initial condition of C(4,1)")
+        kind = "learned sensing neurons"
+    else:
+        ax.set_xlabel("initial condition of C(1,4) (top-right corner)")
+        ax.set_ylabel("initial condition of C(4,1) (bottom-left corner)")
+        kind = "initial"
+    ax.set_title(f"Basins of attraction ({kind}): {len(pats)} patterns, {n}x{n} grid")
+    return save_png(fig, path)
+
+
+def plot_legend(bmap: BasinsMap, path: Path) -> Path:
+    """The patterns as 4x4 tiles (black = +1) framed in their basin colour, with codes."""
+    pats, _, colours = _colour_index(bmap)
+    cols = min(10, len(pats))
+    rows = math.ceil(len(pats) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(1.0 * cols, 1.15 * rows), squeeze=False)
+    total = bmap.codes.size
+    for k, ax in enumerate(axes.flat):
+        if k >= len(pats):
+            ax.axis("off")
+            continue
+        code, count = pats[k]
+        draw_pattern(ax, code, edge=colours[k], title=f"{code}\n{100 * count / total:.1f}%")
+    fig.suptitle(f"{len(pats)} patterns (code, area); black = +1", fontsize=9)
+    return save_png(fig, path)

@@ -1,0 +1,65 @@
+"""Sensing neurons (SPEC §3, paper §2.3.1 and §2.3.4).
+
+One SN per stimulus (F, L, R, T, O, P). Its input u in [-1, 1] falls in one of ``bins`` equal
+bins, ``i(u) = min(floor((u + 1) / (2 / bins)), bins - 1)``, and its output, the initial
+condition of its RD-CNN cell, is ``SN(u) = u + theta_i(u)`` with step amplitudes theta in
+[theta_min, theta_max] (all zero at the start: an untrained SN is the identity).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cnnav.config import SensingConfig
+
+N_STIMULI = 6
+
+
+#: inputs within this of a bin edge count as on it (so -0.8 falls in bin 1 although
+#: -0.8 + 1 is 0.19999999999999996 in floating point)
+_EDGE = 1e-9
+
+
+def sn_bin(u, bins: int = 10):
+    """Bin index of input(s) u in [-1, 1] (inputs outside are clipped first) [index]."""
+    u = np.clip(np.asarray(u, dtype=np.float64), -1.0, 1.0)
+    return np.minimum(np.floor((u + 1.0) * (bins / 2.0) + _EDGE).astype(np.int64), bins - 1)
+
+
+def sn_output(u, theta: np.ndarray):
+    """SN(u) = u + theta[i(u)] for one SN with step amplitudes ``theta`` (shape (bins,))."""
+    theta = np.asarray(theta, dtype=np.float64)
+    return np.asarray(u, dtype=np.float64) + theta[sn_bin(u, theta.shape[-1])]
+
+
+def sn_outputs(stimuli, theta: np.ndarray) -> np.ndarray:
+    """All six SN outputs: ``stimuli`` (..., 6), ``theta`` (6, bins) -> (..., 6) [state]."""
+    st = np.asarray(stimuli, dtype=np.float64)
+    theta = np.asarray(theta, dtype=np.float64)
+    idx = sn_bin(st, theta.shape[-1])
+    return st + np.take_along_axis(
+        np.broadcast_to(theta, st.shape[:-1] + theta.shape), idx[..., None], axis=-1
+    )[..., 0]
+
+
+def initial_theta(cfg: SensingConfig) -> np.ndarray:
+    """Untrained step amplitudes: zeros of shape (6, bins)."""
+    return np.zeros((N_STIMULI, cfg.bins))
+
+
+def afferent_update(
+    theta: np.ndarray, sn: int, u: float, m: float, cfg: SensingConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """Afferent learning step (§2.3.4): perturb the step of SN ``sn`` at input ``u``.
+
+    ``theta_i += rnd``, rnd ~ U(-m, m), kept only if the result stays in
+    [theta_min, theta_max]. Returns a new array; ``theta`` is not modified.
+    One uniform number is always drawn, so the generator's stream does not depend on the
+    outcome.
+    """
+    out = np.array(theta, dtype=np.float64, copy=True)
+    i = int(sn_bin(u, out.shape[-1]))
+    new = out[sn, i] + rng.uniform(-m, m)
+    if cfg.theta_min <= new <= cfg.theta_max:
+        out[sn, i] = new
+    return out

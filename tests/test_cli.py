@@ -1,0 +1,120 @@
+import json
+
+import numpy as np
+from typer.testing import CliRunner
+
+from cnnav.cli import app
+from cnnav.modelfile import ModelFile, SensingState, save_model
+
+runner = CliRunner()
+
+
+def invoke(*args):
+    return runner.invoke(app, [str(a) for a in args])
+
+
+def assert_user_error(res, *needles):
+    assert res.exit_code == 2, res.output
+    assert "Traceback" not in res.output and res.exception is None or isinstance(
+        res.exception, SystemExit
+    )
+    for n in needles:
+        assert n in res.stderr, res.stderr
+
+
+def test_config_validate_ok_and_bad(tmp_path, default_config_path):
+    res = invoke("config", "validate", default_config_path)
+    assert res.exit_code == 0 and "ok" in res.stdout
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("rdcnn:\n  dt: 0\n  wrong: 1\n")
+    res = invoke("config", "validate", bad)
+    assert_user_error(res, f"{bad}: rdcnn.dt:", f"{bad}: rdcnn.wrong: unknown key")
+    assert len(res.stderr.strip().splitlines()) == 2
+
+
+def test_config_show_and_schema(default_config_path):
+    res = invoke("config", "show", default_config_path, "--set", "rdcnn.dt=0.1")
+    assert res.exit_code == 0
+    assert "dt: 0.1" in res.stdout and "check_every:" in res.stdout
+    res = invoke("config", "schema")
+    assert json.loads(res.stdout)["title"] == "ExperimentConfig"
+
+
+def test_missing_config_file_is_a_user_error(tmp_path):
+    res = invoke("basins", "--config", tmp_path / "none.yaml", "--out", tmp_path / "o")
+    assert_user_error(res, "none.yaml: file not found")
+    assert not (tmp_path / "o").exists()
+
+
+def test_basins_writes_its_run(tmp_path, default_config_path):
+    out = tmp_path / "run"
+    res = invoke("basins", "--grid", 11, "--seed", 3, "--config", default_config_path, "--out", out)
+    assert res.exit_code == 0, res.output
+    summary = json.loads((out / "summary.json").read_text())
+    codes = np.load(out / "codes.npy")
+    assert codes.shape == (11, 11) and codes.dtype == np.uint16
+    assert summary["distinct_patterns"] == len(np.unique(codes))
+    assert summary["seed"] == 3 and summary["grid"] == 11
+    assert sum(p["cells"] for p in summary["patterns"]) == 121
+    assert f"11x11 grid: {summary['distinct_patterns']} distinct patterns -> {out}" in res.stdout
+    csv = (out / "codes.csv").read_text().splitlines()
+    assert len(csv) == 12 and csv[1].split(",")[1:] == [str(c) for c in codes[0]]
+    for png in ("basins.png", "patterns.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["seed"] == 3
+    assert (out / "config.yaml").exists()
+
+
+def test_basins_same_seed_same_codes_and_never_overwrites(tmp_path, default_config_path):
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        assert invoke("basins", "--grid", 9, "-c", default_config_path, "--out", d).exit_code == 0
+    assert (a / "codes.npy").read_bytes() == (b / "codes.npy").read_bytes()
+    before = (a / "summary.json").read_text()
+    res = invoke("basins", "--grid", 9, "-c", default_config_path, "--out", a)
+    assert_user_error(res, "not empty")
+    assert (a / "summary.json").read_text() == before
+
+
+def test_basins_with_learned_sensing_neurons(tmp_path, default_config_path):
+    # SN_L shifted by -2.5 in its top bin only (u in [0.8, 1]); all other steps zero
+    theta = [[0.0] * 10 for _ in range(6)]
+    theta[1][9] = -2.5
+    model = tmp_path / "model.json"
+    save_model(ModelFile(sensing=SensingState(theta=theta)), model)
+    learned, plain, zero = tmp_path / "learned", tmp_path / "plain", tmp_path / "zero"
+    common = ("--grid", 21, "-c", default_config_path)
+    assert invoke("basins", *common, "--model", model, "--out", learned).exit_code == 0
+    assert invoke("basins", *common, "--out", plain).exit_code == 0
+    save_model(ModelFile(sensing=SensingState(theta=[[0.0] * 10] * 6)), tmp_path / "z.json")
+    assert invoke("basins", *common, "--model", tmp_path / "z.json", "--out", zero).exit_code == 0
+    a, b = np.load(learned / "codes.npy"), np.load(plain / "codes.npy")
+    x = np.linspace(-1, 1, 21)
+    # the x2 draws are the same: columns left of the changed bin are identical ...
+    np.testing.assert_array_equal(a[:, x < 0.8 - 1e-9], b[:, x < 0.8 - 1e-9])
+    # ... the columns of the changed bin now see C(1,4) ~ -1.6 and change
+    assert (a[:, x >= 0.8 - 1e-9] != b[:, x >= 0.8 - 1e-9]).any()
+    # untrained sensing neurons are the identity: the same map as without a model
+    np.testing.assert_array_equal(np.load(zero / "codes.npy"), b)
+    assert json.loads((learned / "summary.json").read_text())["learned_sensing_neurons"] is True
+
+
+def test_basins_bad_model_and_grid(tmp_path, default_config_path):
+    bad = tmp_path / "model.json"
+    bad.write_text('{"format": "cnnav-model", "version": 1}')
+    res = invoke("basins", "-c", default_config_path, "--model", bad, "--out", tmp_path / "x")
+    assert_user_error(res, f"{bad}: sensing: required key is missing")
+    res = invoke("basins", "-c", default_config_path, "--grid", 1, "--out", tmp_path / "y")
+    assert_user_error(res, "--grid")
+    res = invoke("basins", "--grid", "many")
+    assert res.exit_code == 2
+
+
+def test_bench_json_has_stable_keys(default_config_path):
+    res = invoke("bench", "--json", "--only", "settle_single", "-c", default_config_path)
+    assert res.exit_code == 0, res.output
+    data = json.loads(res.stdout)
+    row = data["rows"]["settle_single_us"]
+    assert row["unit"] == "us" and row["value"] > 0 and row["target"] == "<= 100"
+    assert set(data["machine"]) >= {"python", "cpus", "numba"}
