@@ -107,6 +107,9 @@ class Run:
     argv: list[str] = field(default_factory=lambda: list(sys.argv))
     started: str = field(default_factory=_now)
     extra: dict[str, Any] = field(default_factory=dict)
+    #: set by a job that stopped early on its own terms (e.g. "interrupted" after Ctrl-C was
+    #: caught and everything saved); otherwise the status follows how the block exited
+    status: str | None = None
 
     @classmethod
     def create(cls, config, command: str, out: Path | str | None = None, **extra) -> Run:
@@ -138,7 +141,7 @@ class Run:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
-            status = "complete"
+            status = self.status or "complete"
         elif issubclass(exc_type, KeyboardInterrupt):
             status = "interrupted"
         else:

@@ -44,7 +44,7 @@ def plot_legend(bmap: BasinsMap, path: Path) -> Path:
     pats, _, colours = _colour_index(bmap)
     cols = min(10, len(pats))
     rows = math.ceil(len(pats) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(1.0 * cols, 1.15 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(1.0 * cols, 1.4 * rows), squeeze=False)
     total = bmap.codes.size
     for k, ax in enumerate(axes.flat):
         if k >= len(pats):

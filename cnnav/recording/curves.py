@@ -1,0 +1,67 @@
+"""Learning curves: a recorder that keeps a few scalars per action (for Figs. 4 and 7)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cnnav.records import StepRecord
+
+
+@dataclass(frozen=True)
+class Curves:
+    """Per-action arrays of a phase (length = actions)."""
+
+    step: np.ndarray
+    code: np.ndarray
+    new_pattern: np.ndarray
+    k: np.ndarray  # (n, 3) weights used
+    rf: np.ndarray
+    collided: np.ndarray
+    found: np.ndarray  # targets found during the action
+    sigma: np.ndarray
+
+    def windows(self, width: int) -> dict[str, np.ndarray]:
+        """Sums / means over consecutive windows of ``width`` actions (last one may be short)."""
+        n = len(self.step)
+        edges = np.arange(0, n, width)
+        out = {"start": self.step[edges] if n else np.array([], dtype=np.int64)}
+
+        def red(a, fn):
+            return np.array([fn(a[i : i + width]) for i in edges])
+
+        out["new_patterns"] = red(self.new_pattern.astype(int), np.sum)
+        out["collisions"] = red(self.collided.astype(int), np.sum)
+        out["targets"] = red(self.found, np.sum)
+        out["mean_rf"] = red(self.rf, np.mean)
+        out["mean_sigma"] = red(self.sigma, np.mean)
+        out["actions"] = red(self.found, len)
+        return out
+
+    def most_used(self, n: int = 4) -> list[int]:
+        codes, counts = np.unique(self.code, return_counts=True)
+        order = np.lexsort((codes, -counts))
+        return [int(codes[i]) for i in order[:n]]
+
+
+class CurveRecorder:
+    """Keeps step, code, new-pattern flag, k, RF, collision, targets found and sigma."""
+
+    def __init__(self):
+        self._rows: list[tuple] = []
+
+    def record(self, rec: StepRecord) -> None:
+        self._rows.append((rec.step, rec.code, rec.new_pattern, *rec.k, rec.rf,
+                           rec.after.collided, len(rec.after.targets_found), rec.sigma))
+
+    def close(self) -> None:
+        pass
+
+    def curves(self) -> Curves:
+        a = np.array(self._rows, dtype=np.float64).reshape(-1, 10)
+        return Curves(
+            step=a[:, 0].astype(np.int64), code=a[:, 1].astype(np.int64),
+            new_pattern=a[:, 2].astype(bool), k=a[:, 3:6], rf=a[:, 6],
+            collided=a[:, 7].astype(bool), found=a[:, 8].astype(np.int64), sigma=a[:, 9],
+        )

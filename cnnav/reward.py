@@ -1,0 +1,70 @@
+"""The motivation layer (SPEC §7, Eqs. 2-3): reward RF and its per-sensor components.
+
+``RF = h_o RF_o + h_a RF_a + h_p RF_p`` with
+``RF_o = -|A_F(t-1)| / max_turn``, ``RF_a = r_F + r_L + r_R``,
+``r_i = -exp(-gain (d_i + 1))`` on the scaled distances d_i, and
+``RF_p = -|p_true| / 180`` (p_true the true bearing of the active target [deg]).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from cnnav.config import RewardConfig
+
+#: the afferent components (§2.3.4) and the stimulus (SN) each one trains:
+#: o -> O, F -> F, L -> L, R -> R, p -> P (stimulus order F, L, R, T, O, P)
+COMPONENT_SN = {"o": 4, "F": 0, "L": 1, "R": 2, "p": 5}
+
+
+@dataclass(frozen=True, slots=True)
+class Reward:
+    """RF and its parts. ``rf_o, rf_a, rf_p`` unweighted; ``r_f, r_l, r_r`` parts of rf_a."""
+
+    rf: float
+    rf_o: float
+    rf_a: float
+    rf_p: float
+    r_f: float
+    r_l: float
+    r_r: float
+
+    def weighted_components(self, cfg: RewardConfig) -> dict[str, float]:
+        """h_c RF_c per afferent component c in (o, F, L, R, p)."""
+        return {
+            "o": cfg.h_o * self.rf_o,
+            "F": cfg.h_a * self.r_f,
+            "L": cfg.h_a * self.r_l,
+            "R": cfg.h_a * self.r_r,
+            "p": cfg.h_p * self.rf_p,
+        }
+
+
+def obstacle_term(d_scaled: float, gain: float = 8.0) -> float:
+    """r_i = -exp(-gain (d + 1)) for a scaled distance d in [-1, 1] (-1 at contact)."""
+    return -math.exp(-gain * (d_scaled + 1.0))
+
+
+def reward(prev_rotation_deg: float, d_scaled: tuple[float, float, float],
+           target_bearing_deg: float | None, max_turn_deg: float, cfg: RewardConfig) -> Reward:
+    """RF(t) after an action.
+
+    prev_rotation_deg : the rotation just executed, A_F(t-1) from the new step's view [deg]
+    d_scaled          : scaled F, L, R distances after the action
+    target_bearing_deg: true bearing of the active target [deg]; None (no target) counts 0
+    """
+    rf_o = -abs(prev_rotation_deg) / max_turn_deg
+    r_f, r_l, r_r = (obstacle_term(d, cfg.obstacle_gain) for d in d_scaled)
+    rf_a = r_f + r_l + r_r
+    rf_p = -abs(target_bearing_deg) / 180.0 if target_bearing_deg is not None else 0.0
+    rf = cfg.h_o * rf_o + cfg.h_a * rf_a + cfg.h_p * rf_p
+    return Reward(rf, rf_o, rf_a, rf_p, r_f, r_l, r_r)
+
+
+def worst_component(now: Reward, before: Reward, cfg: RewardConfig) -> str:
+    """The component with the largest weighted decrease, argmin_c h_c (RF_c(t) - RF_c(t-1))
+    (ties: first in o, F, L, R, p order)."""
+    a = now.weighted_components(cfg)
+    b = before.weighted_components(cfg)
+    return min(a, key=lambda c: a[c] - b[c])

@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+
+from cnnav.config import ExperimentConfig
+from cnnav.controller import Controller
+from cnnav.reward import COMPONENT_SN
+from cnnav.robot.interface import Pose, Reading
+from cnnav.sensing import sn_bin
+
+CFG = ExperimentConfig()
+
+
+def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, theta=0.0):
+    return Reading(
+        d_front=d_front, d_left=d_left, d_right=d_right, sonar=(5.0,) * 8,
+        target_detected=phase is not None, target_phase_deg=phase,
+        target_distance_m=1.0 if phase is not None else None, pose=Pose(1.0, 1.0, theta),
+        target_bearing_deg=bearing, target_xy=(2.0, 2.0), active_target=1, collided=False,
+        targets_found=(), done=False,
+    )
+
+
+def learning_controller(seed=0):
+    c = Controller(CFG, np.random.default_rng(seed), "learned", learning=True)
+    c.start(reading())
+    return c
+
+
+def test_afferent_update_only_when_drf_negative_and_only_in_the_chosen_sn_and_bin():
+    changes = 0
+    for seed in range(30):
+        c = learning_controller(seed)
+        d = c.decide(reading(d_left=3.0))
+        before = c.theta.copy()
+        # the left pair came close: the L component has the largest weighted decrease
+        out = c.observe(d, reading(d_left=0.3, bearing=30.0))
+        assert out.drf < 0 and out.afferent == "L"
+        diff = np.argwhere(c.theta != before)
+        assert len(diff) <= 1
+        if len(diff):
+            changes += 1
+            sn = COMPONENT_SN["L"]
+            assert tuple(diff[0]) == (sn, int(sn_bin(d.stimuli[sn])))
+        assert np.abs(c.theta).max() <= 3.0
+    assert changes == 30  # |rnd| < m keeps theta inside [-3, 3] from 0: always applied
+
+
+def test_no_afferent_update_when_drf_is_not_negative():
+    c = learning_controller()
+    d = c.decide(reading(d_left=0.5, bearing=60.0))
+    before = c.theta.copy()
+    out = c.observe(d, reading(d_left=4.0, bearing=0.0))  # freer and facing the target
+    assert out.drf > 0 and out.afferent is None
+    np.testing.assert_array_equal(c.theta, before)
+
+
+def test_m_ages_every_action_and_sigma_decays_per_use():
+    c = learning_controller()
+    for _ in range(10):
+        d = c.decide(reading())
+        c.observe(d, reading())
+    assert c.m == pytest.approx(0.5 * 0.999**10)
+    e = c.patterns.get(d.code)
+    assert e.sigma == pytest.approx(0.99**e.count)
+
+
+def test_learning_noise_only_while_learning():
+    rng = np.random.default_rng(0)
+    learner = Controller(CFG, rng, "learned", learning=True)
+    learner.start(reading())
+    assert np.any(learner.decide(reading()).noise != 0)
+    tester = Controller(CFG, np.random.default_rng(0), "learned", learning=False)
+    tester.start(reading())
+    d = tester.decide(reading(d_left=0.5))
+    assert np.all(d.noise == 0)
+    before = tester.theta.copy()
+    tester.observe(d, reading(d_left=0.2))
+    np.testing.assert_array_equal(tester.theta, before)
+    assert tester.m == CFG.sensing.m0
+
+
+def test_fixed_policy_uses_the_papers_weights():
+    c = Controller(CFG, np.random.default_rng(0), "fixed")
+    c.start(reading())
+    d = c.decide(reading(d_left=0.6, phase=40.0))
+    np.testing.assert_allclose(d.k, [0.05, 0.35, 0.2])
+    a_o, a_a, a_p = d.rotations
+    assert d.a_f == pytest.approx(0.05 * a_o + 0.35 * a_a + 0.2 * a_p)
+    with pytest.raises(ValueError):
+        Controller(CFG, np.random.default_rng(0), "fixed", learning=True)
