@@ -111,6 +111,146 @@ def basins_cmd(
     typer.echo(f"{grid}x{grid} grid: {summary['distinct_patterns']} distinct patterns -> {path}")
 
 
+# learn -------------------------------------------------------------------------------------------
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")]
+
+
+@app.command("learn")
+def learn_cmd(
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    resume: Annotated[
+        Path | None,
+        typer.Option("--resume", help="continue a saved learn run (its config, model, state)"),
+    ] = None,
+    no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """Learning phase on the simulated robot: model.json, learning curves, log.mcap."""
+    from cnnav.jobs.learn import run_learn
+
+    if resume is not None and config is not None:
+        raise CnnavError("--resume uses the run's own config.yaml; drop --config (use --set)")
+    sets = list(set_ or []) + ([f"seed={seed}"] if seed is not None else [])
+    cfg = None if resume is not None else _config(config, sets)
+    total = cfg.learning.max_actions if cfg else None
+    with _LearnProgress(total, quiet) as bar:
+        path, summary = run_learn(
+            cfg, out, resume=resume, resume_overrides=sets, progress=bar, log=not no_log
+        )
+    status = "interrupted, saved" if summary["stop_reason"] == "interrupted" else "done"
+    typer.echo(
+        f"learn {status}: {summary['actions']} actions ({summary['stop_reason']}), "
+        f"{summary['targets_found']} targets, {summary['collisions']} collisions, "
+        f"{summary['patterns']} patterns, {summary['actions_per_s']:.0f} actions/s -> {path}"
+    )
+    if summary["stop_reason"] == "interrupted":
+        raise typer.Exit(130)
+
+
+class _LearnProgress:
+    """Rich progress on stderr: actions, targets found, patterns, mean sigma, rate, ETA."""
+
+    EVERY = 50
+
+    def __init__(self, total: int | None, quiet: bool):
+        self.total = total
+        self.quiet = quiet or not sys.stderr.isatty()
+        self._bar = None
+        self._sigma = 0.0
+
+    def __enter__(self):
+        if not self.quiet:
+            from rich.console import Console
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeRemainingColumn,
+            )
+
+            self._bar = Progress(
+                TextColumn("learn"),
+                BarColumn(),
+                MofNCompleteColumn(),
+                TextColumn(
+                    "targets {task.fields[targets]}  patterns {task.fields[patterns]}  "
+                    "mean sigma {task.fields[sigma]:.2e}  {task.fields[rate]:.0f} act/s"
+                ),
+                TimeRemainingColumn(),
+                console=Console(stderr=True),
+                transient=False,
+            )
+            self._bar.start()
+            self._task = self._bar.add_task(
+                "learn", total=self.total, targets=0, patterns=0, sigma=1.0, rate=0.0
+            )
+            self._t0 = __import__("time").perf_counter()
+            self._n = 0
+        return self
+
+    def __call__(self, rec, result) -> None:
+        if self._bar is None:
+            return
+        self._n += 1
+        self._sigma += (rec.sigma - self._sigma) * 0.01
+        if self._n % self.EVERY == 0:
+            dt = __import__("time").perf_counter() - self._t0
+            self._bar.update(
+                self._task,
+                completed=self._n,
+                targets=len(result.targets_found),
+                patterns=rec.n_patterns,
+                sigma=self._sigma,
+                rate=self._n / dt if dt > 0 else 0.0,
+            )
+
+    def __exit__(self, *exc):
+        if self._bar is not None:
+            self._bar.stop()
+        return False
+
+
+# test --------------------------------------------------------------------------------------------
+@app.command("test")
+def test_cmd(
+    sequence: Annotated[
+        str | None,
+        typer.Option("--sequence", help="P0-P3 (config), 'arena' (the arena's own) or 1,3,5; "
+                     "default P0, or the arena's own with --arena"),
+    ] = None,
+    policy: Annotated[str, typer.Option("--policy", help="learned | fixed | random")] = "learned",
+    model: Annotated[
+        Path | None,
+        typer.Option("--model", help="learn run or its model.json (default: the newest learn run)"),
+    ] = None,
+    arena: Annotated[Path | None, typer.Option("--arena", help="arena file (default: config's)")] = None,
+    heading: Annotated[float | None, typer.Option("--heading", help="start heading [deg]")] = None,
+    scenario: Annotated[
+        str, typer.Option("--scenario", help="sequence | moving-target (Fig. 10)")
+    ] = "sequence",
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
+) -> None:
+    """Test phase: drive a target sequence with a policy; result.json, trajectory, patterns."""
+    from cnnav.jobs.test import run_test, test_spec
+
+    cfg = _config(config, set_, seed)
+    spec = test_spec(cfg, policy=policy, sequence=sequence, model=model, arena_path=arena,
+                     heading=heading, scenario=scenario)
+    path, r = run_test(cfg, spec, out, log=not no_log)
+    status = "finished" if r["finished"] else f"UNFINISHED ({r['stop_reason']})"
+    seq = ",".join(str(i) for i in r["sequence"])
+    typer.echo(f"test {r['policy']} {r['sequence_name']} ({seq}): {r['actions']} actions, "
+               f"{r['collisions']} collisions, {status} -> {path}")
+
+
 # bench -------------------------------------------------------------------------------------------
 @app.command("bench")
 def bench_cmd(
@@ -171,6 +311,83 @@ class _progress:
         if self._bar is not None:
             self._bar.stop()
         return False
+
+
+# arena -----------------------------------------------------------------------------------------
+arena_app = typer.Typer(help="Check and draw arena files.", no_args_is_help=True)
+app.add_typer(arena_app, name="arena")
+ArenaArg = Annotated[Path, typer.Argument(help="arena file (YAML)")]
+
+
+@arena_app.command("validate")
+def arena_validate(file: ArenaArg) -> None:
+    """Check an arena file; prints 'FILE: ok' or one line per problem (exit 2)."""
+    from cnnav.arena import load_arena
+
+    load_arena(file)
+    typer.echo(f"{file}: ok")
+
+
+@arena_app.command("show")
+def arena_show(
+    file: ArenaArg,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="PNG to write; default: a fresh run directory")
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    start: Annotated[str | None, typer.Option("--start", help="start pose name")] = None,
+) -> None:
+    """Draw an arena with the robot at a start pose and its sonar rays; prints the PNG path."""
+    from cnnav.arena import load_arena
+    from cnnav.render import save_arena_png
+    from cnnav.runs import Run
+
+    cfg = _config(config, set_).model_copy(update={"arena": str(file.resolve())})
+    arena = load_arena(file, cfg.robot.body)
+    if out is not None:
+        typer.echo(save_arena_png(cfg, arena, out, start))
+        return
+    with Run.create(cfg, "arena-show") as run:
+        typer.echo(save_arena_png(cfg, arena, run.path / "arena.png", start))
+
+
+# log ---------------------------------------------------------------------------------------------
+log_app = typer.Typer(help="Inspect MCAP logs (log.mcap of learn and test runs).", no_args_is_help=True)
+app.add_typer(log_app, name="log")
+
+
+@log_app.command("info")
+def log_info_cmd(
+    file: Annotated[Path, typer.Argument(help="MCAP file (complete, or cut by a killed run)")],
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False,
+) -> None:
+    """Channels with message counts, simulated time range, attachments and metadata."""
+    from cnnav.recording.inspect import log_info
+
+    info = log_info(file)
+    if as_json:
+        typer.echo(json.dumps(info, indent=2))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    state = "complete" if info["complete"] else f"TRUNCATED, read up to: {info['stopped_at']}"
+    span = "no messages"
+    if info["start_s"] is not None:
+        span = f"simulated time {info['start_s']:.3f} .. {info['end_s']:.3f} s"
+    table = Table(title=str(file))
+    for col in ("topic", "schema", "encoding", "messages"):
+        table.add_column(col, justify="right" if col == "messages" else "left")
+    for ch in info["channels"]:
+        table.add_row(ch["topic"], ch["schema"], ch["encoding"], str(ch["messages"]))
+    console = Console()
+    console.print(table)
+    console.print(f"{info['messages']} messages, {span} ({state})")
+    for a in info["attachments"]:
+        console.print(f"attachment {a['name']} ({a['media_type']}, {a['bytes']} bytes)")
+    for name, values in info["metadata"].items():
+        console.print(f"metadata {name}: " + ", ".join(f"{k}={v}" for k, v in values.items()))
 
 
 def main() -> None:

@@ -208,7 +208,13 @@ class RobotConfig(Frozen):
 class SimConfig(Frozen):
     """The pymunk simulator: how one action is driven physically."""
 
-    substep_s: float = Field(0.02, gt=0, le=0.1, description="fixed physics step [s]")
+    substep_s: float = Field(
+        0.04,
+        gt=0,
+        le=0.1,
+        description="fixed physics step [s]; the robot advances speed_m_s * substep_s per step, "
+        "keep that well below half the thinnest wall",
+    )
     speed_m_s: float = Field(0.5, gt=0, description="forward speed while driving [m/s]")
     turn_deg_s: float = Field(180.0, gt=0, description="rotation speed while turning [deg/s]")
     max_substeps: int = Field(
@@ -227,7 +233,7 @@ class SimConfig(Frozen):
         0.002, ge=0, le=0.05, description="overlap pymunk tolerates between shapes [m]"
     )
     collision_bias: float = Field(
-        1e-6,
+        1e-9,
         gt=0,
         lt=1,
         description="fraction of an overlap left uncorrected after 1 s (pymunk collision_bias) "
@@ -250,6 +256,14 @@ class SimConfig(Frozen):
     stall_substeps: int = Field(
         3, ge=1, description="... for this many consecutive steps (blocked by a wall) [count]"
     )
+    settle_m: float = Field(
+        0.004,
+        gt=0,
+        description="after an action, steps at rest until the body overlaps walls by less [m]",
+    )
+    settle_substeps: int = Field(
+        10, ge=0, description="at most this many settling steps per action [count]"
+    )
 
 
 # --------------------------------------------------------------------------- phases
@@ -271,6 +285,23 @@ class TestPhaseConfig(Frozen):
     )
     max_actions: int = Field(
         2000, ge=1, description="a run that has not found every target by then is unfinished [count]"
+    )
+    second_arena: str = Field(
+        "arenas/second_arena.yaml",
+        description="arena of the Table 4 statistics (its own target sequence); relative to "
+        "the config file",
+    )
+    headings_deg: tuple[float, ...] = Field(
+        tuple(float(h) for h in range(0, 360, 36)),
+        min_length=1,
+        description="initial headings of the Table 4 runs [deg]",
+    )
+    moving_arena: str = Field(
+        "arenas/moving_target.yaml",
+        description="arena of the moving-target scenario (Fig. 10); relative to the config file",
+    )
+    moving_max_actions: int = Field(
+        400, ge=1, description="the moving-target run gives up after this many actions [count]"
     )
 
 
@@ -388,10 +419,25 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
         )
     data = _read_yaml(p)
     data, overridden = apply_overrides(data, list(overrides or []))
-    arena = data.get("arena", ExperimentConfig.model_fields["arena"].default)
-    if isinstance(arena, str) and not Path(arena).is_absolute():
-        data["arena"] = str((p.parent / arena).resolve())
+    _resolve_paths(data, p.parent)
     return validate_config(data, p, overridden)
+
+
+#: config values that are file paths, resolved against the config file's folder
+PATH_KEYS = (("arena",), ("test", "second_arena"), ("test", "moving_arena"))
+
+
+def _resolve_paths(data: dict[str, Any], base: Path) -> None:
+    for key in PATH_KEYS:
+        node, model = data, ExperimentConfig
+        for part in key[:-1]:
+            node = node.setdefault(part, {}) if isinstance(node, dict) else None
+            model = model.model_fields[part].annotation
+        if not isinstance(node, dict):
+            continue
+        value = node.get(key[-1], model.model_fields[key[-1]].default)
+        if isinstance(value, str) and not Path(value).is_absolute():
+            node[key[-1]] = str((base / value).resolve())
 
 
 def config_schema() -> dict[str, Any]:

@@ -1,0 +1,140 @@
+"""The one robot interface shared by the simulator and the real P3-AT link.
+
+A robot is driven one whole action at a time (SPEC §1): the loop calls :meth:`Robot.sense`,
+decides a rotation, calls :meth:`Robot.act` (rotate on the spot, then drive forward) and senses
+again. Every implementation must pass :func:`cnnav.robot.conformance.check_robot`.
+
+Frames and units: the arena frame has x to the right, y up, lengths in metres; headings and
+bearings are degrees, counter-clockwise positive (to the left), wrapped to (-180, 180].
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def wrap_deg(angle_deg: float) -> float:
+    """``angle_deg`` wrapped to (-180, 180] [deg]."""
+    a = math.fmod(angle_deg, 360.0)
+    if a <= -180.0:
+        a += 360.0
+    elif a > 180.0:
+        a -= 360.0
+    return a
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    """A planar pose: position ``x, y`` [m] and heading ``theta_deg`` [deg, CCW from +x]."""
+
+    x: float
+    y: float
+    theta_deg: float
+
+    def bearing_to(self, x: float, y: float) -> float:
+        """Bearing of the point ``(x, y)`` relative to the heading, in (-180, 180] [deg]."""
+        return wrap_deg(math.degrees(math.atan2(y - self.y, x - self.x)) - self.theta_deg)
+
+    def distance_to(self, x: float, y: float) -> float:
+        """Distance from the pose's position to ``(x, y)`` [m]."""
+        return math.hypot(x - self.x, y - self.y)
+
+
+@dataclass(frozen=True, slots=True)
+class Reading:
+    """Everything a robot reports after an action (or a reset).
+
+    Sensors (what the controller may use):
+      - ``d_front, d_left, d_right`` [m]: minimum range of the front / left / right sonar pair
+        (config ``robot.sonar.front`` / ``left`` / ``right``), each in [min_m, max_m].
+      - ``sonar`` [m]: the range of every sonar of the ring, in ring order (eight on a P3-AT).
+      - ``target_detected``: the target sensor hears the active target (range and cone).
+      - ``target_phase_deg`` [deg]: its bearing, positive = target to the LEFT; None if not
+        detected.
+      - ``target_distance_m`` [m]: its distance; None if not detected.
+
+    Ground truth (for the reward, the statistics and the plots):
+      - ``pose``: the true pose.
+      - ``target_bearing_deg`` [deg]: true bearing of the active target, detected or not,
+        in (-180, 180]; None when no target is active.
+      - ``target_xy`` [m]: true position of the active target; None when no target is active.
+      - ``active_target``: number of the active target; None when the sequence is done.
+
+    Outcome of the last action (reset: no collision, nothing found):
+      - ``collided``: the body touched a wall or an obstacle during the action.
+      - ``targets_found``: numbers of the targets found during the action, in order.
+      - ``done``: every target of the sequence has been found.
+      - ``turned_deg`` [deg], ``moved_m`` [m]: rotation and path length actually executed.
+      - ``time_s`` [s]: simulated (or wall-clock) time since the reset.
+    """
+
+    d_front: float
+    d_left: float
+    d_right: float
+    sonar: tuple[float, ...]
+    target_detected: bool
+    target_phase_deg: float | None
+    target_distance_m: float | None
+    pose: Pose
+    target_bearing_deg: float | None
+    target_xy: tuple[float, float] | None
+    active_target: int | None
+    collided: bool
+    targets_found: tuple[int, ...]
+    done: bool
+    turned_deg: float = 0.0
+    moved_m: float = 0.0
+    time_s: float = 0.0
+
+
+class RobotClosedError(RuntimeError):
+    """A closed robot (or one never reset) was asked to sense or act."""
+
+
+class Robot(ABC):
+    """A robot driven one action at a time; a context manager that closes on exit.
+
+    Methods:
+      - ``reset(rng=, pose=, targets=) -> Reading``: start an episode at ``pose`` (default: the
+        arena's start pose) with the target sequence ``targets`` (default: the arena's); the
+        sequence is consumed lazily, so it may be a finite list (tests) or an infinite
+        generator (learning). ``rng`` is the run's one generator (sensor noise, moving target).
+      - ``sense() -> Reading``: read the sensors; does not move the robot.
+      - ``act(rotation_deg, forward_m)``: one whole action, rotate on the spot by
+        ``rotation_deg`` [deg, CCW positive], then drive ``forward_m`` [m] along the new heading
+        (less if blocked).
+      - ``close()``: release the robot; idempotent. ``closed`` tells whether it was called.
+    """
+
+    @abstractmethod
+    def reset(
+        self,
+        *,
+        rng: np.random.Generator,
+        pose: Pose | None = None,
+        targets: Iterable[int] | None = None,
+    ) -> Reading: ...
+
+    @abstractmethod
+    def sense(self) -> Reading: ...
+
+    @abstractmethod
+    def act(self, rotation_deg: float, forward_m: float) -> None: ...
+
+    @abstractmethod
+    def close(self) -> None: ...
+
+    @property
+    @abstractmethod
+    def closed(self) -> bool: ...
+
+    def __enter__(self) -> Robot:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        self.close()

@@ -1,0 +1,297 @@
+"""The simulated Pioneer P3-AT: a pymunk world behind the :class:`~cnnav.robot.Robot` interface."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+from cnnav.arena import Arena, load_arena
+from cnnav.config import ExperimentConfig
+from cnnav.robot import sonar, world
+from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.targets import Point, TargetQueue, target_percept
+
+
+def rate_command(remaining: float, rate: float, max_rate: float, dt: float) -> float:
+    """Rate to command now so that the motion ends on its goal [unit/s].
+
+    pymunk integrates positions at the start of a step with the velocity the previous step
+    solved, so a command takes effect one step late: after the coming step ``remaining -
+    rate*dt`` is left, and covering it in one step needs ``(remaining - rate*dt)/dt``, clipped
+    to ``±max_rate``. ``remaining`` [unit], ``rate`` [unit/s], ``dt`` [s].
+    """
+    return min(max((remaining - rate * dt) / dt, -max_rate), max_rate)
+
+
+class SimRobot(Robot):
+    """A Pioneer P3-AT in a pymunk arena, driven one action at a time.
+
+    Description:
+        The body is the P3-AT octagon (config ``robot.body``), a dynamic pymunk body of mass
+        ``sim.mass_kg`` driven through a kinematic control body and joints
+        (:mod:`cnnav.robot.world`), stepped with a fixed ``sim.substep_s``. Walls and obstacles
+        are static shapes from the arena file; a wall stops the robot, which never passes
+        through or ends inside one.
+
+    Action ``act(rotation_deg, forward_m)``:
+        1. rotate on the spot at up to ``sim.turn_deg_s`` until the heading is within
+           ``sim.heading_tol_deg`` of the goal, the rotation stalls (a wall), or
+           ``sim.max_substeps``;
+        2. drive along the heading at up to ``sim.speed_m_s`` until the path length reaches
+           ``forward_m`` (within ``sim.distance_tol_m``), progress stalls (less than
+           ``sim.stall_m`` per step for ``sim.stall_substeps`` steps: blocked), or
+           ``sim.max_substeps``;
+        3. the moving target (if the arena has one) takes its step.
+        The robot's centre is checked against the active target after every physics step;
+        contacts with walls during the action set ``collided`` (``Space.on_collision``).
+
+    Observation ``sense() -> Reading``:
+        ``sonar``: the ring's ranges (:mod:`cnnav.robot.sonar`), [min_m, max_m] m, noise from
+        the generator passed to :meth:`reset`; ``d_left, d_front, d_right``: pair minima;
+        target phase [deg, + = left] and distance [m] within ``robot.target.range_m`` and
+        ``±cone_deg``; the true pose, target bearing and position; the last action's outcome.
+
+    Episode:
+        ``reset`` builds a fresh space (so equal seeds and actions give bitwise-equal
+        readings), places the robot at rest and activates the first target of the sequence;
+        ``done`` once the sequence is exhausted. A finite sequence ends; an infinite generator
+        never does.
+
+    Parameters:
+        config: the experiment config (``robot``, ``sim``); arena: the validated arena.
+    """
+
+    reset_tolerance_m = 0.02
+    """reset() refuses a pose where the body overlaps a wall by this much [m]; less is allowed,
+    so that a run can resume from a pose it reached touching a wall."""
+
+    def __init__(self, config: ExperimentConfig, arena: Arena):
+        self.config = config
+        self.arena = arena
+        self._origins, self._angles = sonar.beam_layout(config.robot.sonar)
+        self._filter = world.wall_filter()
+        self._world: world.World | None = None
+        self._targets: TargetQueue | None = None
+        self._rng: np.random.Generator | None = None
+        self._closed = False
+        self._time = 0.0
+        self._last = (False, (), 0.0, 0.0)  # collided, found, turned_deg, moved_m
+
+    @classmethod
+    def from_config(cls, config: ExperimentConfig) -> SimRobot:
+        """A simulator in the config's arena file (``config.arena``)."""
+        return cls(config, load_arena(config.arena, config.robot.body))
+
+    # ------------------------------------------------------------------ interface
+    def reset(
+        self,
+        *,
+        rng: np.random.Generator,
+        pose: Pose | None = None,
+        targets: Iterable[int] | None = None,
+    ) -> Reading:
+        if self._closed:
+            raise RobotClosedError("the robot is closed")
+        pose = pose if pose is not None else self.arena.start_pose()
+        w = world.build_world(self.arena, self.config.robot.body, self.config.sim)
+        body = self.config.robot.body
+        if hits := world.body_overlaps(w.space, w.labels, body, pose, self.reset_tolerance_m):
+            raise ValueError(f"reset(pose={pose}): the robot's body overlaps {', '.join(hits)}")
+        w.place(pose)
+        self._world = w
+        self._rng = rng
+        seq = self.arena.default_sequence() if targets is None else targets
+        self._targets = TargetQueue(self.arena, seq)
+        self._time = 0.0
+        self._last = (False, (), 0.0, 0.0)
+        return self.sense()
+
+    def sense(self) -> Reading:
+        w = self._require_world()
+        cfg = self.config.robot
+        x, y = w.body.position
+        pose = Pose(x, y, wrap_deg(math.degrees(w.body.angle)))
+        _, _, fractions = self._cast(x, y, w.body.angle)
+        ranges, echo = sonar.sonar_ranges(
+            fractions, cfg.sonar.rays, cfg.sonar.min_m, cfg.sonar.max_m
+        )
+        ranges = sonar.add_noise(ranges, echo, cfg.sonar, self._rng)
+        d_left, d_front, d_right = sonar.pair_ranges(ranges, cfg.sonar)
+        tq = self._targets
+        bearing = distance = None
+        detected = False
+        if tq.xy is not None:
+            bearing, distance, detected = target_percept(pose, tq.xy, cfg.target)
+            if detected and cfg.target.occluded:
+                detected = w.space.segment_query_first((x, y), tq.xy, 0.0, self._filter) is None
+        collided, found, turned, moved = self._last
+        return Reading(
+            d_front=d_front,
+            d_left=d_left,
+            d_right=d_right,
+            sonar=tuple(ranges.tolist()),
+            target_detected=detected,
+            target_phase_deg=bearing if detected else None,
+            target_distance_m=distance if detected else None,
+            pose=pose,
+            target_bearing_deg=bearing,
+            target_xy=tq.xy,
+            active_target=tq.active,
+            collided=collided,
+            targets_found=found,
+            done=tq.done,
+            turned_deg=turned,
+            moved_m=moved,
+            time_s=self._time,
+        )
+
+    def act(self, rotation_deg: float, forward_m: float) -> None:
+        w = self._require_world()
+        if not (math.isfinite(rotation_deg) and math.isfinite(forward_m)) or forward_m < 0:
+            raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")
+        tq = self._targets
+        n_found = len(tq.found)
+        w.touched = False
+        w.control.position = w.body.position
+        w.control.angle = w.body.angle
+        a0 = w.body.angle
+        self._rotate(a0 + math.radians(rotation_deg))
+        turned = math.degrees(w.body.angle - a0)
+        moved = self._drive(forward_m)
+        self._settle()
+        tq.move(self._rng, self._is_free)
+        tq.check(*w.body.position)
+        self._last = (w.touched, tuple(tq.found[n_found:]), turned, moved)
+
+    def close(self) -> None:
+        self._world = None
+        self._closed = True
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    # ------------------------------------------------------------------ extras
+    @property
+    def world(self) -> world.World:
+        """The pymunk world (for tests and pictures)."""
+        return self._require_world()
+
+    def sonar_rays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every sonar ray at the current pose: starts (M, 2) [m], ends at the first hit or at
+        max range (M, 2) [m], and hit fractions (M,) (1 = no hit); ``rays`` rays per sonar."""
+        w = self._require_world()
+        x, y = w.body.position
+        starts, ends, fractions = self._cast(x, y, w.body.angle)
+        hits = starts + (ends - starts) * fractions[:, None]
+        return starts, hits, fractions
+
+    # ------------------------------------------------------------------ internals
+    def _require_world(self) -> world.World:
+        if self._closed:
+            raise RobotClosedError("the robot is closed")
+        if self._world is None:
+            raise RobotClosedError("call reset() first")
+        return self._world
+
+    def _cast(self, x: float, y: float, theta: float):
+        max_m = self.config.robot.sonar.max_m
+        starts, ends = sonar.ray_segments(x, y, theta, self._origins, self._angles, max_m)
+        return starts, ends, sonar.cast_rays(self._world.space, starts, ends, self._filter)
+
+    def _is_free(self, a: Point, b: Point) -> bool:
+        """Can the moving target step from a to b (inside the bounds, no wall crossed, clear)?"""
+        space = self._world.space
+        m = self.arena.moving
+        return (
+            self.arena.bounds.contains(*b)
+            and space.segment_query_first(a, b, 0.0, self._filter) is None
+            and world.clearance(space, b, m.clearance_m) >= m.clearance_m
+        )
+
+    def _rotate(self, goal: float) -> None:
+        """Turn on the spot until the body angle is ``goal`` [rad] (see the class docstring)."""
+        w, sim = self._world, self.config.sim
+        body, control, step = w.body, w.control, w.space.step
+        dt, max_rate = sim.substep_s, math.radians(sim.turn_deg_s)
+        tol, stall = math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg)
+        check = self._targets.check
+        control.velocity = (0.0, 0.0)
+        stalled = 0
+        angle = body.angle
+        for _ in range(sim.max_substeps):
+            rate = body.angular_velocity
+            remaining = goal - angle
+            if abs(remaining) <= tol and abs(rate) * dt <= tol:
+                break
+            control.angular_velocity = rate_command(remaining, rate, max_rate, dt)
+            step(dt)
+            self._time += dt
+            previous, angle = angle, body.angle
+            check(*body.position)
+            if abs(angle - previous) < stall and abs(remaining) > tol:
+                stalled += 1
+                if stalled >= sim.stall_substeps:
+                    break
+            else:
+                stalled = 0
+        control.angular_velocity = 0.0
+
+    def _settle(self) -> None:
+        """Step at rest until the body overlaps walls by less than ``sim.settle_m``: the last step
+        of a motion may have pushed it into a wall, which the contact solver undoes only over
+        the following steps."""
+        w, sim = self._world, self.config.sim
+        w.control.velocity = (0.0, 0.0)
+        w.control.angular_velocity = 0.0
+        for _ in range(sim.settle_substeps):
+            if not w.touched or world.penetration(w.space, w.shape) < sim.settle_m:
+                return
+            w.space.step(sim.substep_s)
+            self._time += sim.substep_s
+            self._targets.check(*w.body.position)
+
+    def _drive(self, distance: float) -> float:
+        """Drive along the heading for ``distance`` [m] of path; returns the path length [m]."""
+        w, sim = self._world, self.config.sim
+        body, control, step = w.body, w.control, w.space.step
+        dt, tol = sim.substep_s, sim.distance_tol_m
+        check = self._targets.check
+        control.angular_velocity = 0.0
+        travelled = 0.0
+        stalled = 0
+        px, py = body.position
+        for _ in range(sim.max_substeps):
+            vx, vy = body.velocity
+            speed = math.hypot(vx, vy)
+            remaining = distance - travelled
+            if remaining <= tol and speed * dt <= tol:
+                break
+            cmd = rate_command(remaining, speed, sim.speed_m_s, dt)
+            hx, hy = body.rotation_vector
+            control.velocity = (hx * cmd, hy * cmd) if cmd > 0 else (0.0, 0.0)
+            step(dt)
+            self._time += dt
+            x, y = body.position
+            moved = math.hypot(x - px, y - py)
+            travelled += moved
+            px, py = x, y
+            check(x, y)
+            if moved < sim.stall_m and remaining > tol:
+                stalled += 1
+                if stalled >= sim.stall_substeps:
+                    break
+            else:
+                stalled = 0
+        control.velocity = (0.0, 0.0)
+        if (
+            body.velocity.length * dt > tol
+        ):  # stopped early: brake so the next action starts at rest
+            step(dt)
+            self._time += dt
+            x, y = body.position
+            travelled += math.hypot(x - px, y - py)
+            check(x, y)
+        return travelled

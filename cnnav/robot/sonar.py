@@ -1,0 +1,106 @@
+"""The front sonar ring: beam geometry and ranges as pure functions, ray casting through pymunk.
+
+Each sonar of ``robot.sonar.ring`` sits at ``(x_mm, y_mm)`` in the body frame (x forward, y to
+the left) and looks along ``heading_deg``. Its beam, ``beam_deg`` wide, is sampled by ``rays``
+rays spread evenly across it (one ray: the axis); the sonar reports the nearest hit. Ranges are
+measured from the transducer and clipped to [min_m, max_m]; no echo within max_m reads max_m
+(SPEC §2, §8). Optional Gaussian noise (``noise_m``) is added to echoes only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pymunk
+
+from cnnav.config import SonarConfig
+
+
+def beam_layout(sonar: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Ray origins and angles in the body frame, ``rays`` consecutive rays per sonar.
+
+    Returns ``origins`` (n_sonars * rays, 2) [m] and ``angles`` (n_sonars * rays,) [rad, CCW
+    from the body's x axis].
+    """
+    if sonar.rays == 1:
+        offsets = np.zeros(1)
+    else:
+        offsets = np.linspace(-sonar.beam_deg / 2, sonar.beam_deg / 2, sonar.rays)
+    origins, angles = [], []
+    for s in sonar.ring:
+        for off in offsets:
+            origins.append((s.x_mm / 1000.0, s.y_mm / 1000.0))
+            angles.append(math.radians(s.heading_deg + off))
+    return np.asarray(origins, dtype=float), np.asarray(angles, dtype=float)
+
+
+def ray_segments(
+    x: float, y: float, theta_rad: float, origins: np.ndarray, angles: np.ndarray, length_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """World start and end points (M, 2) [m] of the body-frame rays for a robot at (x, y, theta).
+
+    ``origins`` (M, 2) [m] and ``angles`` (M,) [rad] are body-frame (see :func:`beam_layout`);
+    each ray is ``length_m`` [m] long.
+    """
+    c, s = math.cos(theta_rad), math.sin(theta_rad)
+    starts = np.empty_like(origins)
+    starts[:, 0] = x + c * origins[:, 0] - s * origins[:, 1]
+    starts[:, 1] = y + s * origins[:, 0] + c * origins[:, 1]
+    a = angles + theta_rad
+    ends = np.empty_like(origins)
+    ends[:, 0] = starts[:, 0] + length_m * np.cos(a)
+    ends[:, 1] = starts[:, 1] + length_m * np.sin(a)
+    return starts, ends
+
+
+def sonar_ranges(
+    fractions: np.ndarray, rays: int, min_m: float, max_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Ranges [m] of each sonar from the hit fractions of its rays.
+
+    ``fractions`` (n_sonars * rays,) is where along each ray (of length ``max_m``) the first hit
+    lies, 1.0 for no hit. Returns ``ranges`` (n_sonars,) clipped to [min_m, max_m] [m] and
+    ``echo`` (n_sonars,) True where some ray hit within ``max_m``.
+    """
+    nearest = np.asarray(fractions, dtype=float).reshape(-1, rays).min(axis=1)
+    return np.clip(nearest * max_m, min_m, max_m), nearest < 1.0
+
+
+def add_noise(
+    ranges: np.ndarray, echo: np.ndarray, sonar: SonarConfig, rng: np.random.Generator
+) -> np.ndarray:
+    """Ranges with N(0, noise_m^2) added to the echoes, clipped to [min_m, max_m] [m].
+
+    Draws one normal variate per sonar from ``rng`` whenever ``noise_m > 0`` (none otherwise),
+    so the stream of draws does not depend on what the sonars see.
+    """
+    if sonar.noise_m <= 0:
+        return ranges
+    noisy = ranges + np.where(echo, rng.normal(0.0, sonar.noise_m, ranges.shape), 0.0)
+    return np.clip(noisy, sonar.min_m, sonar.max_m)
+
+
+def pair_ranges(
+    ranges: np.ndarray | tuple[float, ...], sonar: SonarConfig
+) -> tuple[float, float, float]:
+    """(d_left, d_front, d_right) [m]: the minimum of each configured sonar pair."""
+    r = ranges
+    return (
+        float(min(r[i] for i in sonar.left)),
+        float(min(r[i] for i in sonar.front)),
+        float(min(r[i] for i in sonar.right)),
+    )
+
+
+def cast_rays(
+    space: pymunk.Space, starts: np.ndarray, ends: np.ndarray, shape_filter: pymunk.ShapeFilter
+) -> np.ndarray:
+    """Fraction (M,) along each segment ``starts[i] -> ends[i]`` of the first shape hit, 1.0 if
+    none; only shapes passing ``shape_filter`` are seen (the robot's own body is not)."""
+    query = space.segment_query_first
+    out = []
+    for a, b in zip(starts.tolist(), ends.tolist(), strict=True):
+        hit = query(a, b, 0.0, shape_filter)
+        out.append(1.0 if hit is None else hit.alpha)
+    return np.asarray(out)

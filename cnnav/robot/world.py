@@ -1,0 +1,189 @@
+"""The pymunk world: static walls and obstacles from an arena, the robot body and its drive.
+
+Everything is built by functions (never at module level). Units are SI: metres, kilograms,
+seconds, radians inside pymunk.
+
+Shapes are tagged with a :class:`pymunk.ShapeFilter` category (``WALLS`` or ``ROBOT``) so the
+range sensors query the walls only, and with a collision type so ``Space.on_collision`` reports
+robot-wall contacts.
+
+The drive follows pymunk's ``examples/tank.py``: a kinematic *control body* carries the
+commanded velocities, coupled to the dynamic robot body by a PivotJoint (linear) and a GearJoint
+(angular), both with ``max_bias = 0`` (no position correction: velocity coupling only) and a
+bounded ``max_force``, so a wall, whose contact force is unbounded, always wins.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import pymunk
+
+from cnnav.config import SimConfig
+from cnnav.robot.interface import Pose, wrap_deg
+
+if TYPE_CHECKING:
+    from cnnav.arena import Arena
+
+WALLS = 0b01  # ShapeFilter category of walls and obstacles
+ROBOT = 0b10  # ShapeFilter category of the robot body
+WALL_TYPE = 1  # collision type of walls and obstacles
+ROBOT_TYPE = 2  # collision type of the robot body
+
+
+def wall_filter() -> pymunk.ShapeFilter:
+    """Filter of queries that see walls and obstacles only."""
+    return pymunk.ShapeFilter(mask=WALLS)
+
+
+def add_static(space: pymunk.Space, arena: Arena, friction: float = 0.5) -> dict[int, str]:
+    """Add the arena's walls and obstacles as static shapes; returns ``id(shape) -> element``
+    (e.g. ``walls[0]``, ``obstacles[2] (box)``), to name what a query hit."""
+    body = space.static_body
+    shapes: list[tuple[pymunk.Shape, str]] = []
+    for i, w in enumerate(arena.walls):
+        r = (w.thickness or arena.wall_thickness) / 2
+        shapes.extend((pymunk.Segment(body, a, b, r), f"walls[{i}]") for a, b in w.segments())
+    for i, ob in enumerate(arena.obstacles):
+        label = f"obstacles[{i}] ({ob.type})"
+        if ob.type == "circle":
+            shape = pymunk.Circle(body, ob.r, (ob.x, ob.y))
+        elif ob.type == "box":
+            shape = pymunk.Poly(body, ob.corners())
+        else:
+            shape = pymunk.Poly(body, list(ob.points))
+        shapes.append((shape, label))
+    flt = pymunk.ShapeFilter(categories=WALLS)
+    for shape, _ in shapes:
+        shape.filter = flt
+        shape.collision_type = WALL_TYPE
+        shape.friction = friction
+        shape.elasticity = 0.0
+    space.add(*(s for s, _ in shapes))
+    return {id(s): label for s, label in shapes}
+
+
+def static_space(arena: Arena) -> tuple[pymunk.Space, dict[int, str]]:
+    """A space holding only the arena's static shapes (for geometric queries)."""
+    space = pymunk.Space()
+    return space, add_static(space, arena)
+
+
+def inside(space: pymunk.Space, labels: dict[int, str], xy: Sequence[float]) -> str | None:
+    """Name of the wall or obstacle that contains the point ``xy`` [m], None if it is free."""
+    for info in space.point_query(tuple(xy), 0.0, wall_filter()):
+        if info.distance < 0:
+            return labels.get(id(info.shape), "a wall")
+    return None
+
+
+def clearance(space: pymunk.Space, xy: Sequence[float], max_m: float) -> float:
+    """Distance [m] from ``xy`` to the nearest wall or obstacle, capped at ``max_m``
+    (negative inside one)."""
+    info = space.point_query_nearest(tuple(xy), max_m, wall_filter())
+    return max_m if info is None else info.distance
+
+
+def body_overlaps(
+    space: pymunk.Space,
+    labels: dict[int, str],
+    body: Sequence[Sequence[float]],
+    pose: Pose,
+    tolerance_m: float = 0.0,
+) -> list[str]:
+    """Names of the walls and obstacles that the body polygon ``body`` [m] at ``pose`` touches
+    (``tolerance_m`` 0) or overlaps by at least ``tolerance_m`` [m]."""
+    holder = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    holder.position = (pose.x, pose.y)
+    holder.angle = math.radians(pose.theta_deg)
+    probe = pymunk.Poly(holder, [tuple(p) for p in body])
+    probe.filter = pymunk.ShapeFilter(categories=ROBOT, mask=WALLS)
+    probe.cache_bb()  # a shape outside any space must place itself before a query
+    names = []
+    for info in space.shape_query(probe):
+        depth = max((abs(p.distance) for p in info.contact_point_set.points), default=0.0)
+        name = labels.get(id(info.shape), "a wall")
+        if depth >= tolerance_m and name not in names:
+            names.append(name)
+    return names
+
+
+def penetration(space: pymunk.Space, shape: pymunk.Shape) -> float:
+    """Deepest overlap [m] between ``shape`` and any wall or obstacle (0 if none touches)."""
+    deepest = 0.0
+    for info in space.shape_query(shape):
+        for p in info.contact_point_set.points:
+            deepest = max(deepest, abs(p.distance))
+    return deepest
+
+
+# --------------------------------------------------------------------------- the robot
+@dataclass(eq=False)
+class World:
+    """A pymunk space with the arena, the robot body and its control body.
+
+    ``touched`` is set by the collision handler whenever the robot's body is in contact with
+    a wall or an obstacle during a step; the simulator clears it at the start of each action.
+    """
+
+    space: pymunk.Space
+    body: pymunk.Body
+    shape: pymunk.Poly
+    control: pymunk.Body
+    labels: dict[int, str]
+    touched: bool = False
+
+    def place(self, pose: Pose) -> None:
+        """Put the robot at rest at ``pose``."""
+        for b in (self.body, self.control):
+            b.position = (pose.x, pose.y)
+            b.angle = math.radians(pose.theta_deg)
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+        self.space.reindex_shapes_for_body(self.body)
+
+    def pose(self) -> Pose:
+        """The robot's true pose."""
+        x, y = self.body.position
+        return Pose(x, y, wrap_deg(math.degrees(self.body.angle)))
+
+
+def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.touched = True
+
+
+def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig) -> World:
+    """A fresh space with the arena's static shapes and the robot at the origin, at rest.
+
+    The robot is a dynamic body of mass ``sim.mass_kg`` with the polygon ``body_polygon``
+    [m, about the rotation centre]; the control body drives it through a PivotJoint and a
+    GearJoint limited to ``sim.drive_force_n`` [N] and ``sim.drive_torque_nm`` [N m].
+    """
+    space = pymunk.Space()
+    space.iterations = sim.iterations
+    space.collision_slop = sim.collision_slop_m
+    space.collision_bias = sim.collision_bias
+    labels = add_static(space, arena, sim.friction)
+
+    body = pymunk.Body()
+    shape = pymunk.Poly(body, [tuple(p) for p in body_polygon])
+    shape.mass = sim.mass_kg
+    shape.friction = sim.friction
+    shape.elasticity = 0.0
+    shape.filter = pymunk.ShapeFilter(categories=ROBOT, mask=WALLS)
+    shape.collision_type = ROBOT_TYPE
+    control = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    pivot = pymunk.PivotJoint(control, body, (0.0, 0.0), (0.0, 0.0))
+    pivot.max_bias = 0.0
+    pivot.max_force = sim.drive_force_n
+    gear = pymunk.GearJoint(control, body, 0.0, 1.0)
+    gear.max_bias = 0.0
+    gear.max_force = sim.drive_torque_nm
+    space.add(body, shape, control, pivot, gear)
+
+    world = World(space=space, body=body, shape=shape, control=control, labels=labels)
+    space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
+    return world
