@@ -86,6 +86,9 @@ class PatternVector:
     def __iter__(self):
         return iter(self._by_code.values())
 
+    def codes(self) -> set[int]:
+        return set(self._by_code)
+
     def get(self, code: int) -> PatternState | None:
         return self._by_code.get(code)
 

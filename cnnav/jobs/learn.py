@@ -19,6 +19,7 @@ from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.controller import Controller
 from cnnav.errors import ConfigError, located
+from cnnav.jobs.common import open_log
 from cnnav.modelfile import load_model, save_model
 from cnnav.phases import LearningStop, PhaseResult, random_target_order, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
@@ -26,15 +27,6 @@ from cnnav.robot.interface import Pose
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
 STATE_FORMAT = "cnnav-learn-state"
-
-
-def _open_log(path: Path, config: ExperimentConfig, arena, extra: dict):
-    from cnnav import __version__
-    from cnnav.recording.mcap_log import McapRecorder
-
-    meta = {"seed": str(config.seed), "cnnav_version": __version__, "phase": "learn",
-            **{k: str(v) for k, v in extra.items()}}
-    return McapRecorder(path, config, arena, meta)
 
 
 def _curves_csv(c: Curves) -> str:
@@ -94,7 +86,8 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         curves = CurveRecorder()
         recorders = [curves]
         if log:
-            recorders.append(_open_log(run.path / "log.mcap", config, arena, extra))
+            recorders.append(open_log(run.path / "log.mcap", config, arena,
+                                      {"phase": "learn", **extra}))
         ids = tuple(t.id for t in arena.targets)
         targets = random_target_order(ids, rng)
         if state is not None and state.get("active_target") is not None:

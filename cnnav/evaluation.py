@@ -1,0 +1,78 @@
+"""The paper's evaluation arithmetic (§4.3, Tables 2-4) and the statistics over seeds.
+
+Improvement (Tables 2-3): for each sequence, with respect to the worst case among the
+policies, ``100 (worst - value) / worst`` (so the worst policy scores 0). Over several seeds
+cnnav reports the mean with a 95 % confidence interval (Student t, n - 1 degrees of freedom).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+POLICY_ORDER = ("random", "fixed", "learned")
+
+#: the paper's Tables 2-4 (simulation) for side-by-side display
+PAPER_TABLE2 = {  # actions to retrieve all six targets
+    "P0": {"random": 587, "fixed": 256, "learned": 146},
+    "P1": {"random": 455, "fixed": 303, "learned": 299},
+    "P2": {"random": 297, "fixed": 287, "learned": 231},
+    "P3": {"random": 574, "fixed": 524, "learned": 418},
+}
+PAPER_TABLE3 = {  # collisions
+    "P0": {"random": 55, "fixed": 35, "learned": 20},
+    "P1": {"random": 93, "fixed": 65, "learned": 32},
+    "P2": {"random": 44, "fixed": 46, "learned": 26},
+    "P3": {"random": 89, "fixed": 120, "learned": 58},
+}
+PAPER_TABLE4 = {  # second arena, ten initial headings: (mean, std)
+    "steps": {"fixed": (170.0, 9.0), "learned": (62.3, 3.0)},
+    "collisions": {"fixed": (15.7, 1.5), "learned": (2.3, 1.0)},
+}
+
+
+def improvement(values: dict[str, float]) -> dict[str, float]:
+    """Improvement [%] of each policy with respect to the worst (largest) value."""
+    worst = max(values.values())
+    if worst <= 0:
+        return {k: 0.0 for k in values}
+    return {k: 100.0 * (worst - v) / worst for k, v in values.items()}
+
+
+@dataclass(frozen=True)
+class Stat:
+    """Mean, sample standard deviation and 95 % CI half-width of n values."""
+
+    mean: float
+    std: float
+    ci95: float
+    n: int
+
+    def text(self, digits: int = 1) -> str:
+        if self.n <= 1:
+            return f"{self.mean:.{digits}f}"
+        return f"{self.mean:.{digits}f} ± {self.ci95:.{digits}f}"
+
+    def as_dict(self) -> dict:
+        return {"mean": self.mean, "std": self.std, "ci95": self.ci95, "n": self.n}
+
+
+def t_quantile_975(dof: int) -> float:
+    """Two-sided 95 % Student-t quantile for ``dof`` degrees of freedom."""
+    from scipy.stats import t
+
+    return float(t.ppf(0.975, dof))
+
+
+def stat(values) -> Stat:
+    a = np.asarray(list(values), dtype=np.float64)
+    n = len(a)
+    if n == 0:
+        return Stat(math.nan, math.nan, math.nan, 0)
+    mean = float(a.mean())
+    if n == 1:
+        return Stat(mean, 0.0, 0.0, 1)
+    std = float(a.std(ddof=1))
+    return Stat(mean, std, t_quantile_975(n - 1) * std / math.sqrt(n), n)

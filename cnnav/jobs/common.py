@@ -1,0 +1,17 @@
+"""Pieces shared by the jobs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from cnnav.config import ExperimentConfig
+
+
+def open_log(path: Path, config: ExperimentConfig, arena, extra: dict):
+    """An MCAP recorder for a run, its metadata holding seed, version and ``extra``."""
+    from cnnav import __version__
+    from cnnav.recording.mcap_log import McapRecorder
+
+    meta = {"seed": str(config.seed), "cnnav_version": __version__,
+            **{k: str(v) for k, v in extra.items()}}
+    return McapRecorder(path, config, arena, meta)

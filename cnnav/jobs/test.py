@@ -1,0 +1,195 @@
+"""``cnnav test``: one test episode (paper §4.3): drive a target sequence from the start with a
+policy, count actions and collisions; an action cap marks the run unfinished.
+
+:func:`run_episode` is the library function (also used by ``cnnav compare``);
+:func:`run_test` wraps it into a run directory with ``result.json``, ``log.mcap``,
+``trajectory.png`` (Fig. 8 style) and ``patterns.png`` (Fig. 11); the moving-target scenario
+adds ``distance.png`` (Fig. 10).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cnnav.arena import Arena, load_arena
+from cnnav.config import ExperimentConfig
+from cnnav.controller import POLICIES, Controller
+from cnnav.errors import CnnavError, ConfigError, located
+from cnnav.jobs.common import open_log
+from cnnav.modelfile import ModelFile, load_model, resolve_model_path
+from cnnav.phases import run_phase
+from cnnav.recording.trajectory import TrajectoryRecorder
+from cnnav.robot.interface import Pose
+from cnnav.runs import Run, atomic_write_json
+
+SCENARIOS = ("sequence", "moving-target")
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One test episode. ``heading_deg`` overrides the start heading; ``seed`` its generator."""
+
+    policy: str
+    sequence_name: str
+    sequence: tuple[int, ...]
+    arena: str
+    seed: int
+    heading_deg: float | None = None
+    model: str | None = None
+    max_actions: int = 2000
+    scenario: str = "sequence"
+
+
+def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
+                     default_arena: bool) -> tuple[str, tuple[int, ...]]:
+    """A sequence name of the config (P0-P3, ...), ``arena`` (the arena file's own), or a
+    comma-separated list of target numbers. Default: P0 in the config's arena, else the
+    arena's own sequence."""
+    if text is None:
+        text = "P0" if default_arena and "P0" in config.test.sequences else "arena"
+    if text == "arena":
+        name, ids = "arena", arena.default_sequence()
+    elif text in config.test.sequences:
+        name, ids = text, config.test.sequences[text]
+    else:
+        try:
+            ids = tuple(int(v) for v in text.replace(" ", "").split(",") if v)
+        except ValueError:
+            raise ConfigError(located("--sequence", None, f"{text!r} is not a sequence name "
+                                      f"({', '.join(config.test.sequences)}, arena) nor a list "
+                                      "like 1,3,5")) from None
+        name = "custom"
+    known = {t.id for t in arena.targets}
+    missing = [i for i in ids if i not in known]
+    if not ids or missing:
+        raise ConfigError(located("--sequence", text, f"targets {missing or 'none'} are not in "
+                                  f"the arena {arena.name!r} (it has {sorted(known)})"))
+    return name, tuple(ids)
+
+
+def latest_model(config: ExperimentConfig) -> Path:
+    """The model of the newest complete learn run under ``output_dir``."""
+    base = Path(config.output_dir)
+    runs = sorted(base.glob("*-learn*/model.json")) if base.is_dir() else []
+    if not runs:
+        raise CnnavError(f"--policy learned needs --model RUN (no learn run under {base}/; "
+                         "run `cnnav learn` first, or use --policy fixed|random)")
+    return runs[-1]
+
+
+def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,
+                arena: Arena | None = None, log_path: Path | None = None, robot=None,
+                progress=None) -> tuple[dict, TrajectoryRecorder]:
+    """Drive one episode; returns its result (JSON-ready) and the trajectory."""
+    from cnnav.robot.sim import SimRobot
+
+    arena = arena or load_arena(spec.arena, config.robot.body)
+    if spec.policy == "learned" and model is None:
+        if spec.model is None:
+            raise CnnavError("the learned policy needs a model")
+        model = load_model(spec.model)
+    rng = np.random.default_rng(spec.seed)
+    controller = Controller(config, rng, spec.policy, learning=False,
+                            model=model if spec.policy == "learned" else None)
+    known = controller.patterns.codes() if spec.policy == "learned" else set()
+    pose = arena.start_pose()
+    if spec.heading_deg is not None:
+        pose = Pose(pose.x, pose.y, spec.heading_deg)
+    recorders = []
+    own_robot = robot is None
+    robot = robot or SimRobot(config, arena)
+    t0 = time.perf_counter()
+    try:
+        reading = robot.reset(rng=rng, pose=pose, targets=list(spec.sequence))
+        traj = TrajectoryRecorder(reading)
+        recorders.append(traj)
+        if log_path is not None:
+            recorders.append(open_log(log_path, config, arena, {
+                "phase": "test", "policy": spec.policy, "sequence": spec.sequence_name}))
+        try:
+            result = run_phase(robot, controller, reading, phase="test",
+                               max_actions=spec.max_actions,
+                               forward_m=config.behaviours.forward_m, recorders=recorders,
+                               progress=progress)
+        finally:
+            for r in recorders:
+                r.close()
+    finally:
+        if own_robot:
+            robot.close()
+    codes = traj.codes
+    out = {
+        **asdict(spec),
+        "arena_name": arena.name,
+        "actions": result.actions,
+        "collisions": result.collisions,
+        "finished": result.done,
+        "stop_reason": result.stop_reason,
+        "targets_found": result.targets_found,
+        "found_at": result.found_at,
+        "patterns_used": len(set(codes)),
+        "unseen_patterns": len(set(codes) - known) if spec.policy == "learned" else None,
+        "path_length_m": float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
+        "wall_s": time.perf_counter() - t0,
+    }
+    if spec.scenario == "moving-target":
+        out["caught"] = result.done
+        out["caught_at"] = result.found_at[0] + 1 if result.found_at else None
+        d = [v for v in traj.distance if v is not None]
+        out["min_distance_m"] = float(min(d)) if d else None
+    return out, traj
+
+
+def test_spec(config: ExperimentConfig, *, policy: str, sequence: str | None, model: Path | None,
+              arena_path: Path | None, heading: float | None, scenario: str) -> EpisodeSpec:
+    """Check the test command's arguments and build its episode."""
+    if policy not in POLICIES:
+        raise ConfigError(located("--policy", None, f"{policy!r}: choose {', '.join(POLICIES)}"))
+    if scenario not in SCENARIOS:
+        raise ConfigError(located("--scenario", None, f"{scenario!r}: choose {', '.join(SCENARIOS)}"))
+    if scenario == "moving-target":
+        path = Path(arena_path) if arena_path else Path(config.test.moving_arena)
+    else:
+        path = Path(arena_path) if arena_path else Path(config.arena)
+    arena = load_arena(path, config.robot.body)
+    if scenario == "moving-target" and arena.moving is None:
+        raise ConfigError(located(path, "moving", "the moving-target scenario needs an arena "
+                                  "with a `moving` section"))
+    default_arena = arena_path is None and scenario == "sequence"
+    name, ids = resolve_sequence(config, arena, sequence, default_arena)
+    model_path = None
+    if policy == "learned":
+        model_path = resolve_model_path(model) if model is not None else latest_model(config)
+        load_model(model_path)  # fail early on a bad file
+    cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions
+    return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=str(path),
+                       seed=config.seed, heading_deg=heading,
+                       model=str(model_path) if model_path else None, max_actions=cap,
+                       scenario=scenario)
+
+
+def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = None,
+             log: bool = True, robot=None, progress=None) -> tuple[Path, dict]:
+    """One test episode into a fresh run directory."""
+    from cnnav.plots.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
+
+    arena = load_arena(spec.arena, config.robot.body)
+    with Run.create(config, "test", out, policy=spec.policy, sequence=spec.sequence_name,
+                    model=spec.model) as run:
+        result, traj = run_episode(config, spec, arena=arena, robot=robot, progress=progress,
+                                   log_path=run.path / "log.mcap" if log else None)
+        result["pattern_runs"] = traj.pattern_runs()
+        atomic_write_json(run.path / "result.json", result)
+        plot_trajectory(arena, traj, result, run.path / "trajectory.png")
+        if traj.codes:
+            plot_pattern_sequence(traj.pattern_runs(), run.path / "patterns.png")
+        if spec.scenario == "moving-target":
+            plot_distance(traj, result, run.path / "distance.png")
+        if result["stop_reason"] == "interrupted":
+            run.status = "interrupted"
+    return run.path, result
+

@@ -1,0 +1,50 @@
+"""A recorder that keeps what the trajectory, pattern-sequence and moving-target figures need."""
+
+from __future__ import annotations
+
+from cnnav.records import StepRecord
+
+
+class TrajectoryRecorder:
+    """Poses, collisions, patterns used (with their weights) and the target's positions."""
+
+    def __init__(self, start_reading):
+        p = start_reading.pose
+        self.path: list[tuple[float, float]] = [(p.x, p.y)]
+        self.target_path: list[tuple[float, float] | None] = [start_reading.target_xy]
+        self.collisions: list[tuple[float, float]] = []
+        self.found: list[tuple[int, int, float, float]] = []  # (step, id, x, y)
+        self.codes: list[int] = []
+        self.k: list[tuple[float, float, float]] = []
+        self.distance: list[float | None] = [_distance(start_reading)]
+
+    def record(self, rec: StepRecord) -> None:
+        p = rec.after.pose
+        self.path.append((p.x, p.y))
+        self.target_path.append(rec.after.target_xy)
+        self.distance.append(_distance(rec.after))
+        if rec.after.collided:
+            self.collisions.append((p.x, p.y))
+        for t in rec.after.targets_found:
+            self.found.append((rec.step, t, p.x, p.y))
+        self.codes.append(rec.code)
+        self.k.append(rec.k)
+
+    def close(self) -> None:
+        pass
+
+    def pattern_runs(self) -> list[dict]:
+        """Consecutive uses of one pattern: code, first step, length, weights (Fig. 11)."""
+        runs: list[dict] = []
+        for i, (code, k) in enumerate(zip(self.codes, self.k, strict=True)):
+            if runs and runs[-1]["code"] == code:
+                runs[-1]["length"] += 1
+            else:
+                runs.append({"code": code, "start": i, "length": 1, "k": list(k)})
+        return runs
+
+
+def _distance(reading) -> float | None:
+    if reading.target_xy is None:
+        return None
+    return reading.pose.distance_to(*reading.target_xy)
