@@ -239,16 +239,93 @@ def test_cmd(
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
 ) -> None:
     """Test phase: drive a target sequence with a policy; result.json, trajectory, patterns."""
-    from cnnav.jobs.test import run_test, test_spec
+    from cnnav.jobs.test import build_test_spec, run_test
 
     cfg = _config(config, set_, seed)
-    spec = test_spec(cfg, policy=policy, sequence=sequence, model=model, arena_path=arena,
+    spec = build_test_spec(cfg, policy=policy, sequence=sequence, model=model, arena_path=arena,
                      heading=heading, scenario=scenario)
     path, r = run_test(cfg, spec, out, log=not no_log)
     status = "finished" if r["finished"] else f"UNFINISHED ({r['stop_reason']})"
     seq = ",".join(str(i) for i in r["sequence"])
     typer.echo(f"test {r['policy']} {r['sequence_name']} ({seq}): {r['actions']} actions, "
                f"{r['collisions']} collisions, {status} -> {path}")
+
+
+# compare -----------------------------------------------------------------------------------------
+@app.command("compare")
+def compare_cmd(
+    model: Annotated[
+        Path | None, typer.Option("--model", help="use this model for every seed (no learning)")
+    ] = None,
+    seeds: Annotated[int, typer.Option("--seeds", help="independent seeds (learning runs)")] = 5,
+    jobs: Annotated[
+        int | None, typer.Option("--jobs", "-j", help="worker processes (default: the cores)")
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    logs: Annotated[bool, typer.Option("--logs", help="write log.mcap of every learning run")] = False,
+    quiet: QuietOpt = False,
+) -> None:
+    """The paper's evaluation: learn (per seed), then random / fixed / learned on P0-P3
+    (Tables 2-3) and from ten headings in the second arena (Table 4), with 95 % CIs."""
+    from cnnav.jobs.compare import run_compare
+
+    cfg = _config(config, set_, seed)
+    with _progress("compare", quiet=quiet) as bar:
+        path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
+                                    progress=bar)
+    _print_tables(summary["tables"], len(summary["seeds"]))
+    state = "interrupted, partial results" if summary.get("interrupted") else "done"
+    typer.echo(f"compare {state}: {summary['episodes']} episodes over seeds "
+               f"{summary['seeds']} -> {path}")
+    if summary.get("interrupted"):
+        raise typer.Exit(130)
+
+
+def _print_tables(tables: dict, n_seeds: int) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(width=max(120, Console().width))
+    titles = {"table2": "Table 2: actions to retrieve all targets",
+              "table3": "Table 3: collisions"}
+    for key, title in titles.items():
+        t = Table(title=f"{title} (ours: mean ± 95 % CI over {n_seeds} seeds; paper beside)")
+        t.add_column("seq")
+        for p in ("random", "fixed", "learned"):
+            t.add_column(p, justify="right")
+            t.add_column("impr. %", justify="right")
+            t.add_column("paper", justify="right", style="dim")
+        for seq, row in tables[key].items():
+            cells = [seq]
+            for p in ("random", "fixed", "learned"):
+                c = row["ours"].get(p)
+                if c is None:
+                    cells += ["–", "–", "–"]
+                    continue
+                unf = f" [{c['unfinished']} unf.]" if c["unfinished"] else ""
+                cells.append(f"{c['mean']:.1f} ± {c['ci95']:.1f}{unf}")
+                cells.append(f"{c['improvement']:.1f}")
+                ref = row["paper"]
+                cells.append(f"{ref[p]} ({row['paper_improvement'][p]:.1f}%)" if ref else "–")
+            t.add_row(*cells)
+        console.print(t)
+    t4 = tables["table4"]
+    t = Table(title="Table 4: second arena, initial headings (mean ± std)")
+    for col in ("", "fixed", "learned", "paper fixed", "paper learned"):
+        t.add_column(col, justify="right")
+    for key, row in t4.items():
+        cells = [f"number of {key}"]
+        for p in ("fixed", "learned"):
+            c = row["ours"].get(p)
+            cells.append("–" if c is None else f"{c['mean']:.1f} ± {c['std']:.1f}"
+                         + (f" [{c['unfinished']} unf.]" if c["unfinished"] else ""))
+        cells += [f"{row['paper'][p]['mean']:g} ± {row['paper'][p]['std']:g}"
+                  for p in ("fixed", "learned")]
+        t.add_row(*cells)
+    console.print(t)
 
 
 # bench -------------------------------------------------------------------------------------------
@@ -287,25 +364,37 @@ def _status(name: str) -> None:
 
 
 class _progress:
-    """A rich progress bar on stderr, called as ``bar(done, total)``; silent when not a TTY."""
+    """A rich progress bar on stderr, called as ``bar(done, total[, what])``; silent when not a
+    TTY or with ``quiet``."""
 
-    def __init__(self, label: str):
+    def __init__(self, label: str, quiet: bool = False):
         self.label = label
+        self.quiet = quiet
         self._bar = None
 
     def __enter__(self):
-        if sys.stderr.isatty():
+        if sys.stderr.isatty() and not self.quiet:
             from rich.console import Console
-            from rich.progress import Progress
+            from rich.progress import (
+                BarColumn,
+                Progress,
+                TaskProgressColumn,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
-            self._bar = Progress(console=Console(stderr=True), transient=True)
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
+                                 TaskProgressColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+                                 console=Console(stderr=True), transient=True)
             self._bar.start()
             self._task = self._bar.add_task(self.label, total=None)
         return self
 
-    def __call__(self, done: int, total: int) -> None:
+    def __call__(self, done: int, total: int, what: str | None = None) -> None:
         if self._bar is not None:
-            self._bar.update(self._task, completed=done, total=total)
+            desc = f"{self.label}: {what}" if what else self.label
+            self._bar.update(self._task, completed=done, total=total, description=desc)
 
     def __exit__(self, *exc):
         if self._bar is not None:
@@ -353,7 +442,7 @@ def arena_show(
 
 
 # log ---------------------------------------------------------------------------------------------
-log_app = typer.Typer(help="Inspect MCAP logs (log.mcap of learn and test runs).", no_args_is_help=True)
+log_app = typer.Typer(help="Inspect MCAP logs (the log.mcap of runs).", no_args_is_help=True)
 app.add_typer(log_app, name="log")
 
 
@@ -388,6 +477,60 @@ def log_info_cmd(
         console.print(f"attachment {a['name']} ({a['media_type']}, {a['bytes']} bytes)")
     for name, values in info["metadata"].items():
         console.print(f"metadata {name}: " + ", ".join(f"{k}={v}" for k, v in values.items()))
+
+
+# robot / emulate (the P3-AT link) -------------------------------------------------------------
+robot_app = typer.Typer(
+    help="The real robot: a Pioneer P3-AT over serial, or MobileSim over TCP.",
+    no_args_is_help=True,
+)
+app.add_typer(robot_app, name="robot")
+
+
+@robot_app.command("check")
+def robot_check_cmd(
+    port: Annotated[
+        str | None, typer.Option("--port", help="the P3-AT's serial port, e.g. /dev/ttyUSB0")
+    ] = None,
+    baud: Annotated[int, typer.Option("--baud", help="serial baud rate")] = 9600,
+    host: Annotated[
+        str | None, typer.Option("--host", help="MobileSim at HOST[:PORT], e.g. 127.0.0.1:8101")
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """Connect, print name, battery, motor and sonar state and ranges, disconnect safely.
+
+    Prints the robot's name, class and subclass, the battery voltage, whether the motors and
+    the sonars are on and the range of every sonar, then sends STOP, ENABLE 0, CLOSE.
+    """
+    from cnnav.p3at import check_lines
+
+    for line in check_lines(_config(config, set_), port=port, baud=baud, host=host):
+        typer.echo(line)
+
+
+@app.command("emulate")
+def emulate_cmd(
+    tcp: Annotated[
+        int | None, typer.Option("--tcp", help="serve MobileSim-style on 127.0.0.1:PORT (0: any)")
+    ] = None,
+    pty: Annotated[
+        bool, typer.Option("--pty", help="serve robot-style on a new pseudo-terminal")
+    ] = False,
+    speed: Annotated[float, typer.Option("--speed", help="simulated time per wall time")] = 1.0,
+    start: Annotated[str | None, typer.Option("--start", help="arena start pose name")] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+) -> None:
+    """An emulated P3-AT (ARCOS protocol) in the simulated arena, until Ctrl-C."""
+    from cnnav.arena import load_arena
+    from cnnav.p3at.emulator import run_emulator
+
+    cfg = _config(config, set_)
+    arena = load_arena(cfg.arena, cfg.robot.body)
+    pose = arena.start_pose(start)
+    run_emulator(cfg, arena, tcp=tcp, pty=pty, speed=speed, start_pose=pose, echo=typer.echo)
 
 
 def main() -> None:

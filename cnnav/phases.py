@@ -8,10 +8,8 @@ hands every :class:`~cnnav.records.StepRecord` to the recorders and stops cleanl
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-
-import numpy as np
 
 from cnnav.config import LearningConfig
 from cnnav.controller import Controller
@@ -126,12 +124,3 @@ def run_phase(robot, controller: Controller, reading, *, phase: str, max_actions
     except KeyboardInterrupt:
         result.stop_reason = "interrupted"
     return result
-
-
-def random_target_order(ids: tuple[int, ...], rng: np.random.Generator) -> Iterator[int]:
-    """Endless target sequence in a seeded random order, never the same target twice in a row."""
-    prev = None
-    while True:
-        choices = [i for i in ids if i != prev] or list(ids)
-        prev = choices[int(rng.integers(len(choices)))]
-        yield prev

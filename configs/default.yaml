@@ -54,7 +54,10 @@ robot:            # SPEC §8 (sonar ring geometry: see `cnnav config show`)
     max_m: 5.0
     beam_deg: 30.0
     rays: 5
-    noise_m: 0.0
+    noise_m: 0.03   # [m] std of sonar noise. The paper's simulator (MobileSim) has noisy sonars;
+                    # without noise the world is deterministic and the fixed and random
+                    # policies get caught in limit cycles (fixed P0: unfinished after 2,000
+                    # actions for every seed; with 0.03 m: 542-927 actions, seeds 0-3)
   target:
     range_m: 3.0
     cone_deg: 90.0

@@ -9,11 +9,11 @@ import pytest  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")
 def default_config_path() -> Path:
     return REPO / "configs" / "default.yaml"

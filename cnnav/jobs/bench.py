@@ -1,8 +1,9 @@
 """``cnnav bench``: speed figures of this machine, with the issues' targets.
 
 Every row is measured after a JIT warm-up (numba ``cache=True`` also keeps the compiled code
-between runs). Rows: RD-CNN single settle, batched settles, the 201x201 basins map; later
-parts add the simulator and learning.
+between runs). Rows: RD-CNN single settle, batched settles, the 201x201 basins map, the
+simulated world alone, the MCAP log, a full default learning run; ``--only compare`` adds the
+default ``cnnav compare`` (minutes).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -75,12 +77,73 @@ def bench_basins(config: ExperimentConfig, n: int = 201) -> BenchRow:
     return BenchRow("basins_201_s", f"basins map {n}x{n} (compute)", wall, "s", "<= 3", wall <= 3)
 
 
-#: the benchmarks, in table order; later parts append theirs
-BENCHES: tuple[Callable[[ExperimentConfig], BenchRow], ...] = (
+def bench_world(config: ExperimentConfig) -> BenchRow:
+    from cnnav.robot.bench import bench_world as world
+
+    world(config, 200, seed=config.seed)  # warm-up
+    rate = world(config, 3000, seed=config.seed)["world_actions_per_s"]
+    return BenchRow("world_actions_per_s", "simulated world alone, random actions", rate,
+                    "actions/s", ">= 2,000", rate >= 2000)
+
+
+def bench_mcap(config: ExperimentConfig) -> BenchRow:
+    from cnnav.recording.bench import bench_mcap as mcap
+
+    us = mcap(5000)["mcap_us_per_action"]
+    return BenchRow("mcap_us_per_action", "MCAP log, one action's messages", us, "us", "", None)
+
+
+def _learn_run(config: ExperimentConfig):
+    import tempfile
+
+    from cnnav.jobs.learn import run_learn
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = config.model_copy(update={"output_dir": tmp})
+        t0 = time.perf_counter()
+        _, summary = run_learn(cfg, Path(tmp) / "run", log=True)
+        return summary, time.perf_counter() - t0
+
+
+def bench_learn(config: ExperimentConfig) -> list[BenchRow]:
+    """A full default learning run (``learning.max_actions``), logging included."""
+    summary, wall = _learn_run(config)
+    n = summary["actions"]
+    return [
+        BenchRow("learn_actions_per_s", "learning loop, MCAP log included", summary["actions_per_s"],
+                 "actions/s", "", None),
+        BenchRow("learn_run_s", f"learning run of {n:,} actions (wall, all outputs)", wall, "s",
+                 "<= 30", wall <= 30 if n >= 15_000 else None),
+    ]
+
+
+def bench_compare(config: ExperimentConfig) -> BenchRow:
+    """``cnnav compare`` with its defaults (learning included); opt-in: ``--only compare``."""
+    import tempfile
+
+    from cnnav.jobs.compare import run_compare
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = config.model_copy(update={"output_dir": tmp})
+        t0 = time.perf_counter()
+        run_compare(cfg, out=Path(tmp) / "run")
+        wall = time.perf_counter() - t0
+    return BenchRow("compare_default_s", "cnnav compare, defaults (5 seeds, learning)", wall, "s",
+                    "<= 300", wall <= 300)
+
+
+#: the benchmarks, in table order
+BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_settle_single,
     bench_settle_batch,
     bench_basins,
+    bench_world,
+    bench_mcap,
+    bench_learn,
+    bench_compare,
 )
+#: run only when asked for by name (``--only compare``): they take minutes
+OPT_IN = ("compare",)
 
 
 def machine() -> dict:
@@ -95,15 +158,19 @@ def machine() -> dict:
 
 
 def run_bench(config: ExperimentConfig, only: list[str] | None = None, progress=None) -> list[BenchRow]:
-    """Run the benchmarks (or those whose key contains one of ``only``)."""
+    """Run the benchmarks (or those whose name contains one of ``only``; opt-in ones only
+    then)."""
     rows = []
     for bench in BENCHES:
         name = bench.__name__.removeprefix("bench_")
         if only and not any(o in name for o in only):
             continue
+        if not only and name in OPT_IN:
+            continue
         if progress:
             progress(name)
-        rows.append(bench(config))
+        got = bench(config)
+        rows.extend(got if isinstance(got, list) else [got])
     return rows
 
 

@@ -21,9 +21,10 @@ from cnnav.controller import Controller
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.modelfile import load_model, save_model
-from cnnav.phases import LearningStop, PhaseResult, random_target_order, run_phase
+from cnnav.phases import LearningStop, PhaseResult, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.robot.interface import Pose
+from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
 STATE_FORMAT = "cnnav-learn-state"

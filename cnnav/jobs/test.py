@@ -144,7 +144,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     return out, traj
 
 
-def test_spec(config: ExperimentConfig, *, policy: str, sequence: str | None, model: Path | None,
+def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | None, model: Path | None,
               arena_path: Path | None, heading: float | None, scenario: str) -> EpisodeSpec:
     """Check the test command's arguments and build its episode."""
     if policy not in POLICIES:

@@ -3,23 +3,12 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
 
 import numpy as np
 
 from cnnav.config import ExperimentConfig
 from cnnav.robot.sim import SimRobot
-
-
-def random_targets(ids: tuple[int, ...], rng: np.random.Generator) -> Iterator[int]:
-    """An endless sequence of target ids drawn uniformly from ``ids`` with ``rng``, never the
-    same twice in a row (unless there is only one)."""
-    last = None
-    while True:
-        choice = ids[int(rng.integers(len(ids)))]
-        if choice != last or len(ids) == 1:
-            last = choice
-            yield choice
+from cnnav.robot.targets import random_target_order
 
 
 def bench_world(config: ExperimentConfig, n_actions: int = 2000, seed: int = 0) -> dict:
@@ -33,7 +22,7 @@ def bench_world(config: ExperimentConfig, n_actions: int = 2000, seed: int = 0) 
     rng = np.random.default_rng(seed)
     robot = SimRobot.from_config(config)
     ids = tuple(t.id for t in robot.arena.targets)
-    reading = robot.reset(rng=rng, targets=random_targets(ids, rng))
+    reading = robot.reset(rng=rng, targets=random_target_order(ids, rng))
     max_turn, forward = config.behaviours.max_turn_deg, config.behaviours.forward_m
     turns = rng.uniform(-max_turn, max_turn, n_actions).tolist()
     collisions = found = 0

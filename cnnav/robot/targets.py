@@ -137,3 +137,12 @@ class TargetQueue:
             self.xy, self._heading = random_step(
                 self.xy, self._heading, step, math.radians(m.turn_deg), rng, is_free
             )
+
+
+def random_target_order(ids: tuple[int, ...], rng: np.random.Generator) -> Iterator[int]:
+    """Endless target sequence in a seeded random order, never the same target twice in a row."""
+    prev = None
+    while True:
+        choices = [i for i in ids if i != prev] or list(ids)
+        prev = choices[int(rng.integers(len(choices)))]
+        yield prev

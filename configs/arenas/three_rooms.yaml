@@ -15,6 +15,11 @@
 #
 # Doors are 1.1 m clear (wall ends are round caps of radius thickness/2); the P3-AT is 0.505 m
 # wide and 0.626 m long.
+# Target radius 0.4 m: the paper gives none. With 0.3 m the paper's fixed policy
+# (K_p = 0.2 on a phase-proportional phonotaxis, 0.25 m steps: a turning circle of ~0.8 m)
+# orbits a target forever instead of reaching it; measured with `cnnav test --policy fixed`
+# in second_arena from headings 0/90/180: 0.3 m -> 3 of 3 unfinished after 2,000 actions,
+# 0.4 m -> 77 and 160 actions (paper's Table 4 fixed: 170 +- 9) and 1 unfinished.
 name: three rooms
 bounds: {xmin: 0.0, ymin: 0.0, xmax: 7.5, ymax: 4.5}
 wall_thickness: 0.1
@@ -33,12 +38,12 @@ obstacles:
   - {type: circle, x: 5.6, y: 3.5, r: 0.15}              # a pillar in room 2
   - {type: box, x: 5.4, y: 1.0, w: 0.5, h: 0.5, angle_deg: 20}   # a crate in room 3
 targets:
-  - {id: 1, x: 0.7, y: 3.8, radius: 0.3}    # room 1, top left
-  - {id: 2, x: 4.5, y: 3.7, radius: 0.3}    # room 2, left
-  - {id: 3, x: 6.8, y: 0.8, radius: 0.3}    # room 3, right
-  - {id: 4, x: 0.7, y: 0.7, radius: 0.3}    # room 1, bottom left
-  - {id: 5, x: 6.9, y: 3.8, radius: 0.3}    # room 2, right
-  - {id: 6, x: 4.1, y: 1.5, radius: 0.3}    # room 3, left
+  - {id: 1, x: 0.7, y: 3.8, radius: 0.4}    # room 1, top left
+  - {id: 2, x: 4.5, y: 3.7, radius: 0.4}    # room 2, left
+  - {id: 3, x: 6.8, y: 0.8, radius: 0.4}    # room 3, right
+  - {id: 4, x: 0.7, y: 0.7, radius: 0.4}    # room 1, bottom left
+  - {id: 5, x: 6.9, y: 3.8, radius: 0.4}    # room 2, right
+  - {id: 6, x: 4.1, y: 1.5, radius: 0.4}    # room 3, left
 starts:
   H: {x: 2.2, y: 1.2, theta_deg: 90.0}
 start: H

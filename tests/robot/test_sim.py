@@ -11,9 +11,9 @@ import pytest
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError
 from cnnav.robot import world
-from cnnav.robot.bench import random_targets
 from cnnav.robot.interface import Pose, RobotClosedError
 from cnnav.robot.sim import SimRobot, rate_command
+from cnnav.robot.targets import random_target_order
 
 
 def test_rate_command_accounts_for_the_one_step_lag():
@@ -98,7 +98,7 @@ def test_random_actions_never_end_inside_a_wall(config, three_rooms):
     local = np.array(config.robot.body)
     tol = config.sim.settle_m + 1e-3
     with SimRobot(config, three_rooms) as robot:
-        robot.reset(rng=rng, targets=random_targets((1, 2, 3, 4, 5, 6), rng))
+        robot.reset(rng=rng, targets=random_target_order((1, 2, 3, 4, 5, 6), rng))
         w = robot.world
         turns = rng.uniform(-90, 90, 10_000)
         collisions = worst = 0.0
@@ -186,7 +186,7 @@ def _rollout(config, arena, seed, n=150):
     rng = np.random.default_rng(seed)
     turns = np.random.default_rng(99).uniform(-90, 90, n)
     with SimRobot(config, arena) as robot:
-        out = [robot.reset(rng=rng, targets=random_targets((1, 2), rng))]
+        out = [robot.reset(rng=rng, targets=random_target_order((1, 2), rng))]
         for t in turns:
             robot.act(float(t), 0.25)
             out.append(robot.sense())

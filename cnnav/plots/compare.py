@@ -1,0 +1,59 @@
+"""Comparison figures: per sequence and policy, mean and 95 % CI over seeds; Table 4 spread."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from cnnav.evaluation import POLICY_ORDER
+from cnnav.plots.common import save_png
+from cnnav.plots.trajectory import POLICY_COLOURS
+
+
+def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
+    """Grouped bars (mean, 95 % CI over seeds, dots = single seeds) and the paper's values."""
+    seqs = list(rows)
+    fig, ax = plt.subplots(figsize=(1.9 * len(seqs) + 2, 3.8))
+    width = 0.26
+    for j, pol in enumerate(POLICY_ORDER):
+        x = np.arange(len(seqs)) + (j - 1) * width
+        cells = [rows[s]["ours"].get(pol) for s in seqs]
+        means = [c["mean"] if c else np.nan for c in cells]
+        cis = [c["ci95"] if c else 0 for c in cells]
+        ax.bar(x, means, width * 0.92, yerr=cis, capsize=3, color=POLICY_COLOURS[pol],
+               alpha=0.85, label=pol)
+        for xi, c in zip(x, cells, strict=True):
+            if c:
+                ax.plot(np.full(len(c["values"]), xi), c["values"], ".", color="black", ms=3)
+        paper = [rows[s]["paper"][pol] if rows[s]["paper"] else np.nan for s in seqs]
+        ax.plot(x, paper, "D", color="white", mec="black", ms=6,
+                label="paper" if j == 0 else None, zorder=5)
+    ax.set_xticks(np.arange(len(seqs)), seqs)
+    ax.set_ylabel(metric)
+    ax.set_title(f"{metric.capitalize()} per sequence: mean and 95 % CI over {n_seeds} seeds "
+                 "(dots: seeds; diamonds: paper)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    return save_png(fig, path)
+
+
+def plot_table4(episodes: list[dict], path: Path) -> Path:
+    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
+    for ax, metric in zip(axes, ("actions", "collisions"), strict=True):
+        data, labels = [], []
+        for pol in ("fixed", "learned"):
+            vals = [e[metric] for e in episodes if e["sequence_name"] == "table4"
+                    and e["policy"] == pol]
+            if vals:
+                data.append(vals)
+                labels.append(pol)
+        if data:
+            ax.boxplot(data, tick_labels=labels)
+            for i, vals in enumerate(data, start=1):
+                ax.plot(np.random.default_rng(i).normal(i, 0.04, len(vals)), vals, ".",
+                        color=POLICY_COLOURS[labels[i - 1]], ms=4)
+        ax.set_title(f"Table 4: {metric} (second arena, all headings and seeds)", fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+    return save_png(fig, path)

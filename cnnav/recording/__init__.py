@@ -1,0 +1,1 @@
+"""Recorders: what the phase loop hands its StepRecords to (logs, curves). Model code never imports these."""

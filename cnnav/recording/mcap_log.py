@@ -1,0 +1,310 @@
+"""The MCAP log of a run, for Foxglove: arena, robot pose, sonar beams, targets and metrics.
+
+Channels (JSON messages with JSON Schemas, see :mod:`cnnav.recording.schemas`):
+
+- ``/arena`` (``foxglove.SceneUpdate``), once at t = 0: floor, walls, obstacles, target areas
+  with their numbers, start poses, in frame ``world``;
+- ``/robot`` (``foxglove.SceneUpdate``), once at t = 0: body octagon, heading arrow, sonar
+  transducers, in ``base_link``, frame-locked (it follows ``/tf``);
+- ``/targets`` (``foxglove.SceneUpdate``), at t = 0 and whenever the active target changes or
+  moves or a target is found: the active one orange, those found grey, with labels;
+- ``/tf`` (``foxglove.FrameTransform``), every action and the start pose: ``world`` ->
+  ``base_link`` from ``rec.after.pose``;
+- ``/sonar`` (``foxglove.SceneUpdate``), every action and the start: one beam per sonar from
+  the transducer to its range, in ``base_link``;
+- ``/metrics`` (``cnnav.Metrics``), every action: every scalar of the StepRecord, flat, for
+  the Plot panel (``/metrics.rf``, ``/metrics.sigma``, ``/metrics.k_a`` ...).
+
+Log times are **simulated** time (``rec.time_s`` in nanoseconds, the static scene at 0), never
+the wall clock, so one recorder holds one episode (times must not go back). The file also
+carries the resolved config (attachment ``config.yaml``, ``application/yaml``), the arena
+(``arena.yaml``) and a metadata record ``cnnav`` (seed, cnnav version, config digest, arena
+name, and the caller's ``metadata``).
+
+Loss on SIGKILL. Messages collect in an MCAP chunk in memory; the chunk is finished
+(compressed, written with its message index) and the file flushed to the kernel as soon as
+``flush_interval_s`` (0.5 s) of wall-clock time or ``flush_records`` (500) actions have passed
+since the last flush, checked at every record. A killed process loses only the open chunk:
+at most the last 0.5 s, or 500 actions, of what it recorded. Data handed to the kernel
+survives the death of the process; ``fsync`` would only guard against a power cut, at a cost
+per call, so it is not used. A killed file has no summary or footer; it reads up to its last
+complete chunk with a streaming reader (:func:`cnnav.recording.inspect.log_info`, Foxglove).
+(If the loop stalls between two records, the open chunk waits for the next record or close.)
+
+Choice of the writer. Prototypes of each candidate, measured on this machine (2 shared
+cores) on 5,000 synthetic actions of /tf, /sonar (8 beams) and a 45-number /metrics each,
+flushed every second, zstd chunks [us per action, KiB per 1,000 actions]:
+
+- mcap 1.6 (pure Python writer) + stdlib ``json`` messages: 101-110 us, 816 KiB;
+- mcap 1.6 + ``orjson`` messages: 37 us, 816 KiB  (chosen);
+- mcap 1.6 + protobuf (foxglove-schemas-protobuf 0.4, mcap-protobuf-support 0.6, protobuf
+  7.37; metrics as orjson JSON): 41 us, 761 KiB;
+- foxglove-sdk 0.30.3 (it installs here: one abi3 Rust wheel; protobuf with its built-in
+  schemas, written by its Rust MCAP writer; metrics as orjson JSON): 30 us, 764 KiB.
+
+All fit the ~150 us budget once the encoder is fast; stdlib ``json`` spends ~0.5 us per float.
+The SDK is ~7 us per action faster, but it is a large native extension with a global default
+context, a module rename inside its 0.x API (``foxglove.schemas`` deprecated for
+``foxglove.messages``) and multi-threaded zstd by default (the two cores are the
+simulator's); its protobuf messages, like those of mcap + protobuf, need protobuf and the
+Foxglove descriptors to be read back. mcap (already a dependency) with JSON gives one
+encoding for every channel, ``/metrics`` included, messages that any tool reads and that the
+tests validate against the declared schemas, and full control of chunking and flushing;
+orjson (a small, widely used wheel) makes it fast. Foxglove reads JSON messages whose schema
+is named ``foxglove.SceneUpdate`` etc. like its protobuf ones; the field names, arrays and
+enums of the schemas here were checked against foxglove-schemas-protobuf 0.4.
+
+This recorder as written (full SceneEntity fields, /targets, the start pose): ``bench_mcap``
+46-52 us and 807 KiB per 1,000 synthetic actions; on the records of a real 3,000-action learn
+run, 45-56 us replayed alone and ~70 us measured inside the run (caches shared with the
+simulator), 720 KiB per 1,000 actions (about 11 MB for 15,000).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from types import TracebackType
+
+import orjson
+import yaml
+from mcap.writer import CompressionType, Writer
+
+from cnnav import __version__
+from cnnav.arena import Arena
+from cnnav.config import ExperimentConfig
+from cnnav.errors import CnnavError, located
+from cnnav.recording import scene
+from cnnav.recording.schemas import frame_transform_schema, metrics_schema, scene_update_schema
+from cnnav.records import StepRecord
+from cnnav.robot.interface import Reading
+
+STIMULI = ("F", "L", "R", "T", "O", "P")
+_DUMPS_OPT = orjson.OPT_SERIALIZE_NUMPY  # numpy scalars from the model serialise as numbers
+
+
+def time_ns(t_s: float) -> int:
+    """Simulated seconds as MCAP log time [ns] (never negative)."""
+    return max(0, int(round(t_s * 1e9)))
+
+
+def _dumps(obj) -> bytes:
+    return orjson.dumps(obj, option=_DUMPS_OPT)
+
+
+def metrics_message(rec: StepRecord, found_total: int) -> dict:
+    """The ``/metrics`` message of one action: the keys of ``schemas.METRIC_FIELDS``.
+
+    Optional values that are None are left out: Foxglove's JSON Schema support has no null.
+    """
+    a = rec.after
+    p = a.pose
+    msg = {
+        "step": rec.step, "time_s": rec.time_s, "phase": rec.phase,
+        **{f"stim_{s}": v for s, v in zip(STIMULI, rec.stimuli, strict=True)},
+        **{f"sn_{s}": v for s, v in zip(STIMULI, rec.sn, strict=True)},
+        "code": rec.code, "new_pattern": rec.new_pattern, "settled": rec.settled,
+        "settle_time": rec.settle_time,
+        "k_o": rec.k[0], "k_a": rec.k[1], "k_p": rec.k[2],
+        "g_o": rec.noise[0], "g_a": rec.noise[1], "g_p": rec.noise[2],
+        "sigma": rec.sigma, "a_o": rec.a_o, "a_a": rec.a_a, "a_p": rec.a_p, "a_f": rec.a_f,
+        "rf": rec.rf, "rf_o": rec.rf_o, "rf_a": rec.rf_a, "rf_p": rec.rf_p,
+        "r_f": rec.r_f, "r_l": rec.r_l, "r_r": rec.r_r, "drf": rec.drf,
+        "efferent": rec.efferent, "n_patterns": rec.n_patterns,
+        "collision": a.collided, "targets_found": list(a.targets_found),
+        "n_found": len(a.targets_found), "found_total": found_total, "done": a.done,
+        "x": p.x, "y": p.y, "theta_deg": p.theta_deg,
+        "turned_deg": a.turned_deg, "moved_m": a.moved_m,
+        "d_front": a.d_front, "d_left": a.d_left, "d_right": a.d_right,
+        "target_detected": a.target_detected,
+    }  # fmt: skip
+    for key, value in (
+        ("afferent", rec.afferent),
+        ("target_phase_deg", a.target_phase_deg),
+        ("target_distance_m", a.target_distance_m),
+        ("target_bearing_deg", a.target_bearing_deg),
+        ("active_target", a.active_target),
+    ):
+        if value is not None:
+            msg[key] = value
+    return msg
+
+
+def encode_metrics(msg: dict) -> bytes:
+    """``msg`` as JSON; non-finite numbers (which JSON cannot carry, orjson writes them as
+    null) are left out, so the message still matches its schema."""
+    data = _dumps(msg)
+    if b"null" in data:  # rare: NaN or inf somewhere (or the word in a string)
+        data = _dumps({k: v for k, v in msg.items()
+                       if not (isinstance(v, float) and not math.isfinite(v))})  # fmt: skip
+    return data
+
+
+class McapRecorder:
+    """Writes a run's MCAP log (see the module docstring); a :class:`cnnav.records.Recorder`.
+
+    ``path``: the new file (an existing file is never overwritten: CnnavError);
+    ``config``, ``arena``: the run's, for the attachments and the static scene;
+    ``metadata``: extra key/value strings for the ``cnnav`` metadata record;
+    ``flush_interval_s`` [s, wall clock] and ``flush_records`` [actions]: finish the chunk and
+    flush the file when either has passed since the last flush (bounds the loss on SIGKILL);
+    ``compression``: "zstd", "lz4" or "none" for the chunks.
+
+    ``record(rec)`` once per action, ``close()`` once at the end (idempotent; also on leaving a
+    ``with`` block) writes the summary and footer.
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        config: ExperimentConfig,
+        arena: Arena,
+        metadata: dict[str, str] | None = None,
+        *,
+        flush_interval_s: float = 0.5,
+        flush_records: int = 500,
+        compression: str = "zstd",
+    ):
+        self.path = Path(path)
+        self.flush_interval_s = float(flush_interval_s)
+        self.flush_records = int(flush_records)
+        kinds = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
+                 "none": CompressionType.NONE}  # fmt: skip
+        if compression not in kinds:
+            raise ValueError(f"compression must be one of {sorted(kinds)}, not {compression!r}")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self._fh = open(self.path, "xb")  # noqa: SIM115 - closed in close()
+        except FileExistsError:
+            raise CnnavError(located(self.path, None, "already exists; not overwritten")) from None
+        self._closed = False
+        try:
+            self._w = Writer(self._fh, chunk_size=8 * 1024 * 1024, compression=kinds[compression])
+            self._start(config, arena, metadata or {})
+        except BaseException:
+            self._fh.close()
+            self._closed = True
+            self.path.unlink(missing_ok=True)  # no half-made file blocking a retry
+            raise
+
+    # ----------------------------------------------------------------------- setup
+    def _start(self, config: ExperimentConfig, arena: Arena, metadata: dict[str, str]) -> None:
+        w = self._w
+        w.start(profile="", library=f"cnnav {__version__}")
+        w.add_attachment(0, 0, "config.yaml", "application/yaml", config.to_yaml().encode())
+        arena_yaml = yaml.safe_dump(arena.model_dump(mode="json"), sort_keys=False)
+        w.add_attachment(0, 0, "arena.yaml", "application/yaml", arena_yaml.encode())
+        meta = {
+            "seed": str(config.seed),
+            "cnnav_version": __version__,
+            "config_digest": config.digest(),
+            "arena": arena.name,
+            **{str(k): str(v) for k, v in metadata.items()},
+        }
+        w.add_metadata("cnnav", meta)
+
+        def channel(topic: str, name: str, schema: dict) -> int:
+            sid = w.register_schema(name, "jsonschema", _dumps(schema))
+            return w.register_channel(topic, "json", sid)
+
+        scene_schema = scene_update_schema()
+        self._ch_arena = channel("/arena", "foxglove.SceneUpdate", scene_schema)
+        self._ch_robot = channel("/robot", "foxglove.SceneUpdate", scene_schema)
+        self._ch_targets = channel("/targets", "foxglove.SceneUpdate", scene_schema)
+        self._ch_tf = channel("/tf", "foxglove.FrameTransform", frame_transform_schema())
+        self._ch_sonar = channel("/sonar", "foxglove.SceneUpdate", scene_schema)
+        self._ch_metrics = channel("/metrics", "cnnav.Metrics", metrics_schema())
+
+        self._sonar = scene.SonarBeams(config.robot)
+        self._positions = {t.id: (t.x, t.y) for t in arena.targets}
+        self._found: dict[int, int] = {}
+        self._found_total = 0
+        self._active: int | None = None
+        self._started = False  # the first record also logs the start (rec.before)
+        self._last_t = 0
+        self._write(self._ch_arena, 0, scene.arena_scene(arena))
+        self._write(self._ch_robot, 0, scene.robot_scene(config.robot))
+        self._write(self._ch_targets, 0, self._targets_msg(0))
+        self._flush()
+
+    # ----------------------------------------------------------------------- writing
+    def _write(self, channel: int, t_ns: int, msg: dict) -> None:
+        self._w.add_message(channel, t_ns, _dumps(msg), t_ns)
+
+    def _flush(self) -> None:
+        self._w.flush()
+        self._since_flush = 0
+        self._flushed_at = time.monotonic()
+
+    def _targets_msg(self, t_ns: int) -> dict:
+        return scene.targets_scene(t_ns, self._positions, self._active, self._found)
+
+    def _targets_changed(self, reading: Reading) -> bool:
+        """Update the target state from ``reading``; True if ``/targets`` must be re-sent."""
+        changed = bool(reading.targets_found)
+        for tid in reading.targets_found:
+            self._found[tid] = self._found.get(tid, 0) + 1
+        if reading.active_target != self._active:
+            self._active = reading.active_target
+            changed = True
+        if reading.active_target is not None and reading.target_xy is not None:
+            xy = (float(reading.target_xy[0]), float(reading.target_xy[1]))
+            if self._positions.get(reading.active_target) != xy:
+                self._positions[reading.active_target] = xy
+                changed = True
+        return changed
+
+    def record(self, rec: StepRecord) -> None:
+        """Log one action at simulated time ``rec.time_s``."""
+        if self._closed:
+            raise RuntimeError(f"{self.path}: record() after close()")
+        t = time_ns(rec.time_s)
+        if not self._started:
+            self._started = True
+            b = rec.before
+            t0 = min(time_ns(b.time_s), t)
+            self._write(self._ch_tf, t0, scene.frame_transform(t0, b.pose))
+            self._write(self._ch_sonar, t0, self._sonar.update(t0, b.sonar))
+            if self._targets_changed(b):
+                self._write(self._ch_targets, t0, self._targets_msg(t0))
+        a = rec.after
+        self._write(self._ch_tf, t, scene.frame_transform(t, a.pose))
+        self._write(self._ch_sonar, t, self._sonar.update(t, a.sonar))
+        if self._targets_changed(a):
+            self._write(self._ch_targets, t, self._targets_msg(t))
+        self._found_total += len(a.targets_found)
+        data = encode_metrics(metrics_message(rec, self._found_total))
+        self._w.add_message(self._ch_metrics, t, data, t)
+        self._last_t = t
+        self._since_flush += 1
+        if (
+            self._since_flush >= self.flush_records
+            or time.monotonic() - self._flushed_at >= self.flush_interval_s
+        ):
+            self._flush()
+
+    def close(self) -> None:
+        """Finish the file (summary, footer); idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._w.finish()
+        finally:
+            self._fh.close()
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def __enter__(self) -> McapRecorder:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

@@ -1,0 +1,83 @@
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cnnav.cli import app
+from cnnav.config import load_config
+from cnnav.evaluation import improvement
+from cnnav.jobs.compare import run_compare
+
+SHORT = ["learning.max_actions=3000", "test.max_actions=600", "test.headings_deg=[0,180]"]
+
+
+@pytest.fixture(scope="module")
+def compared(tmp_path_factory, repo):
+    tmp = tmp_path_factory.mktemp("compare")
+    c = load_config(repo / "configs" / "default.yaml", [f"output_dir={tmp}", *SHORT])
+    path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
+    return c, path, summary
+
+
+def test_compare_writes_every_table_and_figure(compared):
+    c, path, summary = compared
+    assert summary["episodes"] == 2 * (3 * 4 + 2 * 2)
+    for name in ("table2", "table3", "table4"):
+        for ext in ("md", "csv", "json"):
+            assert (path / f"{name}.{ext}").stat().st_size > 0
+    for png in ("actions.png", "collisions.png", "table4.png", "fig8_P0.png",
+                "fig9_second_arena.png"):
+        assert (path / png).read_bytes()[:4] == b"\x89PNG"
+    assert sorted(summary["learning"]) == ["0", "1"]
+    assert (path / "learn" / "seed-1" / "model.json").exists()
+    md = (path / "table2.md").read_text()
+    assert "| P0 |" in md and "587 / 256 / 146" in md
+
+
+def test_tables_agree_with_the_episodes(compared):
+    _, path, summary = compared
+    episodes = json.loads((path / "episodes.json").read_text())
+    t2 = summary["tables"]["table2"]
+    for seq, row in t2.items():
+        means = {}
+        for pol, cell in row["ours"].items():
+            vals = [e["actions"] for e in episodes
+                    if e["sequence_name"] == seq and e["policy"] == pol]
+            assert sorted(cell["values"]) == sorted(vals) and cell["n"] == 2
+            assert cell["mean"] == pytest.approx(sum(vals) / len(vals))
+            assert cell["unfinished"] == sum(
+                not e["finished"] for e in episodes
+                if e["sequence_name"] == seq and e["policy"] == pol)
+            means[pol] = cell["mean"]
+        imp = improvement(means)
+        for pol in means:
+            assert row["ours"][pol]["improvement"] == pytest.approx(imp[pol])
+        assert max(means, key=means.get) in [p for p, v in imp.items() if v == 0.0]
+
+
+def test_learned_beats_random(compared):
+    _, _, summary = compared
+    for key in ("table2", "table3"):
+        rows = summary["tables"][key]
+        learned = sum(r["ours"]["learned"]["mean"] for r in rows.values())
+        rnd = sum(r["ours"]["random"]["mean"] for r in rows.values())
+        assert learned < rnd, (key, learned, rnd)
+
+
+def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_config_path):
+    c, path, _ = compared
+    model = path / "learn" / "seed-0"
+    runner = CliRunner()
+    args = ["compare", "-c", str(default_config_path), "--model", str(model), "--seeds", "1",
+            "--jobs", "1", "--quiet", "--set", "test.max_actions=50",
+            "--set", "test.headings_deg=[0]", "--out", str(tmp_path / "m")]
+    res = runner.invoke(app, args)
+    assert res.exit_code == 0, res.output
+    assert "Table 2" in res.stdout and "compare done: 14 episodes" in res.stdout
+    assert not (tmp_path / "m" / "learn").exists()
+    res = runner.invoke(app, ["compare", "--seeds", "0", "-c", str(default_config_path),
+                              "--out", str(tmp_path / "z")])
+    assert res.exit_code == 2 and "--seeds" in res.stderr
+    res = runner.invoke(app, ["compare", "--model", str(tmp_path / "nope"),
+                              "-c", str(default_config_path), "--out", str(tmp_path / "y")])
+    assert res.exit_code == 2 and "not found" in res.stderr

@@ -1,0 +1,90 @@
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cnnav.cli import app
+from cnnav.config import load_config
+from cnnav.errors import CnnavError, ConfigError
+from cnnav.jobs.test import build_test_spec, run_test
+
+runner = CliRunner()
+
+
+def cfg(default_config_path, tmp_path, *sets):
+    return load_config(default_config_path, [f"output_dir={tmp_path}", *sets])
+
+
+def spec(c, **kw):
+    args = {"policy": "fixed", "sequence": None, "model": None, "arena_path": None,
+            "heading": None, "scenario": "sequence"} | kw
+    return build_test_spec(c, **args)
+
+
+def test_sequences_are_resolved(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path)
+    assert spec(c).sequence == (1, 2, 3, 4, 5, 6) and spec(c).sequence_name == "P0"
+    assert spec(c, sequence="P3").sequence == (3, 5, 2, 4, 6, 1)
+    assert spec(c, sequence="2,4").sequence == (2, 4)
+    s2 = spec(c, arena_path=c.test.second_arena)
+    assert s2.sequence_name == "arena" and s2.sequence == (1, 2, 3)
+    with pytest.raises(ConfigError, match="targets \\[9\\]"):
+        spec(c, sequence="1,9")
+    with pytest.raises(ConfigError, match="not a sequence name"):
+        spec(c, sequence="P9")
+    with pytest.raises(ConfigError, match="--policy"):
+        spec(c, policy="greedy")
+
+
+def test_learned_without_a_model_says_what_to_do(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path)
+    with pytest.raises(CnnavError, match="run `cnnav learn` first"):
+        spec(c, policy="learned")
+
+
+def test_unfinished_run_is_reported_as_such(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path, "test.max_actions=7")
+    path, r = run_test(c, spec(c), tmp_path / "run", log=False)
+    assert r["actions"] == 7 and not r["finished"] and r["stop_reason"] == "max_actions"
+    saved = json.loads((path / "result.json").read_text())
+    assert saved["finished"] is False and saved["actions"] == 7
+    assert (path / "trajectory.png").exists() and (path / "patterns.png").exists()
+    res = runner.invoke(app, ["test", "--policy", "fixed", "-c", str(default_config_path),
+                              "--set", "test.max_actions=7", "--no-log",
+                              "--out", str(tmp_path / "cli")])
+    assert res.exit_code == 0 and "UNFINISHED (max_actions)" in res.stdout
+
+
+def test_same_seed_same_episode(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path, "test.max_actions=150")
+    a = run_test(c, spec(c, policy="random"), tmp_path / "a", log=False)[1]
+    b = run_test(c, spec(c, policy="random"), tmp_path / "b", log=False)[1]
+    for r in (a, b):
+        r.pop("wall_s")
+    assert a == b
+    c2 = cfg(default_config_path, tmp_path, "test.max_actions=150", "seed=1")
+    d = run_test(c2, spec(c2, policy="random"), tmp_path / "d", log=False)[1]
+    d.pop("wall_s")
+    assert d["pattern_runs"] != a["pattern_runs"]
+
+
+def test_heading_changes_the_start(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path, "test.max_actions=3")
+    _, a = run_test(c, spec(c, heading=0.0), tmp_path / "a", log=False)
+    _, b = run_test(c, spec(c, heading=180.0), tmp_path / "b", log=False)
+    assert a["heading_deg"] == 0.0 and a["path_length_m"] > 0
+    assert a["pattern_runs"] != b["pattern_runs"] or a["path_length_m"] != b["path_length_m"]
+
+
+def test_moving_target_scenario(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path)
+    s = spec(c, scenario="moving-target")
+    assert s.max_actions == c.test.moving_max_actions
+    path, r = run_test(c, s, tmp_path / "mv", log=False)
+    assert r["scenario"] == "moving-target" and "caught" in r
+    assert r["caught"] == r["finished"]
+    if r["caught"]:
+        assert r["caught_at"] == r["actions"]
+    assert (path / "distance.png").exists()
+    with pytest.raises(ConfigError, match="moving"):
+        spec(c, scenario="moving-target", arena_path=c.arena)
