@@ -268,8 +268,10 @@ def compare_cmd(
     logs: Annotated[bool, typer.Option("--logs", help="write log.mcap of every learning run")] = False,
     quiet: QuietOpt = False,
 ) -> None:
-    """The paper's evaluation: learn (per seed), then random / fixed / learned on P0-P3
-    (Tables 2-3) and from ten headings in the second arena (Table 4), with 95 % CIs."""
+    """The paper's evaluation (Tables 2-4) over several seeds, with 95 % CIs.
+
+    Per seed: learn (unless --model), then random / fixed / learned on P0-P3 and fixed /
+    learned from ten headings in the second arena."""
     from cnnav.jobs.compare import run_compare
 
     cfg = _config(config, set_, seed)

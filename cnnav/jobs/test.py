@@ -139,8 +139,6 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     if spec.scenario == "moving-target":
         out["caught"] = result.done
         out["caught_at"] = result.found_at[0] + 1 if result.found_at else None
-        d = [v for v in traj.distance if v is not None]
-        out["min_distance_m"] = float(min(d)) if d else None
     return out, traj
 
 

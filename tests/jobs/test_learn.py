@@ -77,3 +77,28 @@ def test_resume_continues_the_run(default_config_path, tmp_path):
     with pytest.raises(ConfigError, match="max_actions"):
         run_learn(None, tmp_path / "three", resume=second, log=False)
     assert np.isfinite(s2["wall_s"])
+
+
+def _counts(info):
+    return {c["topic"]: c["messages"] for c in info["channels"]}
+
+
+def test_learn_log_holds_every_action_also_after_ctrl_c(default_config_path, tmp_path):
+    from cnnav.recording.inspect import log_info
+
+    c = cfg(default_config_path, tmp_path, "learning.max_actions=120")
+    path, s = run_learn(c, tmp_path / "full")
+    info = log_info(path / "log.mcap")
+    assert info["complete"] and _counts(info)["/metrics"] == 120
+    # log times are simulated time: the last message is at the run's simulated end
+    assert 0 < info["end_s"] < 1000
+
+    def interrupt(rec, result):
+        if rec.step == 49:
+            raise KeyboardInterrupt
+
+    c = cfg(default_config_path, tmp_path, "learning.max_actions=5000")
+    path, s = run_learn(c, tmp_path / "cut", progress=interrupt)
+    info = log_info(path / "log.mcap")
+    assert s["stop_reason"] == "interrupted"
+    assert info["complete"] and _counts(info)["/metrics"] == 50
