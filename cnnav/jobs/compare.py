@@ -17,7 +17,6 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
-from dataclasses import asdict
 from pathlib import Path
 
 from cnnav.arena import load_arena
@@ -140,5 +139,3 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         summary["interrupted"] = run.status == "interrupted"
     return run.path, summary
 
-
-__all__ = ["run_compare", "episode_specs", "asdict"]

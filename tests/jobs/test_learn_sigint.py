@@ -1,0 +1,63 @@
+"""A real Ctrl-C (SIGINT) to a running ``cnnav learn``: everything done so far is saved."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+from cnnav.modelfile import load_model
+from cnnav.recording.inspect import log_info
+
+
+def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_path):
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-m", "cnnav", "learn", "-c", str(default_config_path), "--quiet",
+           "--out", str(out), "--set", "learning.max_actions=200000"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    # wait until the run has started acting (the log file grows past its header)
+    while time.monotonic() < deadline:
+        log = out / "log.mcap"
+        if log.exists() and log.stat().st_size > 20_000:
+            break
+        time.sleep(0.1)
+    time.sleep(0.5)
+    os.kill(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "interrupted, saved" in stdout and "Traceback" not in stderr
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["status"] == "interrupted" and manifest["ended"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert 0 < summary["actions"] < 200000 and summary["stop_reason"] == "interrupted"
+    model = load_model(out / "model.json")
+    assert sum(p.count for p in model.patterns) == summary["actions"]
+    info = log_info(out / "log.mcap")
+    counts = {c["topic"]: c["messages"] for c in info["channels"]}
+    assert info["complete"] and counts["/metrics"] == summary["actions"]
+    assert (out / "weights.png").exists() and (out / "state.json").exists()
+
+
+def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
+    out = tmp_path / "cmp"
+    cmd = [sys.executable, "-m", "cnnav", "compare", "-c", str(default_config_path), "--quiet",
+           "--seeds", "1", "--jobs", "2", "--out", str(out),
+           "--set", "learning.max_actions=200000", "--set", "test.headings_deg=[0]"]
+    # a terminal's Ctrl-C signals the whole process group: the workers too
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not (out / "learn" / "seed-0" / "config.yaml").exists():
+        time.sleep(0.2)
+    time.sleep(3.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "compare interrupted, partial results" in stdout
+    assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
+    learn = out / "learn" / "seed-0"
+    assert json.loads((learn / "manifest.json").read_text())["status"] == "interrupted"
+    assert load_model(learn / "model.json").patterns
+    assert (out / "table2.md").exists() and (out / "episodes.json").exists()
