@@ -54,6 +54,20 @@ OutOpt = Annotated[
     Path | None, typer.Option("--out", help="run directory (must not exist or be empty)")
 ]
 SeedOpt = Annotated[int | None, typer.Option("--seed", help="seed (overrides the config's)")]
+RobotOpt = Annotated[
+    str, typer.Option("--robot", help="sim (pymunk) | p3at (serial) | mobilesim (TCP)")
+]
+PortOpt = Annotated[str | None, typer.Option("--port", help="P3-AT serial port, e.g. /dev/ttyUSB0")]
+BaudOpt = Annotated[int, typer.Option("--baud", help="P3-AT serial baud rate")]
+HostOpt = Annotated[
+    str | None, typer.Option("--host", help="MobileSim HOST[:PORT], e.g. 127.0.0.1:8101")
+]
+
+
+def _robot(kind: str, port: str | None, baud: int, host: str | None):
+    from cnnav.robot.factory import RobotSpec
+
+    return RobotSpec(kind=kind, port=port, baud=baud, host=host)
 
 
 def _config(path: Path | None, overrides: list[str] | None, seed: int | None = None):
@@ -127,8 +141,12 @@ def learn_cmd(
     ] = None,
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
     quiet: QuietOpt = False,
+    robot: RobotOpt = "sim",
+    port: PortOpt = None,
+    baud: BaudOpt = 9600,
+    host: HostOpt = None,
 ) -> None:
-    """Learning phase on the simulated robot: model.json, learning curves, log.mcap."""
+    """Learning phase (simulated robot by default): model.json, learning curves, log.mcap."""
     from cnnav.jobs.learn import run_learn
 
     if resume is not None and config is not None:
@@ -136,10 +154,10 @@ def learn_cmd(
     sets = list(set_ or []) + ([f"seed={seed}"] if seed is not None else [])
     cfg = None if resume is not None else _config(config, sets)
     total = cfg.learning.max_actions if cfg else None
+    bot = _robot(robot, port, baud, host)
     with _LearnProgress(total, quiet) as bar:
-        path, summary = run_learn(
-            cfg, out, resume=resume, resume_overrides=sets, progress=bar, log=not no_log
-        )
+        path, summary = run_learn(cfg, out, resume=resume, resume_overrides=sets, progress=bar,
+                                  log=not no_log, robot=bot)
     status = "interrupted, saved" if summary["stop_reason"] == "interrupted" else "done"
     typer.echo(
         f"learn {status}: {summary['actions']} actions ({summary['stop_reason']}), "
@@ -237,6 +255,10 @@ def test_cmd(
     seed: SeedOpt = None,
     out: OutOpt = None,
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
+    robot: RobotOpt = "sim",
+    port: PortOpt = None,
+    baud: BaudOpt = 9600,
+    host: HostOpt = None,
 ) -> None:
     """Test phase: drive a target sequence with a policy; result.json, trajectory, patterns."""
     from cnnav.jobs.test import build_test_spec, run_test
@@ -244,7 +266,8 @@ def test_cmd(
     cfg = _config(config, set_, seed)
     spec = build_test_spec(cfg, policy=policy, sequence=sequence, model=model, arena_path=arena,
                      heading=heading, scenario=scenario)
-    path, r = run_test(cfg, spec, out, log=not no_log)
+    bot = _robot(robot, port, baud, host)
+    path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
     status = "finished" if r["finished"] else f"UNFINISHED ({r['stop_reason']})"
     seq = ",".join(str(i) for i in r["sequence"])
     typer.echo(f"test {r['policy']} {r['sequence_name']} ({seq}): {r['actions']} actions, "
@@ -267,6 +290,10 @@ def compare_cmd(
     out: OutOpt = None,
     logs: Annotated[bool, typer.Option("--logs", help="write log.mcap of every learning run")] = False,
     quiet: QuietOpt = False,
+    robot: RobotOpt = "sim",
+    port: PortOpt = None,
+    baud: BaudOpt = 9600,
+    host: HostOpt = None,
 ) -> None:
     """The paper's evaluation (Tables 2-4) over several seeds, with 95 % CIs.
 
@@ -275,9 +302,10 @@ def compare_cmd(
     from cnnav.jobs.compare import run_compare
 
     cfg = _config(config, set_, seed)
+    bot = _robot(robot, port, baud, host)
     with _progress("compare", quiet=quiet) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
-                                    progress=bar)
+                                    progress=bar, robot=bot)
     _print_tables(summary["tables"], len(summary["seeds"]))
     state = "interrupted, partial results" if summary.get("interrupted") else "done"
     typer.echo(f"compare {state}: {summary['episodes']} episodes over seeds "
@@ -357,7 +385,7 @@ def bench_cmd(
     for r in rows:
         mark = "" if r.ok is None else ("yes" if r.ok else "NO")
         table.add_row(r.label, f"{r.value:,.1f}", r.unit, r.target, mark)
-    Console().print(table)
+    Console(width=max(110, Console().width)).print(table)
 
 
 # progress helpers --------------------------------------------------------------------------------

@@ -305,6 +305,103 @@ class TestPhaseConfig(Frozen):
     )
 
 
+# --------------------------------------------------------------------------- P3-AT link (SPEC §9)
+class LinkConfig(Frozen):
+    """The link to a real Pioneer P3-AT (serial) or MobileSim (TCP): handshake, keep-alive,
+    how an action is driven and judged complete, and where the target sensor comes from."""
+
+    tcp_port: int = Field(8101, ge=1, le=65535, description="MobileSim port when --host has none")
+    baud_search: bool = Field(
+        False,
+        description="if the robot does not answer at --baud, try 9600, 19200, 38400, 57600, "
+        "115200 baud",
+    )
+    connect_timeout_s: float = Field(3.0, gt=0, le=60, description="TCP connect timeout [s]")
+    sync_timeout_s: float = Field(
+        0.5, gt=0, le=10, description="wait this long for the answer to each SYNC [s]"
+    )
+    sync_tries: int = Field(
+        4, ge=1, le=20, description="handshake attempts before giving up [count]"
+    )
+    pulse_s: float = Field(
+        0.25,
+        gt=0,
+        le=0.5,
+        description="keep-alive: a PULSE whenever nothing was sent for this long (the robot "
+        "stops after ~2 s without a command) [s]",
+    )
+    sip_timeout_s: float = Field(
+        2.0, gt=0.2, le=30, description="no SIP for this long: the link is lost [s]"
+    )
+    speed_mm_s: int = Field(
+        400, gt=0, le=1500, description="maximum translational speed, sent as SETV [mm/s]"
+    )
+    turn_deg_s: int = Field(
+        150, gt=0, le=360, description="maximum rotational speed, sent as SETRV [deg/s]"
+    )
+    heading_tol_deg: float = Field(
+        1.0, gt=0, le=10, description="a rotation is done within this of its goal [deg]"
+    )
+    distance_tol_mm: float = Field(
+        10.0, gt=0, le=100, description="a forward move is done within this of its goal [mm]"
+    )
+    still_mm_s: float = Field(
+        15.0, gt=0, le=200, description="both wheel speeds below this: the robot is at rest [mm/s]"
+    )
+    stall_s: float = Field(
+        1.0,
+        gt=0,
+        le=30,
+        description="a rotation or move without progress for this long is blocked: STOP [s]",
+    )
+    action_timeout_s: float = Field(
+        10.0,
+        gt=0,
+        le=600,
+        description="a rotation or a move gives up (STOP) after this plus twice its nominal "
+        "duration [s]",
+    )
+    max_turn_step_deg: float = Field(
+        120.0,
+        gt=0,
+        le=170,
+        description="larger rotations are split into HEAD steps of at most this, so the robot "
+        "turns the commanded way [deg]",
+    )
+    sonar_fresh_s: float = Field(
+        1.0,
+        ge=0,
+        le=10,
+        description="after a motion, wait at most this long for every sonar to report again [s]",
+    )
+    dist_conv: float | None = Field(
+        None,
+        gt=0,
+        description="DistConvFactor override [mm/count]; default by subclass (p3at 0.465, "
+        "p3at-sh 1.0)",
+    )
+    target_source: Literal["odometry", "hearing"] = Field(
+        "odometry",
+        description="target sensor: 'odometry' (odometry and the target's position in the arena "
+        "file) or 'hearing' (the hearing board; not available)",
+    )
+    true_pose: bool = Field(
+        True, description="MobileSim: Reading.pose is SIM_STAT's true pose (else odometry)"
+    )
+    set_pose: bool = Field(
+        True, description="MobileSim: SIM_SET_POSE to the start pose at every reset"
+    )
+
+    @model_validator(mode="after")
+    def _hearing(self) -> LinkConfig:
+        if self.target_source == "hearing":
+            raise ValueError(
+                "target_source 'hearing' is not available: SPEC §9 gives no layout of the SIP's "
+                "optional (analog) fields, so cnnav cannot read the hearing board; use 'odometry'"
+            )
+        return self
+
+
 class ExperimentConfig(Frozen):
     """One experiment: every parameter of the model, the robot, the world and the phases."""
 
@@ -322,6 +419,7 @@ class ExperimentConfig(Frozen):
     robot: RobotConfig = RobotConfig()
     sim: SimConfig = SimConfig()
     test: TestPhaseConfig = TestPhaseConfig()
+    link: LinkConfig = LinkConfig()
 
     def digest(self) -> str:
         """sha256 of the canonical JSON of the whole config (what model files record)."""

@@ -7,12 +7,16 @@ hands every :class:`~cnnav.records.StepRecord` to the recorders and stops cleanl
 
 from __future__ import annotations
 
+import signal
+import sys
+import threading
 from collections import deque
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from cnnav.config import LearningConfig
 from cnnav.controller import Controller
+from cnnav.errors import CnnavError
 from cnnav.records import Recorder, StepRecord
 
 
@@ -53,6 +57,9 @@ class PhaseResult:
     done: bool = False
     stop_reason: str = "max_actions"
     last_reading: object = None
+    #: the error that ended the phase early (e.g. the robot's link was lost), to re-raise
+    #: once what was done is saved
+    error: CnnavError | None = None
 
     @property
     def interrupted(self) -> bool:
@@ -87,6 +94,32 @@ class LearningStop:
         return self._sum / len(self._sigmas) if self._sigmas else float("nan")
 
 
+class _DeferredInterrupt:
+    """The first Ctrl-C (SIGINT) only asks the loop to stop after the current action, so the
+    model, the log and the summary agree on what was done; a second one interrupts at once.
+    Installed only in the main thread (signal handlers live there)."""
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+
+    def _handler(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        sys.stderr.write("\nstopping after this action (Ctrl-C again to stop at once)\n")
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
 def run_phase(robot, controller: Controller, reading, *, phase: str, max_actions: int,
               forward_m: float, recorders: Iterable[Recorder] = (),
               stop: Callable[[StepRecord, PhaseResult], str | None] | None = None,
@@ -99,28 +132,42 @@ def run_phase(robot, controller: Controller, reading, *, phase: str, max_actions
     controller.start(reading)
     step = first_step
     try:
-        while result.actions < max_actions:
-            reading, rec = loop_step(robot, controller, reading, step, phase, forward_m)
-            result.actions += 1
-            result.last_reading = reading
-            result.collisions += int(reading.collided)
-            for t in reading.targets_found:
-                result.targets_found.append(t)
-                result.found_at.append(step)
-            for r in recorders:
-                r.record(rec)
-            if progress is not None:
-                progress(rec, result)
-            step += 1
-            if reading.done:
-                result.done, result.stop_reason = True, "done"
-                break
-            reason = stop(rec, result) if stop is not None else None
-            if reason:
-                result.stop_reason = reason
-                break
-        else:
-            result.stop_reason = "max_actions"
+        with _DeferredInterrupt() as ctrl_c:
+            _loop(robot, controller, reading, result, recorders, phase, max_actions, forward_m,
+                  stop, progress, step, ctrl_c)
     except KeyboardInterrupt:
         result.stop_reason = "interrupted"
+    except CnnavError as exc:  # a lost robot link: stop, let the job save, then report
+        result.stop_reason, result.error = "error", exc
     return result
+
+
+def _loop(robot, controller, reading, result, recorders, phase, max_actions, forward_m, stop,
+          progress, step, ctrl_c) -> None:
+    """The body of :func:`run_phase`: steps until done, a stop rule, the cap or Ctrl-C."""
+    result.stop_reason = "max_actions"
+    while result.actions < max_actions:
+        if ctrl_c.requested:
+            result.stop_reason = "interrupted"
+            return
+        reading, rec = loop_step(robot, controller, reading, step, phase, forward_m)
+        result.actions += 1
+        result.last_reading = reading
+        result.collisions += int(reading.collided)
+        for t in reading.targets_found:
+            result.targets_found.append(t)
+            result.found_at.append(step)
+        for r in recorders:
+            r.record(rec)
+        if progress is not None:
+            progress(rec, result)
+        step += 1
+        if reading.done:
+            result.done, result.stop_reason = True, "done"
+            return
+        reason = stop(rec, result) if stop is not None else None
+        if reason:
+            result.stop_reason = reason
+            return
+    if ctrl_c.requested:
+        result.stop_reason = "interrupted"

@@ -17,6 +17,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import multiprocessing as mp
 import os
+import signal
 from pathlib import Path
 
 from cnnav.arena import load_arena
@@ -25,21 +26,30 @@ from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
 from cnnav.jobs.test import EpisodeSpec, run_episode
 from cnnav.modelfile import load_model, resolve_model_path
+from cnnav.robot.factory import RobotSpec
 from cnnav.runs import Run
 
 TABLE4_POLICIES = ("fixed", "learned")
 
 
 # --------------------------------------------------------------------------- worker tasks
-def _learn_task(config: ExperimentConfig, out: str, log: bool) -> dict:
+def _worker_init() -> None:
+    """Workers ignore Ctrl-C except inside a phase loop (which then stops after its current
+    action), so a Ctrl-C never breaks a worker while it writes results; the parent stops."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+def _learn_task(config: ExperimentConfig, out: str, log: bool, robot: RobotSpec | None) -> dict:
     from cnnav.jobs.learn import run_learn
 
-    path, summary = run_learn(config, Path(out), log=log)
+    path, summary = run_learn(config, Path(out), log=log, robot=robot)
     return {"model": str(path / "model.json"), "summary": summary}
 
 
-def _episode_task(config: ExperimentConfig, spec: EpisodeSpec, keep_traj: bool) -> dict:
-    result, traj = run_episode(config, spec)
+def _episode_task(config: ExperimentConfig, spec: EpisodeSpec, keep_traj: bool,
+                  robot: RobotSpec | None) -> dict:
+    result, traj = run_episode(config, spec, robot=robot)
+    if result.pop("error") is not None:
+        raise CnnavError(f"{spec.policy} {spec.sequence_name}: the robot's link was lost")
     if keep_traj:
         result["trajectory"] = {"path": traj.path, "collisions": traj.collisions,
                                 "target_path": traj.target_path}
@@ -68,10 +78,28 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
     return specs
 
 
+class _Inline:
+    """An executor that runs each task at once, in this process (one real robot)."""
+
+    def submit(self, fn, *args):
+        fut: cf.Future = cf.Future()
+        fut.set_result(fn(*args))
+        return fut
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
-                progress=None) -> tuple[Path, dict]:
-    """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary."""
+                progress=None, robot: RobotSpec | None = None) -> tuple[Path, dict]:
+    """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
+
+    On a real robot (``robot`` p3at or mobilesim) everything runs one after the other in
+    this process, on the one robot."""
     from cnnav.jobs.report import write_report
 
     if seeds < 1:
@@ -87,55 +115,72 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     # work estimate: a learning run ~ max_actions, an episode ~ its cap / 4
     learn_units = config.learning.max_actions
     ep_units = max(1, config.test.max_actions // 4)
-    with Run.create(config, "compare", out, seeds=seed_list, model=model_path) as run:
+    # a real robot is one: run everything in this process, one task after the other
+    inline = (robot is not None and not robot.simulated) or jobs == 1
+    with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
+                    robot=(robot or RobotSpec()).kind) as run:
         episodes: list[dict] = []
         learned: dict[int, dict] = {}
-        ctx = mp.get_context("spawn")
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        failure: CnnavError | None = None
+        pool_cm = _Inline() if inline else cf.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
+        with pool_cm as pool:
             pending: dict[cf.Future, tuple] = {}
+            done = {"units": 0}
+            n_eps = len(episode_specs(config, seed_list[0], model_path))
+            total = len(seed_list) * n_eps * ep_units + (
+                0 if model_path else len(seed_list) * learn_units)
+
+            def submit(kind, seed, units, fn, *args):
+                pending[pool.submit(fn, *args)] = (kind, seed, units)
+                if inline:  # the task already ran: take its result now
+                    drain()
 
             def submit_episodes(seed, policies, m):
                 for spec in episode_specs(config, seed, m, policies):
                     keep = seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
                         spec.heading_deg in (None, config.test.headings_deg[0]))
-                    fut = pool.submit(_episode_task, config.model_copy(update={"seed": seed}),
-                                      spec, keep)
-                    pending[fut] = ("episode", seed, ep_units)
+                    submit("episode", seed, ep_units, _episode_task,
+                           config.model_copy(update={"seed": seed}), spec, keep, robot)
 
-            n_eps = len(episode_specs(config, seed_list[0], model_path))
-            total = len(seed_list) * n_eps * ep_units + (
-                0 if model_path else len(seed_list) * learn_units)
+            def drain():
+                finished, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    kind, seed, units = pending.pop(fut)
+                    res = fut.result()
+                    done["units"] += units
+                    if progress:
+                        progress(done["units"], total, f"{kind} seed {seed}")
+                    if kind == "learn":
+                        learned[seed] = res
+                        submit_episodes(seed, ("learned",), res["model"])
+                    else:
+                        episodes.append(res)
+
             if progress:
                 progress(0, total, "starting")
-            for seed in seed_list:
-                if model_path is None:
-                    cfg = config.model_copy(update={"seed": seed})
-                    fut = pool.submit(_learn_task, cfg, str(run.path / "learn" / f"seed-{seed}"),
-                                      log)
-                    pending[fut] = ("learn", seed, learn_units)
-                    submit_episodes(seed, ("random", "fixed"), None)
-                else:
-                    submit_episodes(seed, POLICY_ORDER, model_path)
-            done_units = 0
             try:
+                for seed in seed_list:
+                    if model_path is None:
+                        cfg = config.model_copy(update={"seed": seed})
+                        submit("learn", seed, learn_units, _learn_task, cfg,
+                               str(run.path / "learn" / f"seed-{seed}"), log, robot)
+                        submit_episodes(seed, ("random", "fixed"), None)
+                    else:
+                        submit_episodes(seed, POLICY_ORDER, model_path)
                 while pending:
-                    finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
-                    for fut in finished:
-                        kind, seed, units = pending.pop(fut)
-                        res = fut.result()
-                        done_units += units
-                        if kind == "learn":
-                            learned[seed] = res
-                            submit_episodes(seed, ("learned",), res["model"])
-                        else:
-                            episodes.append(res)
-                        if progress:
-                            progress(done_units, total, f"{kind} seed {seed}")
+                    drain()
             except KeyboardInterrupt:
                 for fut in pending:
                     fut.cancel()
                 run.status = "interrupted"
+            except CnnavError as exc:  # a lost robot link: keep what was done, then report
+                for fut in pending:
+                    fut.cancel()
+                run.status, failure = "failed", exc
         summary = write_report(run.path, config, episodes, learned, seed_list, model_path)
         summary["interrupted"] = run.status == "interrupted"
+    if failure is not None:
+        raise CnnavError(*failure.problems, f"partial results are saved in {run.path}")
     return run.path, summary
 

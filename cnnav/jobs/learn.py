@@ -23,6 +23,7 @@ from cnnav.jobs.common import open_log
 from cnnav.modelfile import load_model, save_model
 from cnnav.phases import LearningStop, PhaseResult, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
+from cnnav.robot.factory import RobotSpec, make_robot
 from cnnav.robot.interface import Pose
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
@@ -58,8 +59,9 @@ def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, 
 
 def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | None = None,
               resume_overrides: list[str] | None = None, progress=None,
-              log: bool = True) -> tuple[Path, dict]:
-    """Run the learning phase; returns the run directory and the summary."""
+              log: bool = True, robot: RobotSpec | None = None) -> tuple[Path, dict]:
+    """Run the learning phase (on the simulator unless ``robot`` says otherwise); returns the
+    run directory and the summary."""
     model, state = None, None
     if resume is not None:
         config, model, state = load_resume(resume, resume_overrides or [])
@@ -77,10 +79,10 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         raise ConfigError(located(resume, "learning.max_actions",
                                   f"the run already did {first_step} actions; raise it with "
                                   "--set learning.max_actions=N to continue"))
-    from cnnav.robot.sim import SimRobot
-
-    extra = {"resumed_from": str(resume) if resume else None, "first_step": first_step}
-    with Run.create(config, "learn", out, **extra) as run:
+    extra = {"resumed_from": str(resume) if resume else None, "first_step": first_step,
+             "robot": (robot or RobotSpec()).kind}
+    # connect first: a robot that cannot be reached leaves no run directory behind
+    with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
         controller = Controller(config, rng, "learned", learning=True, model=model)
         if state is not None:
             controller.step = first_step
@@ -94,22 +96,26 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         if state is not None and state.get("active_target") is not None:
             targets = _prepend(state["active_target"], targets)
         t0 = time.perf_counter()
-        with SimRobot(config, arena) as robot:
-            reading = robot.reset(rng=rng, pose=pose, targets=targets)
-            try:
-                result = run_phase(robot, controller, reading, phase="learn",
-                                   max_actions=remaining, forward_m=config.behaviours.forward_m,
-                                   recorders=recorders,
-                                   stop=LearningStop(config.learning, prev["targets_found"]),
-                                   progress=progress, first_step=first_step)
-            finally:
-                for r in recorders:
-                    r.close()
+        reading = bot.reset(rng=rng, pose=pose, targets=targets)
+        try:
+            result = run_phase(bot, controller, reading, phase="learn",
+                               max_actions=remaining, forward_m=config.behaviours.forward_m,
+                               recorders=recorders,
+                               stop=LearningStop(config.learning, prev["targets_found"]),
+                               progress=progress, first_step=first_step)
+        finally:
+            for r in recorders:
+                r.close()
         wall = time.perf_counter() - t0
         summary = _write_results(run, config, controller, curves.curves(), result, rng, prev,
                                  first_step, wall)
         if result.interrupted:
             run.status = "interrupted"
+        if result.error is not None:
+            run.status = "failed"
+    if result.error is not None:
+        raise type(result.error)(*result.error.problems,
+                                 f"what was done is saved in {run.path}") from None
     return run.path, summary
 
 

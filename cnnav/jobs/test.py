@@ -10,6 +10,7 @@ adds ``distance.png`` (Fig. 10).
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -23,7 +24,8 @@ from cnnav.jobs.common import open_log
 from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.phases import run_phase
 from cnnav.recording.trajectory import TrajectoryRecorder
-from cnnav.robot.interface import Pose
+from cnnav.robot.factory import RobotSpec, make_robot
+from cnnav.robot.interface import Pose, Robot
 from cnnav.runs import Run, atomic_write_json
 
 SCENARIOS = ("sequence", "moving-target")
@@ -82,11 +84,13 @@ def latest_model(config: ExperimentConfig) -> Path:
 
 
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,
-                arena: Arena | None = None, log_path: Path | None = None, robot=None,
+                arena: Arena | None = None, log_path: Path | None = None,
+                robot: RobotSpec | Robot | None = None,
                 progress=None) -> tuple[dict, TrajectoryRecorder]:
-    """Drive one episode; returns its result (JSON-ready) and the trajectory."""
-    from cnnav.robot.sim import SimRobot
+    """Drive one episode; returns its result (JSON-ready) and the trajectory.
 
+    ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
+    :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
     arena = arena or load_arena(spec.arena, config.robot.body)
     if spec.policy == "learned" and model is None:
         if spec.model is None:
@@ -100,27 +104,23 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     if spec.heading_deg is not None:
         pose = Pose(pose.x, pose.y, spec.heading_deg)
     recorders = []
-    own_robot = robot is None
-    robot = robot or SimRobot(config, arena)
     t0 = time.perf_counter()
-    try:
-        reading = robot.reset(rng=rng, pose=pose, targets=list(spec.sequence))
+    opened = nullcontext(robot) if isinstance(robot, Robot) else make_robot(robot, config, arena)
+    with opened as bot:
+        reading = bot.reset(rng=rng, pose=pose, targets=list(spec.sequence))
         traj = TrajectoryRecorder(reading)
         recorders.append(traj)
         if log_path is not None:
             recorders.append(open_log(log_path, config, arena, {
                 "phase": "test", "policy": spec.policy, "sequence": spec.sequence_name}))
         try:
-            result = run_phase(robot, controller, reading, phase="test",
+            result = run_phase(bot, controller, reading, phase="test",
                                max_actions=spec.max_actions,
                                forward_m=config.behaviours.forward_m, recorders=recorders,
                                progress=progress)
         finally:
             for r in recorders:
                 r.close()
-    finally:
-        if own_robot:
-            robot.close()
     codes = traj.codes
     out = {
         **asdict(spec),
@@ -135,6 +135,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         "unseen_patterns": len(set(codes) - known) if spec.policy == "learned" else None,
         "path_length_m": float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
         "wall_s": time.perf_counter() - t0,
+        "error": str(result.error) if result.error is not None else None,
     }
     if spec.scenario == "moving-target":
         out["caught"] = result.done
@@ -171,15 +172,20 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
 
 
 def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = None,
-             log: bool = True, robot=None, progress=None) -> tuple[Path, dict]:
+             log: bool = True, robot: RobotSpec | None = None,
+             progress=None) -> tuple[Path, dict]:
     """One test episode into a fresh run directory."""
     from cnnav.plots.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
 
     arena = load_arena(spec.arena, config.robot.body)
-    with Run.create(config, "test", out, policy=spec.policy, sequence=spec.sequence_name,
-                    model=spec.model) as run:
-        result, traj = run_episode(config, spec, arena=arena, robot=robot, progress=progress,
+    # connect first: a robot that cannot be reached leaves no run directory behind
+    with make_robot(robot, config, arena) as bot, Run.create(
+        config, "test", out, policy=spec.policy, sequence=spec.sequence_name, model=spec.model,
+        robot=(robot or RobotSpec()).kind,
+    ) as run:
+        result, traj = run_episode(config, spec, arena=arena, robot=bot, progress=progress,
                                    log_path=run.path / "log.mcap" if log else None)
+        error = result.pop("error")
         result["pattern_runs"] = traj.pattern_runs()
         atomic_write_json(run.path / "result.json", result)
         plot_trajectory(arena, traj, result, run.path / "trajectory.png")
@@ -189,5 +195,9 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
             plot_distance(traj, result, run.path / "distance.png")
         if result["stop_reason"] == "interrupted":
             run.status = "interrupted"
+        if error is not None:
+            run.status = "failed"
+    if error is not None:
+        raise CnnavError(error, f"what was done is saved in {run.path}")
     return run.path, result
 

@@ -1,0 +1,246 @@
+"""The link: handshake failures, the "still open from before" recovery, keep-alive and
+watchdog, and every exit path leaving the emulated robot stopped and disabled."""
+
+from __future__ import annotations
+
+import _thread
+import socket
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from cnnav.config import ExperimentConfig
+from cnnav.errors import CnnavError
+from cnnav.p3at import codec, open_robot
+from cnnav.p3at.link import LinkError, LinkLostError, P3atLink, parse_host
+
+STOP, ENABLE, CLOSE = int(codec.Cmd.STOP), int(codec.Cmd.ENABLE), int(codec.Cmd.CLOSE)
+
+
+def _fast(config: ExperimentConfig, **link) -> ExperimentConfig:
+    return config.model_copy(update={"link": config.link.model_copy(update=link)})
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _until(pred, timeout: float = 3.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return pred()
+
+
+def _ends_safely(commands: tuple[int, ...]) -> bool:
+    """STOP, ENABLE (0), CLOSE are the last three commands received."""
+    return commands[-3:] == (STOP, ENABLE, CLOSE)
+
+
+# --------------------------------------------------------------------------- handshake
+def test_parse_host():
+    assert parse_host("10.0.0.2:9000", 8101) == ("10.0.0.2", 9000)
+    assert parse_host("localhost", 8101) == ("localhost", 8101)
+    with pytest.raises(LinkError, match="HOST:PORT"):
+        parse_host("a:b", 8101)
+
+
+def test_connection_refused_is_a_clear_error(config):
+    port = _free_port()
+    t = time.monotonic()
+    with pytest.raises(LinkError, match=f"127.0.0.1:{port}: connection refused") as err:
+        P3atLink.tcp(f"127.0.0.1:{port}", config.link)
+    assert isinstance(err.value, CnnavError)
+    assert time.monotonic() - t < 2.0
+
+
+def test_a_server_that_never_answers_sync_times_out(config):
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)
+    received = bytearray()
+
+    def serve():
+        conn, _ = srv.accept()
+        with conn:
+            while chunk := conn.recv(100):
+                received.extend(chunk)
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    cfg = _fast(config, sync_timeout_s=0.2, sync_tries=3)
+    t = time.monotonic()
+    with pytest.raises(LinkError, match="no answer to SYNC0 after 3 tries"):
+        P3atLink.tcp(f"127.0.0.1:{srv.getsockname()[1]}", cfg.link)
+    assert 0.5 < time.monotonic() - t < 2.0
+    th.join(2.0)
+    srv.close()
+    assert bytes(received) == codec.sync_cmd(0) * 3  # it did ask, three times
+
+
+def test_no_sip_after_open_is_a_clear_error(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms)
+    port = emu.serve_tcp(0)
+    emu.pause_sips()
+    with pytest.raises(LinkError, match="no SIP"):
+        P3atLink.tcp(f"127.0.0.1:{port}", _fast(config, sip_timeout_s=0.5).link)
+    assert _until(lambda: _ends_safely(emu.snapshot().commands))
+
+
+def test_still_open_from_before_is_closed_and_synced_again(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, start_open=True)
+    port = emu.serve_tcp(0)
+    with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:
+        s = emu.snapshot()
+        assert s.open and s.closes == 1  # the link sent CLOSE once ...
+        i = s.commands.index(CLOSE)
+        assert s.commands[i + 1 : i + 5] == (0, 1, 2, 1)  # ... then SYNC0-2 and OPEN
+        assert link.info.subclass == "p3at-sh" and link.info.dist_conv == 1.0
+        assert link.wait_new(link.latest().count, 1.0)
+    assert _until(lambda: not emu.snapshot().open)
+
+
+# --------------------------------------------------------------------------- keep-alive
+def _raw_open(port: int) -> socket.socket:
+    """A client that syncs and opens by hand, and sends no keep-alive."""
+    sock = socket.create_connection(("127.0.0.1", port))
+    rx = codec.Receiver()
+    for n in (0, 1, 2):
+        sock.sendall(codec.sync_cmd(n))
+        while not any(d[0] == n for d in rx.feed(sock.recv(4096))):
+            pass
+    sock.sendall(codec.open_cmd() + codec.enable_cmd(True) + codec.vel_cmd(300))
+    return sock
+
+
+def test_watchdog_stops_the_robot_when_commands_stop(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, watchdog_s=1.0)
+    sock = _raw_open(emu.serve_tcp(0))
+    try:
+        assert _until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
+        moving_at = time.monotonic()
+        assert _until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
+        assert time.monotonic() - moving_at > 0.6
+        assert _until(lambda: not emu.snapshot().moving, 1.0)  # stopped ...
+        assert emu.snapshot().open  # ... and still open
+    finally:
+        sock.close()
+
+
+def test_keepalive_prevents_the_watchdog(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, watchdog_s=1.0)
+    port = emu.serve_tcp(0)
+    with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:
+        link.send(codec.vel_cmd(100))
+        time.sleep(1.6)
+        s = emu.snapshot()
+        assert s.watchdog_trips == 0 and s.moving
+        assert s.commands[-4:] == (0, 0, 0, 0)  # PULSEs kept it alive
+    assert _until(lambda: not emu.snapshot().moving, 1.0)
+
+
+# --------------------------------------------------------------------------- exit paths
+def test_an_exception_in_the_control_loop_leaves_the_robot_stopped(mobilesim, config, three_rooms):
+    emu, host = mobilesim
+    with pytest.raises(RuntimeError, match="controller bug"):
+        with open_robot("mobilesim", config, three_rooms, host=host) as robot:
+            robot.reset(rng=np.random.default_rng(0))
+            robot.link.send(codec.vel_cmd(300))
+            assert _until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
+            raise RuntimeError("controller bug")
+    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+    s = emu.snapshot()
+    assert not s.open and not s.motors_on
+    assert _until(lambda: not emu.snapshot().moving, 1.0)
+    rest = emu.snapshot().pose
+    time.sleep(0.3)
+    assert emu.snapshot().pose == rest  # and it stays there
+
+
+def test_ctrl_c_during_an_action_stops_the_robot(mobilesim, config, three_rooms):
+    emu, host = mobilesim
+    robot = open_robot("mobilesim", config, three_rooms, host=host)
+    try:
+        robot.reset(rng=np.random.default_rng(0))
+        timer = threading.Timer(0.4, _thread.interrupt_main)
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            robot.act(0.0, 1.0)  # 2.5 s of driving, interrupted
+
+        def after_move() -> tuple[int, ...]:
+            cmds = emu.snapshot().commands
+            return cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.MOVE)) :]
+
+        assert _until(lambda: STOP in after_move(), 1.0)  # act's own STOP ...
+        assert CLOSE not in after_move()  # ... before any close
+        assert _until(lambda: not emu.snapshot().moving, 1.0)
+        assert emu.snapshot().open
+    finally:
+        robot.close()
+    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+
+
+def test_silent_robot_is_a_lost_link(mobilesim, config, three_rooms):
+    emu, host = mobilesim
+    cfg = _fast(config, sip_timeout_s=0.5)
+    robot = open_robot("mobilesim", cfg, three_rooms, host=host)
+    robot.reset(rng=np.random.default_rng(0))
+    robot.act(0.0, 0.1)
+    before = robot.sense()
+    emu.pause_sips()
+    t = time.monotonic()
+    with pytest.raises(LinkLostError, match="link lost: .*no SIP for") as err:
+        robot.act(0.0, 1.0)
+    assert time.monotonic() - t < 2.0
+    assert isinstance(err.value, CnnavError)  # the CLI prints it, exit 2
+    assert _until(lambda: not emu.snapshot().commanded, 0.5)  # STOP sent on loss
+    with pytest.raises(LinkLostError):
+        robot.sense()
+    assert robot.pose_log[-1].truth == before.pose  # what was done is still there
+    robot.close()
+    robot.close()
+    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+
+
+def test_dropped_connection_is_a_lost_link(mobilesim, config, three_rooms):
+    emu, host = mobilesim
+    with open_robot("mobilesim", config, three_rooms, host=host) as robot:
+        robot.reset(rng=np.random.default_rng(0))
+        threading.Timer(0.3, emu.drop_client).start()
+        with pytest.raises(LinkLostError, match="connection closed by the robot"):
+            robot.act(0.0, 1.0)
+    assert _until(lambda: not emu.snapshot().open, 1.0)
+    assert _until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
+
+
+def test_interpreter_exit_closes_the_link(mobilesim, repo):
+    emu, host = mobilesim
+    script = textwrap.dedent(
+        f"""
+        from cnnav.config import ExperimentConfig
+        from cnnav.p3at import codec
+        from cnnav.p3at.link import P3atLink
+        link = P3atLink.tcp("{host}", ExperimentConfig().link)
+        link.send(codec.vel_cmd(300))
+        import time; time.sleep(0.3)
+        print("exiting without close")
+        """
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script], cwd=repo, capture_output=True, text=True, timeout=30
+    )
+    assert out.returncode == 0, out.stderr
+    assert "exiting" in out.stdout
+    assert _until(lambda: not emu.snapshot().open, 1.0)
+    s = emu.snapshot()
+    assert _ends_safely(s.commands) and not s.open and not s.motors_on
+    assert s.sessions == 1 and s.closes == 1  # CLOSE came from atexit, not from a disconnect

@@ -1,0 +1,79 @@
+"""``cnnav robot check`` and ``cnnav emulate``."""
+
+from __future__ import annotations
+
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+from typer.testing import CliRunner
+
+from cnnav.cli import app
+from cnnav.p3at import check_lines
+
+runner = CliRunner()
+
+
+def test_robot_check_prints_the_robot_and_disconnects(mobilesim, default_config_path):
+    emu, host = mobilesim
+    res = runner.invoke(
+        app, ["robot", "check", "--host", host, "--config", str(default_config_path)]
+    )
+    assert res.exit_code == 0, res.output
+    out = res.stdout
+    assert "name: cnnav-emulator" in out and "class: Pioneer" in out
+    assert "subclass: p3at-sh (DistConvFactor 1.0)" in out
+    assert "battery: 13.0 V" in out and "motors: enabled" in out and "sonar: on" in out
+    line = next(ln for ln in out.splitlines() if ln.startswith("sonar ranges"))
+    ranges = [float(x) for x in line.split()[4::2]]
+    assert len(ranges) == 8 and all(0.15 <= r <= 5.0 for r in ranges)
+    deadline = time.monotonic() + 1.0
+    while emu.snapshot().open and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert emu.snapshot().commands[-3:] == (29, 4, 2)  # STOP, ENABLE 0, CLOSE
+    assert not emu.snapshot().motors_on
+
+
+def test_robot_check_connection_failure_is_one_line_exit_2(default_config_path):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    res = runner.invoke(
+        app, ["robot", "check", "--host", f"127.0.0.1:{port}", "--config", str(default_config_path)]
+    )
+    assert res.exit_code == 2
+    assert res.stderr.strip().splitlines() == [
+        f"error: cannot connect to 127.0.0.1:{port}: connection refused (is MobileSim or "
+        f"'cnnav emulate --tcp {port}' running?)"
+    ]
+    res = runner.invoke(app, ["robot", "check", "--config", str(default_config_path)])
+    assert res.exit_code == 2 and "exactly one of --port" in res.stderr
+
+
+@pytest.mark.parametrize("mode", ["--tcp", "--pty"])
+def test_emulate_serves_until_ctrl_c(mode, repo, config):
+    args = [sys.executable, "-m", "cnnav", "emulate", "--config", "configs/default.yaml"]
+    args += ["--tcp", "0"] if mode == "--tcp" else ["--pty"]
+    proc = subprocess.Popen(
+        args, cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+    try:
+        first = proc.stdout.readline()  # "... on WHERE: cnnav robot check --host|--port WHERE"
+        option, where = first.split()[-2:]
+        if mode == "--tcp":
+            assert option == "--host" and where.startswith("127.0.0.1:")
+            lines = check_lines(config, host=where)
+            assert "subclass: p3at-sh (DistConvFactor 1.0)" in lines[1]
+        else:
+            assert option == "--port" and where.startswith("/dev/")
+            lines = check_lines(config, port=where)
+            assert "subclass: p3at (DistConvFactor 0.465)" in lines[1]
+        assert lines[-1].startswith("disconnected")
+    finally:
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=10)
+    assert proc.returncode == 0, err
+    assert "stopped" in out

@@ -1,0 +1,82 @@
+"""The phase commands drive the emulated MobileSim over the real link code (issue 6)."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from cnnav.cli import app
+from cnnav.config import load_config
+from cnnav.errors import CnnavError
+from cnnav.jobs.learn import run_learn
+from cnnav.p3at.emulator import Emulator
+from cnnav.recording.inspect import log_info
+from cnnav.robot.factory import RobotSpec
+
+runner = CliRunner()
+
+
+def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, default_config_path):
+    cfg = load_config(default_config_path)
+    emu = emulators(cfg, three_rooms, speed=5.0)
+    port = emu.serve_tcp(0)
+    out = tmp_path / "run"
+    res = runner.invoke(app, ["test", "--robot", "mobilesim", "--host", f"127.0.0.1:{port}",
+                              "--sequence", "P0", "--policy", "fixed",
+                              "-c", str(default_config_path),
+                              "--set", "test.max_actions=12", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "test fixed P0 (1,2,3,4,5,6): 12 actions" in res.stdout
+    result = json.loads((out / "result.json").read_text())
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["robot"] == "mobilesim" and result["actions"] == 12
+    counts = {c["topic"]: c["messages"] for c in log_info(out / "log.mcap")["channels"]}
+    assert counts["/metrics"] == 12
+    # the robot really moved in the emulated world: 12 actions of up to 0.25 m
+    assert 0.5 < result["path_length_m"] <= 12 * 0.25 + 0.05
+    state = emu.snapshot()
+    assert not state.open and not state.motors_on  # the link closed safely: STOP, ENABLE 0, CLOSE
+    start = three_rooms.start_pose()
+    assert state.pose.distance_to(start.x, start.y) > 0.3
+
+
+def test_learning_over_mobilesim_and_a_lost_link_saves_what_was_done(
+    emulators, three_rooms, tmp_path, default_config_path
+):
+    cfg = load_config(default_config_path, [f"output_dir={tmp_path}",
+                                            "learning.max_actions=1000"])
+    emu = emulators(cfg, three_rooms, speed=5.0)
+    port = emu.serve_tcp(0)
+    spec = RobotSpec(kind="mobilesim", host=f"127.0.0.1:{port}")
+    done = []
+
+    def drop(rec, result):
+        done.append(rec.step)
+        if rec.step == 4:
+            emu.drop_client()  # the link goes away mid-run
+
+    with pytest.raises(CnnavError) as e:
+        run_learn(cfg, tmp_path / "run", robot=spec, progress=drop)
+    assert "what was done is saved in" in str(e.value)
+    manifest = json.loads((tmp_path / "run" / "manifest.json").read_text())
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert manifest["status"] == "failed" and manifest["robot"] == "mobilesim"
+    assert summary["stop_reason"] == "error" and summary["actions"] == len(done) >= 5
+    assert (tmp_path / "run" / "model.json").exists()
+
+
+def test_unreachable_robot_leaves_no_run(tmp_path, default_config_path):
+    res = runner.invoke(app, ["test", "--robot", "mobilesim", "--host", "127.0.0.1:1",
+                              "--policy", "fixed", "-c", str(default_config_path),
+                              "--out", str(tmp_path / "run")])
+    assert res.exit_code == 2 and "connection refused" in res.stderr
+    assert not (tmp_path / "run").exists()
+
+
+def test_robot_options_are_checked(default_config_path, tmp_path):
+    res = runner.invoke(app, ["learn", "--robot", "p3at", "-c", str(default_config_path)])
+    assert res.exit_code == 2 and "--robot p3at needs --port" in res.stderr
+    res = runner.invoke(app, ["test", "--port", "/dev/ttyUSB0", "--policy", "fixed",
+                              "-c", str(default_config_path)])
+    assert res.exit_code == 2 and "need --robot p3at" in res.stderr
+    assert Emulator  # the emulator is importable for the fixtures above

@@ -1,0 +1,136 @@
+"""P3atRobot against the emulator: the conformance check over TCP, the serial path over a pty,
+and a short run that sees the sonars change, finds a target and hits a wall."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from pydantic import ValidationError
+
+from cnnav.config import ExperimentConfig
+from cnnav.errors import CnnavError
+from cnnav.p3at import open_robot
+from cnnav.p3at.codec import Odometry
+from cnnav.p3at.robot import odometry_pose
+from cnnav.robot.conformance import check_robot
+from cnnav.robot.interface import Pose
+
+# in three_rooms: faces north with free space ahead; target 6 is 1.9 m away (through a wall)
+POSE = Pose(2.2, 1.2, 90.0)
+
+
+def _near(a: Pose, b: Pose, tol_m: float, tol_deg: float = 0.5) -> bool:
+    return a.distance_to(b.x, b.y) <= tol_m and abs(a.theta_deg - b.theta_deg) <= tol_deg
+
+
+def test_odometry_pose_maps_the_controller_frame_onto_the_arena():
+    ref = Odometry(100.0, 50.0, math.radians(30.0))
+    at = Pose(2.0, 1.0, 90.0)
+    # 1 m along the controller's heading at the reference is 1 m along the arena heading
+    odo = Odometry(100.0 + 1000 * math.cos(math.radians(30)), 50.0 + 1000 * math.sin(math.radians(30)),
+                   math.radians(75.0))  # fmt: skip
+    p = odometry_pose(ref, at, odo)
+    assert p.x == pytest.approx(2.0) and p.y == pytest.approx(2.0)
+    assert p.theta_deg == pytest.approx(135.0)
+
+
+def test_conformance_over_tcp(mobilesim, config, three_rooms):
+    _, host = mobilesim
+    passed = check_robot(
+        lambda: open_robot("mobilesim", config, three_rooms, host=host),
+        sonar=config.robot.sonar,
+        pose=POSE,
+        targets=[6, 1],
+    )
+    assert len(passed) == 8
+
+
+def test_serial_path_over_a_pty(emulators, config, three_rooms):
+    # XPOS / YPOS start 300 counts below the 15-bit wrap: the first move wraps
+    emu = emulators(config, three_rooms, start_pose=POSE, count_offset=0x7FFF - 300)
+    path = emu.serve_pty()
+    with open_robot("p3at", config, three_rooms, port=path, baud=9600) as robot:
+        info = robot.link.info
+        assert (info.subclass, info.dist_conv) == ("p3at", 0.465)
+        r0 = robot.reset(rng=np.random.default_rng(0), pose=POSE, targets=[6])
+        assert len(robot.link.latest().sip.sonars) == 3  # a few sonars per SIP, like the robot
+        truth = emu.snapshot().sonar
+        assert r0.sonar == pytest.approx(truth, abs=1e-3)  # every sonar kept from earlier SIPs
+        for rot, fwd in ((0.0, 0.3), (-60.0, 0.25)):
+            robot.act(rot, fwd)
+        r = robot.sense()
+        true = emu.snapshot().pose
+        assert r.pose == robot.odometry()  # no SIM_STAT on a robot: the pose is odometry
+        assert r.pose.distance_to(true.x, true.y) < 0.01
+        assert abs(r.pose.theta_deg - true.theta_deg) < 0.5
+        assert true.distance_to(POSE.x, POSE.y) > 0.4  # it did move, across the wrap
+        assert r.sonar == pytest.approx(emu.snapshot().sonar, abs=1e-3)
+        assert robot.pose_log[-1].truth is None
+
+
+def test_a_short_run_over_tcp(emulators, config, corridor):
+    emu = emulators(config, corridor, speed=2.0)  # twice real time
+    port = emu.serve_tcp(0)
+    with open_robot("mobilesim", config, corridor, host=f"127.0.0.1:{port}") as robot:
+        r = robot.reset(rng=np.random.default_rng(0), targets=[1, 2])
+        assert r.active_target == 1 and r.target_detected
+        assert r.target_phase_deg == pytest.approx(0.0, abs=0.5)
+        fronts, found, times = [r.d_front], [], []
+        for _ in range(3):
+            t = time.monotonic()
+            robot.act(0.0, 0.25)
+            times.append(time.monotonic() - t)
+            r = robot.sense()
+            fronts.append(r.d_front)
+            found += r.targets_found
+            assert not r.collided
+        assert np.diff(fronts) == pytest.approx([-0.25] * 3, abs=0.02)  # the wall comes closer
+        assert found == [1] and r.active_target == 2
+        assert _near(r.pose, Pose(1.75, 1.5, 0.0), 0.005)
+        assert robot.pose_log[-1].truth == r.pose  # MobileSim: the pose is SIM_STAT's
+        assert r.pose.distance_to(robot.odometry().x, robot.odometry().y) < 0.005
+        assert max(times) < 0.75  # 0.625 s of driving at 400 mm/s, in half the time
+        robot.act(0.0, 1.5)  # into the wall at x = 2.95
+        r = robot.sense()
+        assert r.collided and r.moved_m < 1.0
+        assert r.pose.x + 0.313 == pytest.approx(2.95, abs=0.02)  # the body's nose at the wall
+        robot.act(180.0, 0.0)
+        r = robot.sense()
+        assert r.d_front > 1.5  # facing back into the room (its corners brushed the wall)
+        assert r.target_phase_deg is not None and r.target_phase_deg < 0  # target 2 to the right
+
+
+def test_odometry_pose_when_true_pose_is_off(emulators, config, corridor):
+    cfg = config.model_copy(update={"link": config.link.model_copy(update={"true_pose": False})})
+    emu = emulators(cfg, corridor)
+    port = emu.serve_tcp(0)
+    with open_robot("mobilesim", cfg, corridor, host=f"127.0.0.1:{port}") as robot:
+        robot.reset(rng=np.random.default_rng(0), pose=Pose(1.0, 1.0, 45.0))
+        assert _near(emu.snapshot().pose, Pose(1.0, 1.0, 45.0), 1e-6, 1e-6)  # teleported
+        robot.act(-45.0, 0.2)
+        r = robot.sense()
+        assert robot.pose_log[-1].truth is None and r.pose == robot.odometry()
+        assert _near(r.pose, Pose(1.2, 1.0, 0.0), 0.01)
+
+
+def test_hearing_board_is_rejected_clearly():
+    with pytest.raises(ValidationError, match="'hearing' is not available"):
+        ExperimentConfig(link={"target_source": "hearing"})
+
+
+@pytest.mark.parametrize(
+    ("kind", "kw", "message"),
+    [
+        ("pioneer", {}, "unknown robot 'pioneer'"),
+        ("p3at", {}, "needs --port"),
+        ("p3at", {"host": "x"}, "--host is for --robot mobilesim"),
+        ("mobilesim", {"port": "/dev/ttyUSB0"}, "--port is for --robot p3at"),
+        ("p3at", {"port": "/dev/nonexistent-cnnav"}, "cannot open serial port"),
+    ],
+)
+def test_open_robot_argument_errors(config, three_rooms, kind, kw, message):
+    with pytest.raises(CnnavError, match=message):
+        open_robot(kind, config, three_rooms, **kw)
