@@ -6,7 +6,11 @@ from pathlib import Path  # noqa: E402
 
 import pytest  # noqa: E402
 
+from cnnav.arena import Arena, load_arena  # noqa: E402
+from cnnav.config import ExperimentConfig  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[1]
+ARENAS = REPO / "configs" / "arenas"
 
 
 @pytest.fixture(scope="session")
@@ -17,3 +21,14 @@ def repo() -> Path:
 @pytest.fixture(scope="session")
 def default_config_path() -> Path:
     return REPO / "configs" / "default.yaml"
+
+
+@pytest.fixture
+def config() -> ExperimentConfig:
+    """The model defaults (no sonar noise) in the three-room arena."""
+    return ExperimentConfig(arena=str(ARENAS / "three_rooms.yaml"))
+
+
+@pytest.fixture
+def three_rooms() -> Arena:
+    return load_arena(ARENAS / "three_rooms.yaml")

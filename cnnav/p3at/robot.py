@@ -45,8 +45,8 @@ from cnnav.config import ExperimentConfig
 from cnnav.p3at import codec
 from cnnav.p3at.link import LinkState, P3atLink
 from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
-from cnnav.robot.sonar import pair_ranges
-from cnnav.robot.targets import Point, TargetQueue, target_percept
+from cnnav.robot.reading import assemble_reading
+from cnnav.robot.targets import Point, TargetQueue
 
 log = logging.getLogger(__name__)
 
@@ -153,34 +153,9 @@ class P3atRobot(Robot):
         pose = truth or odo
         self.pose_log.append(PoseSample(time.monotonic() - self._t0, odo, truth))
         ranges = self._ranges(st)
-        d_left, d_front, d_right = pair_ranges(ranges, cfg.sonar)
-        tq = self._targets
-        bearing = phase = distance = None
-        detected = False
-        if tq.xy is not None:
-            bearing = pose.bearing_to(*tq.xy)
-            phase, distance, detected = target_percept(odo, tq.xy, cfg.target)
-            if detected and cfg.target.occluded:
-                detected = self._clear_line((odo.x, odo.y), tq.xy)
-        collided, found, turned, moved = self._last
-        return Reading(
-            d_front=d_front,
-            d_left=d_left,
-            d_right=d_right,
-            sonar=ranges,
-            target_detected=detected,
-            target_phase_deg=phase if detected else None,
-            target_distance_m=distance if detected else None,
-            pose=pose,
-            target_bearing_deg=bearing,
-            target_xy=tq.xy,
-            active_target=tq.active,
-            collided=collided,
-            targets_found=found,
-            done=tq.done,
-            turned_deg=turned,
-            moved_m=moved,
-            time_s=time.monotonic() - self._t0,
+        return assemble_reading(
+            ranges=ranges, robot=cfg, pose=pose, sensor_pose=odo, targets=self._targets,
+            last=self._last, time_s=time.monotonic() - self._t0, line_clear=self._clear_line,
         )
 
     def act(self, rotation_deg: float, forward_m: float) -> None:

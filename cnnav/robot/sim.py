@@ -11,7 +11,8 @@ from cnnav.arena import Arena, load_arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot import sonar, world
 from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
-from cnnav.robot.targets import Point, TargetQueue, target_percept
+from cnnav.robot.reading import assemble_reading
+from cnnav.robot.targets import Point, TargetQueue
 
 
 def rate_command(remaining: float, rate: float, max_rate: float, dt: float) -> float:
@@ -118,33 +119,10 @@ class SimRobot(Robot):
             fractions, cfg.sonar.rays, cfg.sonar.min_m, cfg.sonar.max_m
         )
         ranges = sonar.add_noise(ranges, echo, cfg.sonar, self._rng)
-        d_left, d_front, d_right = sonar.pair_ranges(ranges, cfg.sonar)
-        tq = self._targets
-        bearing = distance = None
-        detected = False
-        if tq.xy is not None:
-            bearing, distance, detected = target_percept(pose, tq.xy, cfg.target)
-            if detected and cfg.target.occluded:
-                detected = w.space.segment_query_first((x, y), tq.xy, 0.0, self._filter) is None
-        collided, found, turned, moved = self._last
-        return Reading(
-            d_front=d_front,
-            d_left=d_left,
-            d_right=d_right,
-            sonar=tuple(ranges.tolist()),
-            target_detected=detected,
-            target_phase_deg=bearing if detected else None,
-            target_distance_m=distance if detected else None,
-            pose=pose,
-            target_bearing_deg=bearing,
-            target_xy=tq.xy,
-            active_target=tq.active,
-            collided=collided,
-            targets_found=found,
-            done=tq.done,
-            turned_deg=turned,
-            moved_m=moved,
-            time_s=self._time,
+        return assemble_reading(
+            ranges=ranges.tolist(), robot=cfg, pose=pose, sensor_pose=pose,
+            targets=self._targets, last=self._last, time_s=self._time,
+            line_clear=lambda a, b: w.space.segment_query_first(a, b, 0.0, self._filter) is None,
         )
 
     def act(self, rotation_deg: float, forward_m: float) -> None:

@@ -7,21 +7,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cnnav.arena import Arena, load_arena, parse_arena
+from cnnav.arena import Arena, parse_arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot.sim import SimRobot
 
 ARENAS = Path(__file__).resolve().parents[2] / "configs" / "arenas"
-
-
-@pytest.fixture
-def config() -> ExperimentConfig:
-    return ExperimentConfig(arena=str(ARENAS / "three_rooms.yaml"))
-
-
-@pytest.fixture
-def three_rooms() -> Arena:
-    return load_arena(ARENAS / "three_rooms.yaml")
 
 
 @pytest.fixture
