@@ -97,9 +97,11 @@ class LearningStop:
 class _DeferredInterrupt:
     """The first Ctrl-C (SIGINT) only asks the loop to stop after the current action, so the
     model, the log and the summary agree on what was done; a second one interrupts at once.
-    Installed only in the main thread (signal handlers live there)."""
+    Installed only in the main thread (signal handlers live there), and not for a real robot
+    (``robot.defer_interrupts`` False), which Ctrl-C must stop at once."""
 
-    def __init__(self):
+    def __init__(self, enabled: bool = True):
+        self.enabled = enabled
         self.requested = False
         self._previous = None
 
@@ -110,7 +112,7 @@ class _DeferredInterrupt:
         sys.stderr.write("\nstopping after this action (Ctrl-C again to stop at once)\n")
 
     def __enter__(self):
-        if threading.current_thread() is threading.main_thread():
+        if self.enabled and threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._handler)
         return self
 
@@ -132,7 +134,7 @@ def run_phase(robot, controller: Controller, reading, *, phase: str, max_actions
     controller.start(reading)
     step = first_step
     try:
-        with _DeferredInterrupt() as ctrl_c:
+        with _DeferredInterrupt(getattr(robot, "defer_interrupts", True)) as ctrl_c:
             _loop(robot, controller, reading, result, recorders, phase, max_actions, forward_m,
                   stop, progress, step, ctrl_c)
     except KeyboardInterrupt:

@@ -90,6 +90,9 @@ class P3atRobot(Robot):
     is MobileSim: SIM_SET_POSE at reset and SIM_STAT true poses).
     """
 
+    #: Ctrl-C stops the real robot at once (``act`` sends STOP), never after the action
+    defer_interrupts = False
+
     def __init__(
         self, config: ExperimentConfig, arena: Arena, link: P3atLink, *, simulator: bool = False
     ):

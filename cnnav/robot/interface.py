@@ -109,7 +109,13 @@ class Robot(ABC):
         ``rotation_deg`` [deg, CCW positive], then drive ``forward_m`` [m] along the new heading
         (less if blocked).
       - ``close()``: release the robot; idempotent. ``closed`` tells whether it was called.
+
+    ``defer_interrupts``: whether the phase loop may let a first Ctrl-C wait for the end of the
+    current action (True for the simulator); a real robot says False, so Ctrl-C stops it at
+    once.
     """
+
+    defer_interrupts: bool = True
 
     @abstractmethod
     def reset(

@@ -54,3 +54,17 @@ def mobilesim(emulators, config, three_rooms):
     emu = emulators(config, three_rooms)
     port = emu.serve_tcp(0)
     return emu, f"127.0.0.1:{port}"
+
+
+@pytest.fixture
+def corridor_free() -> Arena:
+    """An empty 8 x 3 m room; the robot starts at (1, 1.5) facing +x with 6 m free ahead."""
+    return parse_arena(
+        {
+            "bounds": {"xmin": 0, "ymin": 0, "xmax": 8, "ymax": 3},
+            "walls": [{"points": [[0, 0], [8, 0], [8, 3], [0, 3]], "closed": True}],
+            "targets": [{"id": 1, "x": 7.0, "y": 0.6, "radius": 0.3}],
+            "starts": {"S": {"x": 1.0, "y": 1.5, "theta_deg": 0}},
+        },
+        "corridor_free.yaml",
+    )

@@ -80,3 +80,39 @@ def test_robot_options_are_checked(default_config_path, tmp_path):
                               "-c", str(default_config_path)])
     assert res.exit_code == 2 and "need --robot p3at" in res.stderr
     assert Emulator  # the emulator is importable for the fixtures above
+
+
+def test_ctrl_c_stops_a_real_robot_at_once(emulators, corridor_free, tmp_path):
+    """On a real robot the first Ctrl-C is not deferred: it interrupts the action, which
+    sends STOP; the robot does not finish a 2 m move."""
+    import os
+    import signal
+    import threading
+    import time
+
+    import numpy as np
+
+    from cnnav.config import ExperimentConfig
+    from cnnav.controller import Controller
+    from cnnav.p3at import open_robot
+    from cnnav.phases import run_phase
+
+    cfg = ExperimentConfig()
+    emu = emulators(cfg, corridor_free)
+    port = emu.serve_tcp(0)
+    with open_robot("mobilesim", cfg, corridor_free, host=f"127.0.0.1:{port}") as robot:
+        rng = np.random.default_rng(0)
+        reading = robot.reset(rng=rng, targets=[1])
+        start = emu.snapshot().pose
+        ctl = Controller(cfg, rng, "fixed")
+        timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
+        timer.start()
+        t0 = time.monotonic()
+        result = run_phase(robot, ctl, reading, phase="test", max_actions=3, forward_m=2.0)
+        elapsed = time.monotonic() - t0
+        assert result.stop_reason == "interrupted" and result.actions == 0
+        assert elapsed < 3.0  # the 2 m move alone takes 5 s at 400 mm/s
+        time.sleep(0.3)
+        state = emu.snapshot()
+        assert not state.commanded and abs(state.v_mm_s) < 20
+        assert state.pose.distance_to(start.x, start.y) < 1.0
