@@ -340,17 +340,25 @@ def _etd2_one(x1, x2, a, s, c, d1, d2, mats, nmax, check_every, tol):
     return nmax, False
 
 
+@nb.njit(cache=True, inline="always")
+def _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
+                    mats, steps, ok):
+    """Settle lattice ``b`` of the batch in place with the chosen integrator."""
+    if method == 0:
+        n, done = _etd2_one(x1[b], x2[b], a, s, c, d1, d2, mats, nmax, check_every, tol)
+    else:
+        n, done = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every, tol)
+    steps[b] = n
+    ok[b] = done
+
+
 @nb.njit(cache=True, parallel=True)
 def _settle_batch(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
                   mats, steps, ok):
     """Settle every lattice of the (B, 4, 4) batch in place, in parallel over lattices."""
     for b in nb.prange(x1.shape[0]):
-        if method == 0:
-            n, done = _etd2_one(x1[b], x2[b], a, s, c, d1, d2, mats, nmax, check_every, tol)
-        else:
-            n, done = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every, tol)
-        steps[b] = n
-        ok[b] = done
+        _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
+                        mats, steps, ok)
 
 
 @nb.njit(cache=True)
@@ -358,12 +366,8 @@ def _settle_serial(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
                    mats, steps, ok):
     """As :func:`_settle_batch`, on one thread (for small batches: no thread start-up)."""
     for b in range(x1.shape[0]):
-        if method == 0:
-            n, done = _etd2_one(x1[b], x2[b], a, s, c, d1, d2, mats, nmax, check_every, tol)
-        else:
-            n, done = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every, tol)
-        steps[b] = n
-        ok[b] = done
+        _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
+                        mats, steps, ok)
 
 
 # --------------------------------------------------------------------------- public API

@@ -97,18 +97,19 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
             targets = _prepend(state["active_target"], targets)
         t0 = time.perf_counter()
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
+        stop = LearningStop(config.learning, prev["targets_found"])
         try:
             result = run_phase(bot, controller, reading, phase="learn",
                                max_actions=remaining, forward_m=config.behaviours.forward_m,
                                recorders=recorders,
-                               stop=LearningStop(config.learning, prev["targets_found"]),
+                               stop=stop,
                                progress=progress, first_step=first_step)
         finally:
             for r in recorders:
                 r.close()
         wall = time.perf_counter() - t0
         summary = _write_results(run, config, controller, curves.curves(), result, rng, prev,
-                                 first_step, wall)
+                                 first_step, wall, stop.mean_sigma)
         if result.interrupted:
             run.status = "interrupted"
         if result.error is not None:
@@ -125,7 +126,7 @@ def _prepend(first, rest):
 
 
 def _write_results(run, config, controller, curves: Curves, result: PhaseResult, rng, prev,
-                   first_step, wall) -> dict:
+                   first_step, wall, mean_sigma: float) -> dict:
     from cnnav.plots.learning import plot_learning
 
     save_model(controller.model(), run.path / "model.json")
@@ -153,8 +154,8 @@ def _write_results(run, config, controller, curves: Curves, result: PhaseResult,
         "collisions": result.collisions,
         "patterns": len(controller.patterns),
         "stop_reason": result.stop_reason,
-        "mean_sigma_last_window": float(np.mean(curves.sigma[-config.learning.stop_window:]))
-        if len(curves.sigma) else None,
+        # what the sigma stop rule saw: the used patterns' sigma after their decay
+        "mean_sigma_last_window": mean_sigma if np.isfinite(mean_sigma) else None,
         "per_1000_actions": [
             {"start": int(w["start"][i]), "actions": int(w["actions"][i]),
              "targets": int(w["targets"][i]), "collisions": int(w["collisions"][i]),
