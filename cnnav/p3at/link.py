@@ -317,6 +317,8 @@ class P3atLink:
         self._n = n_sonars
         self._cond = threading.Condition()
         self._send_lock = threading.Lock()
+        self._close_packet = codec.close_cmd()
+        self._close_sent = False  # the session's final CLOSE went out: send nothing more
         self._history: deque[LinkState] = deque(maxlen=HISTORY)
         self._bumps = 0
         self._sim_stat: tuple[int, codec.SimStat] | None = None
@@ -574,15 +576,22 @@ class P3atLink:
         self._best_effort(codec.stop_cmd())
 
     def _best_effort(self, *packets: bytes) -> None:
-        for p in packets:
-            try:
-                with self._send_lock:
+        """Send ``packets`` as one uninterrupted sequence (the send lock is held throughout, so
+        the reader's stop on a lost link and close()'s STOP, ENABLE 0, CLOSE never
+        interleave), and nothing once CLOSE has been sent. Never raises."""
+        with self._send_lock:
+            if self._close_sent:
+                return
+            for p in packets:
+                try:
                     self._t.write(p)
                     self._last_send = time.monotonic()
-            except Exception:  # noqa: BLE001 - shutting down: the robot's watchdog is the backstop
-                return
-        if isinstance(self._t, SerialTransport):
-            self._t.flush()
+                except Exception:  # noqa: BLE001 - shutting down: the robot's watchdog is the backstop
+                    return
+                if p == self._close_packet:
+                    self._close_sent = True
+            if isinstance(self._t, SerialTransport):
+                self._t.flush()
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
