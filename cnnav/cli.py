@@ -65,7 +65,7 @@ HostOpt = Annotated[
 
 
 def _robot(kind: str, port: str | None, baud: int, host: str | None):
-    from cnnav.robot.factory import RobotSpec
+    from cnnav.connect import RobotSpec
 
     return RobotSpec(kind=kind, port=port, baud=baud, host=host)
 
@@ -369,7 +369,7 @@ def bench_cmd(
     set_: SetOpt = None,
 ) -> None:
     """Speed figures of this machine (after JIT warm-up), with the targets."""
-    from cnnav.jobs.bench import bench_json, run_bench
+    from cnnav.bench import bench_json, run_bench
 
     cfg = _config(config, set_)
     rows = run_bench(cfg, only, progress=None if as_json else _status)
@@ -459,7 +459,7 @@ def arena_show(
 ) -> None:
     """Draw an arena with the robot at a start pose and its sonar rays; prints the PNG path."""
     from cnnav.arena import load_arena
-    from cnnav.render import save_arena_png
+    from cnnav.draw.arena import save_arena_png
     from cnnav.runs import Run
 
     cfg = _config(config, set_).model_copy(update={"arena": str(file.resolve())})

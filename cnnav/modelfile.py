@@ -19,7 +19,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from cnnav.errors import ConfigError, located, pydantic_problems
-from cnnav.rdcnn import STIMULUS_NAMES
+from cnnav.model.rdcnn import STIMULUS_NAMES
 from cnnav.runs import atomic_write_text
 
 MODEL_FORMAT = "cnnav-model"

@@ -15,8 +15,8 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from cnnav.config import LearningConfig
-from cnnav.controller import Controller
 from cnnav.errors import CnnavError
+from cnnav.model.controller import Controller
 from cnnav.records import Recorder, StepRecord
 
 

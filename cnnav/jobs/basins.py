@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 
-from cnnav.basins import basins_map
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError, located
+from cnnav.model.basins import basins_map
 from cnnav.modelfile import load_model, resolve_model_path
 from cnnav.runs import Run, atomic_write_bytes, atomic_write_json, atomic_write_text
 
@@ -31,7 +31,7 @@ def run_basins(
 
     Returns the run directory and the summary.
     """
-    from cnnav.plots.basins import plot_basins, plot_legend
+    from cnnav.draw.basins import plot_basins, plot_legend
 
     if grid < 2:
         raise ConfigError(located("--grid", None, f"must be at least 2 (got {grid})"))

@@ -22,11 +22,11 @@ from pathlib import Path
 
 from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig
+from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
 from cnnav.jobs.test import EpisodeSpec, run_episode
 from cnnav.modelfile import load_model, resolve_model_path
-from cnnav.robot.factory import RobotSpec
 from cnnav.runs import Run
 
 TABLE4_POLICIES = ("fixed", "learned")

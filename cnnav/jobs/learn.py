@@ -17,13 +17,13 @@ import numpy as np
 
 from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig, load_config
-from cnnav.controller import Controller
+from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
+from cnnav.model.controller import Controller
 from cnnav.modelfile import load_model, save_model
 from cnnav.phases import LearningStop, PhaseResult, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
-from cnnav.robot.factory import RobotSpec, make_robot
 from cnnav.robot.interface import Pose
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
@@ -127,7 +127,7 @@ def _prepend(first, rest):
 
 def _write_results(run, config, controller, curves: Curves, result: PhaseResult, rng, prev,
                    first_step, wall, mean_sigma: float) -> dict:
-    from cnnav.plots.learning import plot_learning
+    from cnnav.draw.learning import plot_learning
 
     save_model(controller.model(), run.path / "model.json")
     last = result.last_reading

@@ -134,8 +134,8 @@ def table4_csv(t4: dict) -> str:
 def write_report(out: Path, config: ExperimentConfig, episodes: list[dict], learned: dict,
                  seeds: list[int], model: str | None) -> dict:
     """Write tables (md, csv, json), episodes.json, figures and summary.json."""
-    from cnnav.plots.compare import plot_metric, plot_table4
-    from cnnav.plots.trajectory import plot_panel
+    from cnnav.draw.compare import plot_metric, plot_table4
+    from cnnav.draw.trajectory import plot_panel
 
     episodes = sorted(episodes, key=lambda e: (e["seed"], e["policy"], e["sequence_name"],
                                                e["heading_deg"] or 0.0))

@@ -18,13 +18,13 @@ import numpy as np
 
 from cnnav.arena import Arena, load_arena
 from cnnav.config import ExperimentConfig
-from cnnav.controller import POLICIES, Controller
+from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import CnnavError, ConfigError, located
 from cnnav.jobs.common import open_log
+from cnnav.model.controller import POLICIES, Controller
 from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.phases import run_phase
 from cnnav.recording.trajectory import TrajectoryRecorder
-from cnnav.robot.factory import RobotSpec, make_robot
 from cnnav.robot.interface import Pose, Robot
 from cnnav.runs import Run, atomic_write_json
 
@@ -175,7 +175,7 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
              log: bool = True, robot: RobotSpec | None = None,
              progress=None) -> tuple[Path, dict]:
     """One test episode into a fresh run directory."""
-    from cnnav.plots.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
+    from cnnav.draw.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
 
     arena = load_arena(spec.arena, config.robot.body)
     # connect first: a robot that cannot be reached leaves no run directory behind

@@ -7,11 +7,11 @@ from typer.testing import CliRunner
 
 from cnnav.cli import app
 from cnnav.config import load_config
+from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.jobs.learn import run_learn
 from cnnav.p3at.emulator import Emulator
 from cnnav.recording.inspect import log_info
-from cnnav.robot.factory import RobotSpec
 
 runner = CliRunner()
 
@@ -93,7 +93,7 @@ def test_ctrl_c_stops_a_real_robot_at_once(emulators, corridor_free, tmp_path):
     import numpy as np
 
     from cnnav.config import ExperimentConfig
-    from cnnav.controller import Controller
+    from cnnav.model.controller import Controller
     from cnnav.p3at import open_robot
     from cnnav.phases import run_phase
 

@@ -3,8 +3,8 @@ from pathlib import Path
 import pytest
 
 from cnnav.arena import load_arena, parse_arena
+from cnnav.bench.mcap import BENCH_ARENA, synthetic_records
 from cnnav.config import ExperimentConfig
-from cnnav.recording.bench import BENCH_ARENA, synthetic_records
 from cnnav.recording.mcap_log import McapRecorder
 
 REPO = Path(__file__).resolve().parents[2]

@@ -9,8 +9,8 @@ import time
 from pathlib import Path
 
 from cnnav.arena import load_arena, parse_arena
+from cnnav.bench.mcap import BENCH_ARENA, synthetic_records
 from cnnav.config import ExperimentConfig
-from cnnav.recording.bench import BENCH_ARENA, synthetic_records
 from cnnav.recording.mcap_log import McapRecorder
 
 

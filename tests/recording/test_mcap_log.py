@@ -6,9 +6,9 @@ from collections import defaultdict
 import pytest
 from mcap.reader import make_reader
 
+from cnnav.bench.mcap import synthetic_records
 from cnnav.errors import CnnavError
 from cnnav.recording import scene
-from cnnav.recording.bench import synthetic_records
 from cnnav.recording.mcap_log import McapRecorder, encode_metrics, metrics_message, time_ns
 from cnnav.recording.schemas import (
     METRIC_FIELDS,

@@ -2,8 +2,8 @@
 
 One :class:`Controller` per phase holds the learned state (sensing-neuron steps theta and
 their noise width m, the pattern vector, the previous rotation and reward); the math lives in
-pure functions of :mod:`cnnav.stimuli`, :mod:`cnnav.sensing`, :mod:`cnnav.rdcnn`,
-:mod:`cnnav.selection`, :mod:`cnnav.behaviours` and :mod:`cnnav.reward`.
+pure functions of :mod:`cnnav.model.stimuli`, :mod:`cnnav.model.sensing`, :mod:`cnnav.model.rdcnn`,
+:mod:`cnnav.model.selection`, :mod:`cnnav.model.behaviours` and :mod:`cnnav.model.reward`.
 
 Policies (SPEC §5, paper §4.3):
   ``learned`` -- the pattern vector and sensing neurons of a model (or of the learning run);
@@ -22,12 +22,11 @@ from typing import Literal
 
 import numpy as np
 
-from cnnav.behaviours import behaviour_rotations, final_action
 from cnnav.config import ExperimentConfig
-from cnnav.modelfile import ModelFile, SensingState
-from cnnav.rdcnn import Settler, initial_conditions
-from cnnav.reward import COMPONENT_SN, Reward, reward, worst_component
-from cnnav.selection import (
+from cnnav.model.behaviours import behaviour_rotations, final_action
+from cnnav.model.rdcnn import Settler, initial_conditions
+from cnnav.model.reward import COMPONENT_SN, Reward, reward, worst_component
+from cnnav.model.selection import (
     PatternState,
     PatternVector,
     decay_sigma,
@@ -35,8 +34,9 @@ from cnnav.selection import (
     exploration_noise,
     update_baseline,
 )
-from cnnav.sensing import afferent_update, initial_theta, sn_outputs
-from cnnav.stimuli import scale_distance, stimuli
+from cnnav.model.sensing import afferent_update, initial_theta, sn_outputs
+from cnnav.model.stimuli import scale_distance, stimuli
+from cnnav.modelfile import ModelFile, SensingState
 
 PolicyName = Literal["learned", "fixed", "random"]
 POLICIES: tuple[str, ...] = ("learned", "fixed", "random")

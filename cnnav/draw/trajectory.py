@@ -9,8 +9,8 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cnnav.plots.common import draw_pattern, save_png
-from cnnav.render import draw_arena
+from cnnav.draw.arena import draw_arena
+from cnnav.draw.common import draw_pattern, save_png
 
 POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue"}
 

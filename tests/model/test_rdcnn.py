@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
-from cnnav.basins import basins_map
 from cnnav.config import RDCNNConfig
-from cnnav.rdcnn import (
+from cnnav.model.basins import basins_map
+from cnnav.model.rdcnn import (
     Settler,
     _from_modes,
     _to_modes,

@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from cnnav.plots.common import draw_pattern, save_png
+from cnnav.draw.common import draw_pattern, save_png
 from cnnav.recording.curves import Curves
 
 WEIGHT_NAMES = ("k_o (optomotor)", "k_a (avoidance)", "k_p (phonotaxis)")

@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from cnnav.rdcnn import code_to_pattern
+from cnnav.model.rdcnn import code_to_pattern
 from cnnav.runs import atomic_write_bytes
 
 

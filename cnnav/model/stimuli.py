@@ -1,7 +1,7 @@
 """Stimuli scaling (SPEC §2): a robot reading and the previous rotation -> six stimuli in [-1, 1].
 
 Order F, L, R, T, O, P (front, left, right obstacle distance; target distance; previous
-rotation; target phase), the order of :data:`cnnav.rdcnn.STIMULUS_CELLS`.
+rotation; target phase), the order of :data:`cnnav.model.rdcnn.STIMULUS_CELLS`.
 """
 
 from __future__ import annotations

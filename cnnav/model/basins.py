@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnnav.config import RDCNNConfig
-from cnnav.rdcnn import N_SIDE, Settler, code_to_pattern
-from cnnav.sensing import sn_output
+from cnnav.model.rdcnn import N_SIDE, Settler, code_to_pattern
+from cnnav.model.sensing import sn_output
 
 #: cells varied by the basins map, (row, column) 0-based: C(1,4) on x, C(4,1) on y
 X_CELL = (0, 3)

@@ -1,4 +1,4 @@
-from cnnav.recording.bench import bench_mcap
+from cnnav.bench.mcap import bench_mcap
 
 
 def test_bench_mcap_reports_figures():

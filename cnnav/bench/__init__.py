@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from cnnav import __version__
-from cnnav.basins import basins_map
 from cnnav.config import ExperimentConfig
-from cnnav.rdcnn import Settler, initial_conditions
+from cnnav.model.basins import basins_map
+from cnnav.model.rdcnn import Settler, initial_conditions
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ def bench_basins(config: ExperimentConfig, n: int = 201) -> BenchRow:
 
 
 def bench_world(config: ExperimentConfig) -> BenchRow:
-    from cnnav.robot.bench import bench_world as world
+    from cnnav.bench.world import bench_world as world
 
     world(config, 200, seed=config.seed)  # warm-up
     rate = world(config, 3000, seed=config.seed)["world_actions_per_s"]
@@ -87,7 +87,7 @@ def bench_world(config: ExperimentConfig) -> BenchRow:
 
 
 def bench_mcap(config: ExperimentConfig) -> BenchRow:
-    from cnnav.recording.bench import bench_mcap as mcap
+    from cnnav.bench.mcap import bench_mcap as mcap
 
     us = mcap(5000)["mcap_us_per_action"]
     return BenchRow("mcap_us_per_action", "MCAP log, one action's messages", us, "us", "", None)

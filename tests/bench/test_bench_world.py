@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from cnnav.robot.bench import bench_world
+from cnnav.bench.world import bench_world
 
 
 def test_bench_world_reports(config):

@@ -1,7 +1,7 @@
 import numpy as np
 
 from cnnav.config import LearningConfig
-from cnnav.selection import (
+from cnnav.model.selection import (
     PatternVector,
     decay_sigma,
     efferent_update,

@@ -3,7 +3,7 @@ import math
 import pytest
 
 from cnnav.config import RewardConfig
-from cnnav.reward import COMPONENT_SN, obstacle_term, reward, worst_component
+from cnnav.model.reward import COMPONENT_SN, obstacle_term, reward, worst_component
 
 CFG = RewardConfig()
 

@@ -7,9 +7,9 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
+from cnnav.draw.common import save_png
+from cnnav.draw.trajectory import POLICY_COLOURS
 from cnnav.evaluation import POLICY_ORDER
-from cnnav.plots.common import save_png
-from cnnav.plots.trajectory import POLICY_COLOURS
 
 
 def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:

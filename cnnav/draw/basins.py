@@ -9,8 +9,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from cnnav.basins import BasinsMap
-from cnnav.plots.common import distinct_colours, draw_pattern, save_png
+from cnnav.draw.common import distinct_colours, draw_pattern, save_png
+from cnnav.model.basins import BasinsMap
 
 
 def _colour_index(bmap: BasinsMap):

@@ -1,7 +1,7 @@
 import numpy as np
 
 from cnnav.config import SensingConfig
-from cnnav.sensing import afferent_update, initial_theta, sn_bin, sn_output, sn_outputs
+from cnnav.model.sensing import afferent_update, initial_theta, sn_bin, sn_output, sn_outputs
 
 
 def test_bins_cover_the_range():

@@ -1,8 +1,8 @@
 import pytest
 
-from cnnav.behaviours import avoidance, final_action, optomotor, phonotaxis
 from cnnav.config import BehaviourConfig, SonarConfig
-from cnnav.stimuli import scale_distance, scale_phase, scale_rotation, scale_target_distance
+from cnnav.model.behaviours import avoidance, final_action, optomotor, phonotaxis
+from cnnav.model.stimuli import scale_distance, scale_phase, scale_rotation, scale_target_distance
 
 B, S = BehaviourConfig(), SonarConfig()
 

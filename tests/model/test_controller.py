@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 
 from cnnav.config import ExperimentConfig
-from cnnav.controller import Controller
-from cnnav.reward import COMPONENT_SN
+from cnnav.model.controller import Controller
+from cnnav.model.reward import COMPONENT_SN
+from cnnav.model.sensing import sn_bin
 from cnnav.robot.interface import Pose, Reading
-from cnnav.sensing import sn_bin
 
 CFG = ExperimentConfig()
 
