@@ -1,18 +1,12 @@
-"""Pictures of arenas: walls, obstacles, numbered targets, start poses, the robot and its sonars.
-
-matplotlib is imported here only (never in model code), through its object API and the Agg
-canvas, so no global backend is touched.
-"""
+"""Pictures of arenas: walls, obstacles, numbered targets, start poses, the robot and its sonars."""
 
 from __future__ import annotations
 
-import io
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle as CirclePatch
@@ -21,8 +15,8 @@ from matplotlib.patches import Polygon as PolygonPatch
 
 from cnnav.arena import Arena, Box, Circle, Polygon
 from cnnav.config import ExperimentConfig
+from cnnav.draw.common import save_png
 from cnnav.robot.interface import Pose, Reading
-from cnnav.runs import atomic_write_bytes
 
 WALL = "#37474f"
 OBSTACLE = "#90a4ae"
@@ -30,6 +24,7 @@ TARGET = "#ef6c00"
 ROBOT = "#1e88e5"
 PAIR_COLOURS = {"L": "#2e7d32", "F": "#c62828", "R": "#6a1b9a"}
 UNUSED = "#9e9e9e"
+ARENA_DPI = 110  # the arena picture's own resolution (constrained layout, not cropped)
 
 
 def _capsule_outline(a, b, r: float, n: int = 10) -> np.ndarray:
@@ -200,7 +195,7 @@ def arena_figure(config: ExperimentConfig, arena: Arena, start: str | None = Non
         starts, hits, fractions = robot.sonar_rays()
     b = arena.bounds
     width = 2.2 + 1.25 * b.width
-    fig = Figure(figsize=(width, 0.9 + 1.25 * b.height), dpi=110, layout="constrained")
+    fig = Figure(figsize=(width, 0.9 + 1.25 * b.height), dpi=ARENA_DPI, layout="constrained")
     ax = fig.add_subplot()
     draw_arena(ax, arena)
     draw_sonars(ax, config, starts, hits, fractions, reading)
@@ -213,16 +208,8 @@ def arena_figure(config: ExperimentConfig, arena: Arena, start: str | None = Non
     return fig
 
 
-def save_png(fig: Figure, path: str | Path) -> Path:
-    """Write ``fig`` as a PNG, atomically; returns the path."""
-    FigureCanvasAgg(fig)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png")
-    return atomic_write_bytes(Path(path), buf.getvalue())
-
-
 def save_arena_png(
     config: ExperimentConfig, arena: Arena, path: str | Path, start: str | None = None
 ) -> Path:
     """Draw ``arena`` (see :func:`arena_figure`) into the PNG file ``path``."""
-    return save_png(arena_figure(config, arena, start), path)
+    return save_png(arena_figure(config, arena, start), path, dpi=ARENA_DPI, bbox_inches=None)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
 
 from cnnav.draw.common import distinct_colours, draw_pattern, save_png
 from cnnav.model.basins import BasinsMap
@@ -23,7 +23,8 @@ def _colour_index(bmap: BasinsMap):
 def plot_basins(bmap: BasinsMap, path: Path) -> Path:
     """The basins map: one colour per pattern, C(1,4) on x, C(4,1) on y, count in the title."""
     pats, idx, colours = _colour_index(bmap)
-    fig, ax = plt.subplots(figsize=(6, 5.4))
+    fig = Figure(figsize=(6, 5.4))
+    ax = fig.subplots()
     ax.imshow(idx, origin="lower", extent=(-1, 1, -1, 1), cmap=ListedColormap(colours),
               vmin=-0.5, vmax=len(pats) - 0.5, interpolation="nearest", aspect="equal")
     n = bmap.codes.shape[0]
@@ -44,7 +45,8 @@ def plot_legend(bmap: BasinsMap, path: Path) -> Path:
     pats, _, colours = _colour_index(bmap)
     cols = min(10, len(pats))
     rows = math.ceil(len(pats) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(1.0 * cols, 1.4 * rows), squeeze=False)
+    fig = Figure(figsize=(1.0 * cols, 1.4 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     total = bmap.codes.size
     for k, ax in enumerate(axes.flat):
         if k >= len(pats):

@@ -5,9 +5,11 @@ from __future__ import annotations
 import io
 from pathlib import Path
 
-import matplotlib.pyplot as plt
+import matplotlib
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import ListedColormap
+from matplotlib.figure import Figure
 
 from cnnav.model.rdcnn import code_to_pattern
 from cnnav.runs import atomic_write_bytes
@@ -15,18 +17,21 @@ from cnnav.runs import atomic_write_bytes
 
 def distinct_colours(n: int) -> np.ndarray:
     """``n`` visually distinct RGBA colours (tab20, tab20b, tab20c, then a hue sweep)."""
-    base = np.vstack([plt.get_cmap(m)(np.arange(20)) for m in ("tab20", "tab20b", "tab20c")])
+    base = np.vstack([matplotlib.colormaps[m](np.arange(20)) for m in ("tab20", "tab20b", "tab20c")])
     if n <= len(base):
         return base[:n]
-    extra = plt.get_cmap("hsv")(np.linspace(0, 1, n - len(base), endpoint=False))
+    extra = matplotlib.colormaps["hsv"](np.linspace(0, 1, n - len(base), endpoint=False))
     return np.vstack([base, extra])
 
 
-def save_png(fig, path: Path, dpi: int = 150) -> Path:
-    """Render ``fig`` to PNG in memory, write it atomically, close the figure."""
+def save_png(
+    fig: Figure, path: str | Path, dpi: float = 150, bbox_inches: str | None = "tight"
+) -> Path:
+    """Render ``fig`` to PNG bytes through the Agg canvas (``dpi``; ``bbox_inches="tight"``
+    crops to the drawn content, ``None`` keeps the figure size) and write them to ``path``
+    atomically; returns the path."""
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
-    plt.close(fig)
+    FigureCanvasAgg(fig).print_figure(buf, format="png", dpi=dpi, bbox_inches=bbox_inches)
     return atomic_write_bytes(Path(path), buf.getvalue())
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from cnnav.draw.common import save_png
 from cnnav.draw.trajectory import POLICY_COLOURS
@@ -15,7 +15,8 @@ from cnnav.evaluation import POLICY_ORDER
 def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
     """Grouped bars (mean, 95 % CI over seeds, dots = single seeds) and the paper's values."""
     seqs = list(rows)
-    fig, ax = plt.subplots(figsize=(1.9 * len(seqs) + 2, 3.8))
+    fig = Figure(figsize=(1.9 * len(seqs) + 2, 3.8))
+    ax = fig.subplots()
     width = 0.26
     for j, pol in enumerate(POLICY_ORDER):
         x = np.arange(len(seqs)) + (j - 1) * width
@@ -41,7 +42,8 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
 
 
 def plot_table4(episodes: list[dict], path: Path) -> Path:
-    fig, axes = plt.subplots(1, 2, figsize=(8, 3.4))
+    fig = Figure(figsize=(8, 3.4))
+    axes = fig.subplots(1, 2)
     for ax, metric in zip(axes, ("actions", "collisions"), strict=True):
         data, labels = [], []
         for pol in ("fixed", "learned"):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from cnnav.draw.common import draw_pattern, save_png
 from cnnav.recording.curves import Curves
@@ -17,7 +17,8 @@ WEIGHT_COLOURS = ("tab:blue", "tab:red", "tab:green")
 
 def plot_new_patterns(c: Curves, path: Path) -> Path:
     w = c.windows(100)
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig = Figure(figsize=(7, 3.2))
+    ax = fig.subplots()
     ax.bar(w["start"] + 50, w["new_patterns"], width=90, color="tab:purple")
     ax.set_xlabel("action")
     ax.set_ylabel("new patterns per 100 actions")
@@ -28,8 +29,8 @@ def plot_new_patterns(c: Curves, path: Path) -> Path:
 
 def plot_weights(c: Curves, path: Path, n: int = 4) -> Path:
     codes = c.most_used(n)
-    fig, axes = plt.subplots(len(codes), 2, figsize=(8, 2.0 * max(1, len(codes))),
-                             gridspec_kw={"width_ratios": [6, 1]}, squeeze=False)
+    fig = Figure(figsize=(8, 2.0 * max(1, len(codes))))
+    axes = fig.subplots(len(codes), 2, gridspec_kw={"width_ratios": [6, 1]}, squeeze=False)
     for row, code in enumerate(codes):
         ax = axes[row, 0]
         sel = c.code == code
@@ -48,7 +49,8 @@ def plot_weights(c: Curves, path: Path, n: int = 4) -> Path:
 
 def plot_reward(c: Curves, path: Path) -> Path:
     w = c.windows(100)
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig = Figure(figsize=(7, 3.2))
+    ax = fig.subplots()
     ax.plot(w["start"] + 50, w["mean_rf"], color="tab:orange")
     ax.set_xlabel("action")
     ax.set_ylabel("mean RF per 100 actions")
@@ -59,7 +61,8 @@ def plot_reward(c: Curves, path: Path) -> Path:
 
 def plot_targets_collisions(c: Curves, path: Path) -> Path:
     w = c.windows(1000)
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig = Figure(figsize=(7, 3.2))
+    ax = fig.subplots()
     x = w["start"] / 1000
     ax.bar(x - 0.2, w["targets"], width=0.4, label="targets found", color="tab:green")
     ax.bar(x + 0.2, w["collisions"], width=0.4, label="collisions", color="tab:red")

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from cnnav.draw.arena import draw_arena
 from cnnav.draw.common import draw_pattern, save_png
@@ -39,7 +39,8 @@ def draw_path(ax, arena, traj, result, colour=None) -> None:
 
 def plot_trajectory(arena, traj, result, path: Path) -> Path:
     b = arena.bounds
-    fig, ax = plt.subplots(figsize=(1.0 + 1.2 * b.width, 0.8 + 1.2 * b.height))
+    fig = Figure(figsize=(1.0 + 1.2 * b.width, 0.8 + 1.2 * b.height))
+    ax = fig.subplots()
     draw_path(ax, arena, traj, result)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     seq = " ".join(str(i) for i in result["sequence"])
@@ -51,8 +52,8 @@ def plot_panel(arena, episodes, path: Path, title: str) -> Path:
     """One trajectory per policy side by side (Fig. 8 / Fig. 9)."""
     b = arena.bounds
     n = len(episodes)
-    fig, axes = plt.subplots(1, n, figsize=(n * (0.6 + 0.95 * b.width), 0.9 + 0.95 * b.height),
-                             squeeze=False)
+    fig = Figure(figsize=(n * (0.6 + 0.95 * b.width), 0.9 + 0.95 * b.height))
+    axes = fig.subplots(1, n, squeeze=False)
     for ax, (result, traj) in zip(axes[0], episodes, strict=True):
         draw_path(ax, arena, traj, result)
     fig.suptitle(title, fontsize=11)
@@ -63,7 +64,8 @@ def plot_panel(arena, episodes, path: Path, title: str) -> Path:
 def plot_distance(traj, result, path: Path) -> Path:
     """Robot-target distance over the actions (Fig. 10(b))."""
     d = np.array([np.nan if v is None else v for v in traj.distance])
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig = Figure(figsize=(7, 3))
+    ax = fig.subplots()
     ax.plot(np.arange(len(d)), d, color="tab:red")
     ax.set_xlabel("action")
     ax.set_ylabel("robot-target distance [m]")
@@ -79,8 +81,9 @@ def plot_pattern_sequence(runs: list[dict], path: Path, most: int = 30) -> Path:
     shown = runs[:most]
     cols = min(10, len(shown))
     rows = math.ceil(len(shown) / cols)
-    fig, axes = plt.subplots(2 * rows, cols, figsize=(1.15 * cols, 2.5 * rows), squeeze=False,
-                             gridspec_kw={"height_ratios": [1, 0.8] * rows})
+    fig = Figure(figsize=(1.15 * cols, 2.5 * rows))
+    axes = fig.subplots(2 * rows, cols, squeeze=False,
+                        gridspec_kw={"height_ratios": [1, 0.8] * rows})
     for i in range(rows * cols):
         r, c = divmod(i, cols)
         tile, bars = axes[2 * r, c], axes[2 * r + 1, c]
