@@ -1,0 +1,89 @@
+import struct
+import subprocess
+import sys
+import textwrap
+
+from matplotlib.figure import Figure
+
+from cnnav.draw.arena import ARENA_DPI, arena_figure, save_arena_png
+from cnnav.draw.common import save_png
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png_size(data: bytes) -> tuple[int, int]:
+    """(width, height) [px] from the IHDR chunk, which must come first."""
+    assert data[:8] == PNG_SIGNATURE
+    assert data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_drawing_never_imports_pyplot(repo, tmp_path):
+    script = textwrap.dedent(
+        f"""
+        import sys
+        from pathlib import Path
+
+        import numpy as np
+
+        import cnnav.draw
+        from cnnav.arena import load_arena
+        from cnnav.config import ExperimentConfig
+        from cnnav.draw.arena import save_arena_png
+        from cnnav.draw.learning import plot_learning
+        from cnnav.recording.curves import Curves
+
+        repo, out = Path({str(repo)!r}), Path({str(tmp_path)!r})
+        arena_file = repo / "configs" / "arenas" / "three_rooms.yaml"
+        config = ExperimentConfig(arena=str(arena_file))
+        save_arena_png(config, load_arena(arena_file, config.robot.body), out / "arena.png")
+        n = 1200
+        rng = np.random.default_rng(0)
+        curves = Curves(
+            step=np.arange(n),
+            code=rng.integers(0, 6, n),
+            new_pattern=rng.random(n) < 0.05,
+            k=rng.random((n, 3)),
+            rf=rng.normal(size=n),
+            collided=rng.random(n) < 0.1,
+            found=(rng.random(n) < 0.01).astype(int),
+            sigma=rng.random(n),
+        )
+        written = plot_learning(curves, out)
+        assert len(written) == 4, written
+        print("pyplot imported:", "matplotlib.pyplot" in sys.modules)
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, cwd=repo, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert "pyplot imported: False" in done.stdout
+    for name in ("arena", "new_patterns", "weights", "reward", "targets_collisions"):
+        assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG_SIGNATURE
+
+
+def test_save_png_writes_a_png_atomically_at_the_given_dpi(tmp_path):
+    fig = Figure(figsize=(4, 2))
+    fig.subplots().plot([0, 1], [1, 0])
+    path = tmp_path / "fig.png"
+    path.write_bytes(b"old contents")
+    assert save_png(fig, path, dpi=50, bbox_inches=None) == path
+    assert png_size(path.read_bytes()) == (200, 100)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]  # no temporary file left
+    save_png(fig, path, dpi=100, bbox_inches=None)
+    assert png_size(path.read_bytes()) == (400, 200)
+
+
+def test_save_png_crops_tight_by_default(tmp_path):
+    fig = Figure(figsize=(4, 2))
+    fig.subplots().plot([0, 1], [1, 0])
+    width, height = png_size(save_png(fig, tmp_path / "tight.png", dpi=100).read_bytes())
+    assert 0 < width < 400 and 0 < height < 200  # the empty margins are cut away
+
+
+def test_arena_png_keeps_its_own_dpi_and_size(config, three_rooms, tmp_path):
+    w_in, h_in = arena_figure(config, three_rooms).get_size_inches()
+    data = save_arena_png(config, three_rooms, tmp_path / "arena.png").read_bytes()
+    assert png_size(data) == (int(w_in * ARENA_DPI), int(h_in * ARENA_DPI))  # not cropped
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arena.png"]
