@@ -1,0 +1,50 @@
+"""The package namespace: the names a script needs, imported lazily."""
+
+import subprocess
+import sys
+
+import pytest
+
+import cnnav
+
+
+def _fresh(code: str) -> str:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def test_import_cnnav_loads_neither_numba_nor_pymunk():
+    out = _fresh("import sys, cnnav; print(sorted(m for m in ('numba', 'pymunk', 'pydantic', "
+                 "'cnnav.config') if m in sys.modules))")
+    assert out == "[]"
+
+
+def test_a_name_is_imported_on_first_use():
+    out = _fresh("import sys; from cnnav import SimRobot; "
+                 "print(SimRobot.__module__, 'pymunk' in sys.modules)")
+    assert out == "cnnav.robot.sim True"
+
+
+def test_every_exported_name_is_the_defining_modules_object():
+    from cnnav.arena import load_arena
+    from cnnav.config import ExperimentConfig, load_config
+    from cnnav.model.controller import Controller
+    from cnnav.model.rdcnn import Settler, settle
+    from cnnav.modelfile import load_model
+    from cnnav.phases import run_phase
+    from cnnav.robot.sim import SimRobot
+
+    expected = {"ExperimentConfig": ExperimentConfig, "load_config": load_config,
+                "load_arena": load_arena, "SimRobot": SimRobot, "Controller": Controller,
+                "Settler": Settler, "settle": settle, "load_model": load_model,
+                "run_phase": run_phase}
+    assert set(cnnav.__all__) == {"__version__", *expected}
+    for name, obj in expected.items():
+        assert getattr(cnnav, name) is obj
+    assert set(cnnav.__all__) <= set(dir(cnnav))
+    assert isinstance(cnnav.__version__, str)
+
+
+def test_an_unknown_name_is_an_attribute_error():
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        cnnav.nope  # noqa: B018
