@@ -173,7 +173,13 @@ class SonarConfig(Frozen):
     max_m: float = Field(5.0, gt=0, description="longest range; saturates here [m]")
     beam_deg: float = Field(30.0, ge=0, le=90, description="full beam width [deg]")
     rays: int = Field(5, ge=1, le=64, description="rays across the beam, nearest hit wins [count]")
-    noise_m: float = Field(0.0, ge=0, description="std of Gaussian range noise [m]")
+    noise_m: float = Field(
+        0.03,
+        ge=0,
+        description="std of Gaussian range noise on echoes [m]; the paper's simulator "
+        "(MobileSim) has noisy sonars, and without noise the world is deterministic and the "
+        "fixed and random policies get caught in limit cycles",
+    )
 
     @model_validator(mode="after")
     def _pairs(self) -> SonarConfig:

@@ -25,8 +25,9 @@ def default_config_path() -> Path:
 
 @pytest.fixture
 def config() -> ExperimentConfig:
-    """The model defaults (no sonar noise) in the three-room arena."""
-    return ExperimentConfig(arena=str(ARENAS / "three_rooms.yaml"))
+    """The model defaults in the three-room arena, without sonar noise (exact readings)."""
+    return ExperimentConfig(arena=str(ARENAS / "three_rooms.yaml"),
+                            robot={"sonar": {"noise_m": 0.0}})
 
 
 @pytest.fixture

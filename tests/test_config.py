@@ -1,10 +1,11 @@
 import json
+from pathlib import Path
 
 import pytest
 import yaml
 from pydantic import ValidationError
 
-from cnnav.config import ExperimentConfig, config_schema, load_config
+from cnnav.config import PATH_KEYS, ExperimentConfig, config_schema, load_config
 from cnnav.errors import ConfigError
 
 
@@ -24,6 +25,23 @@ def test_default_config_holds_the_papers_values(default_config_path):
     assert cfg.learning.max_actions == 15000 and cfg.sensing.m0 == 0.5
     # the arena path is resolved against the config file's folder
     assert cfg.arena == str((default_config_path.parent / "arenas/three_rooms.yaml").resolve())
+
+
+def _resolved(dump: dict, base: Path) -> dict:
+    """``dump`` with its file-path values resolved against ``base`` (as load_config does)."""
+    for key in PATH_KEYS:
+        node = dump
+        for part in key[:-1]:
+            node = node[part]
+        node[key[-1]] = str((base / node[key[-1]]).resolve())
+    return dump
+
+
+def test_the_shipped_default_config_is_the_model_defaults(default_config_path):
+    loaded = load_config(default_config_path).model_dump(mode="json")
+    defaults = _resolved(ExperimentConfig().model_dump(mode="json"), default_config_path.parent)
+    assert loaded == defaults
+    assert ExperimentConfig().robot.sonar.noise_m == 0.03  # the shipped value, not noise-free
 
 
 def test_every_shipped_config_validates(repo):

@@ -52,7 +52,7 @@ def test_noise_touches_echoes_only_and_draws_nothing_when_off():
     echo = np.array([True, False, True])
     rng = np.random.default_rng(1)
     state = rng.bit_generator.state
-    assert sonar.add_noise(ranges, echo, SonarConfig(), rng) is ranges
+    assert sonar.add_noise(ranges, echo, SonarConfig(noise_m=0.0), rng) is ranges
     assert rng.bit_generator.state == state
     noisy = sonar.add_noise(ranges, echo, SonarConfig(noise_m=0.05), rng)
     assert noisy[1] == 5.0 and noisy[0] != 1.0 and noisy[2] != 2.0
