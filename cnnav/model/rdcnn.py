@@ -24,8 +24,9 @@ integrates that part exactly per mode (2x2 matrix exponentials and phi-functions
 and treats only the saturation remainder R = A (clip(x) - x), zero while |x| <= 1, with the
 explicit ETD2RK stages. So the symmetry breaking from x ~ 0, where the pattern is decided, has
 no integration error at all, and the step is limited only by the saturated phase: dt = 0.2
-instead of Euler's 0.01 (the stiff D2 modes, eigenvalues down to -121, are exact too). A step
-costs two remainder evaluations and eight 4x4 butterfly DCTs.
+instead of Euler's 0.01 (the stiff D2 modes are exact too: with the default parameters the
+stiffest eigenvalue is -104.2 in the linear region, -1 + 15 (-4 - 2 sqrt 2) = -103.4 with both
+layers saturated). A step costs two remainder evaluations and eight 4x4 butterfly DCTs.
 
 Agreement of the patterns with Euler dt = 0.001 (the SPEC's reference), measured on 2,000
 random six-input initial conditions / on the 41x41 basins map (seed 0):
@@ -36,11 +37,12 @@ random six-input initial conditions / on the 41x41 basins map (seed 0):
     ETD2RK on the diagonal decay+diffusion part only, dt = 0.1 ... 99.65 % / 98.6 %
     first-order ETD, dt = 0.05 ... 98.3 %;   Euler, dt = 0.01 ... 99.9 % / 99.8 %
 
-``tests/test_rdcnn.py`` re-checks the agreement on a few hundred cases.
+``tests/model/test_rdcnn.py`` re-checks the agreement on a few hundred cases.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -57,6 +59,9 @@ STIMULUS_CELLS = ((0, 0), (0, 3), (3, 0), (3, 3), (1, 1), (2, 2))
 STIMULUS_NAMES = ("F", "L", "R", "T", "O", "P")
 
 _BITS = (1 << np.arange(N_CELLS - 1, -1, -1)).astype(np.uint32)
+
+#: the ETD factors the ``euler`` integrator passes to the kernels: none (it never reads them)
+_NO_ETD = np.empty((0, N_SIDE, N_SIDE, 2, 2))
 
 
 @dataclass(frozen=True)
@@ -374,7 +379,7 @@ def _settle_serial(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
 class Settler:
     """A settle function bound to one parameter set (the ETD factors are computed once).
 
-    ``Settler(params)(x1, x2)`` is :func:`settle`; keep one per run in hot loops.
+    ``Settler(params)(x1, x2)`` is :func:`settle` (which keeps one per parameter set).
     """
 
     #: below this many lattices the batch runs on one thread
@@ -387,7 +392,7 @@ class Settler:
         self._c = 1.0 + p.mu - p.eps
         self._method = 0 if p.integrator == "etd2" else 1
         self._nmax = max(1, int(math.ceil(p.t_max / p.dt - 1e-9)))
-        self._mats = etd_matrices(p)
+        self._mats = etd_matrices(p) if p.integrator == "etd2" else _NO_ETD
 
     def __call__(self, x1, x2, parallel: bool | None = None) -> SettleResult:
         x1 = np.asarray(x1, dtype=np.float64)
@@ -414,13 +419,20 @@ class Settler:
         return SettleResult(codes, y1, time, ok)
 
 
+@functools.lru_cache(maxsize=16)
+def _settler(params: RDCNNConfig | None) -> Settler:
+    """The :class:`Settler` of a parameter set (frozen, so hashable), built once."""
+    return Settler(params)
+
+
 def settle(x1, x2, params: RDCNNConfig | None = None) -> SettleResult:
     """Integrate Eq. 1 from (x1, x2) until the lattice settles; see :class:`SettleResult`.
 
     x1, x2 : (4, 4) or (B, 4, 4) initial states of layers 1 and 2 [state units]
-    params : :class:`cnnav.config.RDCNNConfig` (default: the paper's values, ETD, dt = 0.05)
+    params : :class:`cnnav.config.RDCNNConfig` (default: the paper's values, ETD2RK, dt = 0.2)
 
     A batch runs in parallel over its lattices. Deterministic: no randomness inside (x2's
-    random start is drawn by the caller, e.g. with :func:`initial_conditions`).
+    random start is drawn by the caller, e.g. with :func:`initial_conditions`). The ETD
+    factors of each parameter set are computed once and kept (see :class:`Settler`).
     """
-    return Settler(params)(x1, x2)
+    return _settler(params)(x1, x2)

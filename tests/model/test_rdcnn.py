@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from cnnav.config import RDCNNConfig
+from cnnav.model import rdcnn
 from cnnav.model.basins import basins_map
 from cnnav.model.rdcnn import (
     Settler,
@@ -9,7 +10,9 @@ from cnnav.model.rdcnn import (
     _to_modes,
     code_to_pattern,
     dct_basis,
+    etd_matrices,
     initial_conditions,
+    modal_operators,
     neumann_laplacian_1d,
     pattern_code,
     settle,
@@ -59,6 +62,39 @@ def test_known_stable_pattern_stays_put():
         assert bool(res.settled)
         assert int(res.codes) == 52274
         np.testing.assert_array_equal(res.y1, SPEC_PATTERN)
+
+
+def test_settle_computes_the_etd_factors_once_per_parameter_set(monkeypatch):
+    calls = []
+
+    def counting(params):
+        calls.append(params)
+        return etd_matrices(params)
+
+    monkeypatch.setattr(rdcnn, "etd_matrices", counting)
+    rdcnn._settler.cache_clear()
+    x1, x2 = 1.5 * SPEC_PATTERN.astype(float), np.zeros((4, 4))
+    results = [settle(x1, x2, RDCNNConfig(dt=0.15)) for _ in range(3)]  # equal, not identical
+    settle(x1, x2, RDCNNConfig(dt=0.1))
+    assert calls == [RDCNNConfig(dt=0.15), RDCNNConfig(dt=0.1)]
+    assert all(int(r.codes) == 52274 for r in results)
+    rdcnn._settler.cache_clear()
+
+
+def test_euler_computes_no_etd_factors(monkeypatch):
+    def fail(params):
+        raise AssertionError("euler never uses the ETD factors")
+
+    monkeypatch.setattr(rdcnn, "etd_matrices", fail)
+    res = Settler(RDCNNConfig(integrator="euler", dt=0.01))(1.5 * SPEC_PATTERN.astype(float),
+                                                           np.zeros((4, 4)))
+    assert bool(res.settled) and int(res.codes) == 52274
+
+
+def test_stiffest_eigenvalue_is_the_documented_one():
+    eig = np.linalg.eigvals(modal_operators(RDCNNConfig()).reshape(-1, 2, 2)).real
+    assert eig.min() == pytest.approx(-104.2, abs=0.05)
+    assert "-104.2" in rdcnn.__doc__
 
 
 def test_unstable_start_leaves_its_pattern():
