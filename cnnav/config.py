@@ -408,6 +408,23 @@ class LinkConfig(Frozen):
         return self
 
 
+#: the config sections a learned model depends on -> fields of the section left out of its
+#: digest: the stop rules say when learning ends, not what it learns (``cnnav learn --resume
+#: RUN --set learning.max_actions=N`` continues a run with the same model)
+MODEL_SECTIONS: dict[str, frozenset[str]] = {
+    "rdcnn": frozenset(),
+    "sensing": frozenset(),
+    "learning": frozenset({"stop_sigma", "stop_window", "stop_targets", "max_actions"}),
+    "behaviours": frozenset(),
+}
+
+
+def _sha256(obj: Any) -> str:
+    """sha256 of the canonical JSON of ``obj``."""
+    blob = json.dumps(obj, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
 class ExperimentConfig(Frozen):
     """One experiment: every parameter of the model, the robot, the world and the phases."""
 
@@ -428,9 +445,14 @@ class ExperimentConfig(Frozen):
     link: LinkConfig = LinkConfig()
 
     def digest(self) -> str:
-        """sha256 of the canonical JSON of the whole config (what model files record)."""
-        blob = json.dumps(self.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(blob.encode()).hexdigest()
+        """sha256 of the canonical JSON of the whole config (what logs record)."""
+        return _sha256(self.model_dump(mode="json"))
+
+    def model_digest(self) -> dict[str, str]:
+        """sha256 of each section a learned model depends on (:data:`MODEL_SECTIONS`), what
+        model files record: seed, output dir, arena paths, robot and phases are left out."""
+        return {name: _sha256(getattr(self, name).model_dump(mode="json", exclude=set(skip)))
+                for name, skip in MODEL_SECTIONS.items()}
 
     def to_yaml(self) -> str:
         """The resolved config, every default included, as YAML that loads back to the same."""

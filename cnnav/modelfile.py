@@ -1,13 +1,17 @@
 """Model files (``model.json``): what learning produces, in a versioned JSON format.
 
-Format ``cnnav-model`` version 1::
+Format ``cnnav-model`` version 2::
 
-    {"format": "cnnav-model", "version": 1, "config_digest": "<sha256 of the config>",
+    {"format": "cnnav-model", "version": 2,
+     "config_digest": {"rdcnn": "<sha256>", "sensing": ..., "learning": ..., "behaviours": ...},
      "sensing": {"names": ["F", "L", "R", "T", "O", "P"], "theta": [[...bins], x6], "m": 0.5},
      "patterns": [{"code": 52274, "k": [k_o, k_a, k_p], "sigma": 1.0, "b": 0.0,
                    "count": 3, "first_step": 10, "last_step": 99}, ...]}
 
-``patterns`` may be empty (a model holding only sensing-neuron step amplitudes is enough for
+``config_digest`` holds a sha256 of each config section the model depends on
+(:meth:`cnnav.config.ExperimentConfig.model_digest`); a model is used only with a config whose
+sections match (:func:`check_model`). ``config_digest`` may be left out (a hand-written model),
+and ``patterns`` may be empty (a model holding only sensing-neuron step amplitudes is enough for
 ``cnnav basins --model``).
 """
 
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
@@ -22,8 +27,11 @@ from cnnav.errors import ConfigError, located, pydantic_problems
 from cnnav.model.rdcnn import STIMULUS_NAMES
 from cnnav.runs import atomic_write_text
 
+if TYPE_CHECKING:
+    from cnnav.config import ExperimentConfig
+
 MODEL_FORMAT = "cnnav-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 
 
 class _Strict(BaseModel):
@@ -72,7 +80,9 @@ class ModelFile(_Strict):
 
     format: str = Field(MODEL_FORMAT)
     version: int = Field(MODEL_VERSION)
-    config_digest: str | None = None
+    config_digest: dict[str, str] | None = Field(
+        None, description="sha256 per config section the model depends on"
+    )
     sensing: SensingState
     patterns: tuple[PatternEntry, ...] = ()
 
@@ -97,9 +107,45 @@ def resolve_model_path(path: str | Path) -> Path:
     return p / "model.json" if p.is_dir() else p
 
 
-def load_model(path: str | Path) -> ModelFile:
-    """Read and validate a model file (or a run directory holding ``model.json``)."""
+def load_model(path: str | Path, config: ExperimentConfig | None = None) -> ModelFile:
+    """Read and validate a model file (or a run directory holding ``model.json``); with a
+    ``config``, also check that the model was learned with it (:func:`check_model`)."""
     p = resolve_model_path(path)
+    model = _read_model(p)
+    if config is not None:
+        check_model(model, config, p)
+    return model
+
+
+def check_model(model: ModelFile, config: ExperimentConfig, path: str | Path,
+                hint: str | None = None) -> None:
+    """Raise :class:`ConfigError` naming ``path`` unless ``model`` fits ``config``: the config
+    sections it was learned with (its ``config_digest``, if it has one) and the SN bins.
+
+    ``hint`` ends the digest message; default: rerun with the model's run ``config.yaml``.
+    """
+    p = Path(path)
+    problems = []
+    if model.config_digest is not None:
+        ours = config.model_digest()
+        differ = [name for name, digest in ours.items() if model.config_digest.get(name) != digest]
+        if differ:
+            names = ", ".join(differ)
+            which = f"sections {names} differ" if len(differ) > 1 else f"section {names} differs"
+            run_config = p.parent / "config.yaml"
+            if hint is None and run_config.is_file():
+                hint = f"rerun with --config {run_config}"
+            problems.append(f"{p}: learned with a different config ({which} from this config)"
+                            + (f"; {hint}" if hint else ""))
+    bins = len(model.sensing.theta[0])
+    if bins != config.sensing.bins:
+        problems.append(located(p, "sensing.theta", f"the model has {bins} SN bins, this config "
+                                f"{config.sensing.bins} (sensing.bins)"))
+    if problems:
+        raise ConfigError(*problems)
+
+
+def _read_model(p: Path) -> ModelFile:
     if not p.exists():
         raise ConfigError(located(p, None, "model file not found"))
     try:

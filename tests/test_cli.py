@@ -102,9 +102,14 @@ def test_basins_with_learned_sensing_neurons(tmp_path, default_config_path):
 
 def test_basins_bad_model_and_grid(tmp_path, default_config_path):
     bad = tmp_path / "model.json"
-    bad.write_text('{"format": "cnnav-model", "version": 1}')
+    bad.write_text('{"format": "cnnav-model", "version": 2}')
     res = invoke("basins", "-c", default_config_path, "--model", bad, "--out", tmp_path / "x")
     assert_user_error(res, f"{bad}: sensing: required key is missing")
+    narrow = tmp_path / "narrow.json"
+    save_model(ModelFile(sensing=SensingState(theta=[[0.0] * 5] * 6)), narrow)
+    res = invoke("basins", "-c", default_config_path, "--model", narrow, "--out", tmp_path / "n")
+    assert_user_error(res, f"{narrow}: sensing.theta: the model has 5 SN bins, this config 10")
+    assert not (tmp_path / "n").exists()
     res = invoke("basins", "-c", default_config_path, "--grid", 1, "--out", tmp_path / "y")
     assert_user_error(res, "--grid")
     res = invoke("basins", "--grid", "many")

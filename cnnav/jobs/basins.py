@@ -37,7 +37,7 @@ def run_basins(
         raise ConfigError(located("--grid", None, f"must be at least 2 (got {grid})"))
     theta = None
     if model is not None:
-        m = load_model(model)
+        m = load_model(model, config)
         theta = np.asarray(m.sensing.theta, dtype=np.float64)
     rng = np.random.default_rng(config.seed)
     extra = {"grid": grid, "model": str(resolve_model_path(model)) if model else None}

@@ -110,7 +110,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     model_path = None
     if model is not None:
         model_path = str(resolve_model_path(model))
-        load_model(model_path)
+        load_model(model_path, config)
     seed_list = [config.seed + i for i in range(seeds)]
     # work estimate: a learning run ~ max_actions, an episode ~ its cap / 4
     learn_units = config.learning.max_actions

@@ -21,7 +21,7 @@ from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
-from cnnav.modelfile import load_model, save_model
+from cnnav.modelfile import check_model, load_model, save_model
 from cnnav.phases import LearningStop, PhaseResult, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.robot.interface import Pose
@@ -48,6 +48,9 @@ def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, 
             raise ConfigError(located(run_dir, None, f"not a resumable learn run (no {name})"))
     config = load_config(run_dir / "config.yaml", overrides)
     model = load_model(run_dir / "model.json")
+    check_model(model, config, run_dir / "model.json",
+                hint="--resume continues with the run's own config.yaml: --set must leave "
+                "these sections as they are")
     try:
         state = json.loads((run_dir / "state.json").read_text())
     except json.JSONDecodeError as exc:

@@ -95,7 +95,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     if spec.policy == "learned" and model is None:
         if spec.model is None:
             raise CnnavError("the learned policy needs a model")
-        model = load_model(spec.model)
+        model = load_model(spec.model, config)
     rng = np.random.default_rng(spec.seed)
     controller = Controller(config, rng, spec.policy, learning=False,
                             model=model if spec.policy == "learned" else None)
@@ -163,7 +163,7 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
     model_path = None
     if policy == "learned":
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
-        load_model(model_path)  # fail early on a bad file
+        load_model(model_path, config)  # fail early on a bad file or another config
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions
     return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=str(path),
                        seed=config.seed, heading_deg=heading,

@@ -172,7 +172,7 @@ class Controller:
     def model(self) -> ModelFile:
         """The learned state as a model file."""
         return ModelFile(
-            config_digest=self.config.digest(),
+            config_digest=self.config.model_digest(),
             sensing=SensingState(theta=tuple(tuple(float(v) for v in row) for row in self.theta),
                                  m=float(self.m)),
             patterns=self.patterns.entries(),

@@ -75,6 +75,12 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
     assert res.exit_code == 0, res.output
     assert "Table 2" in res.stdout and "compare done: 14 episodes" in res.stdout
     assert not (tmp_path / "m" / "learn").exists()
+    res = runner.invoke(app, [*args[:-1], str(tmp_path / "d"), "--set", "behaviours.forward_m=0.3"])
+    assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
+    assert res.stderr == (f"error: {model / 'model.json'}: learned with a different config "
+                          "(section behaviours differs from this config); rerun with "
+                          f"--config {model / 'config.yaml'}\n")
+    assert not (tmp_path / "d").exists()
     res = runner.invoke(app, ["compare", "--seeds", "0", "-c", str(default_config_path),
                               "--out", str(tmp_path / "z")])
     assert res.exit_code == 2 and "--seeds" in res.stderr

@@ -74,6 +74,14 @@ def test_resume_continues_the_run(default_config_path, tmp_path):
     # nothing left to do: a clear error
     from cnnav.errors import ConfigError
 
+    with pytest.raises(ConfigError) as e:  # the model's sections cannot change on the way
+        run_learn(None, tmp_path / "four", resume=first, log=False,
+                  resume_overrides=["learning.max_actions=500", "learning.eps=0.2"])
+    assert e.value.problems == [
+        f"{first / 'model.json'}: learned with a different config (section learning differs "
+        "from this config); --resume continues with the run's own config.yaml: --set must "
+        "leave these sections as they are"]
+    assert not (tmp_path / "four").exists()
     with pytest.raises(ConfigError, match="max_actions"):
         run_learn(None, tmp_path / "three", resume=second, log=False)
     assert np.isfinite(s2["wall_s"])
