@@ -9,6 +9,7 @@ adds ``distance.png`` (Fig. 10).
 
 from __future__ import annotations
 
+import json
 import time
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass
@@ -74,13 +75,24 @@ def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
 
 
 def latest_model(config: ExperimentConfig) -> Path:
-    """The model of the newest complete learn run under ``output_dir``."""
+    """The model of the newest complete learn run under ``output_dir`` (its manifest says
+    ``complete``: interrupted, failed and still running runs are passed over)."""
     base = Path(config.output_dir)
     runs = sorted(base.glob("*-learn*/model.json")) if base.is_dir() else []
-    if not runs:
-        raise CnnavError(f"--policy learned needs --model RUN (no learn run under {base}/; "
-                         "run `cnnav learn` first, or use --policy fixed|random)")
-    return runs[-1]
+    complete = [m for m in runs if _complete_learn_run(m.parent)]
+    if not complete:
+        raise CnnavError(f"--policy learned needs --model RUN (no complete learn run under "
+                         f"{base}/; run `cnnav learn` first, or use --policy fixed|random)")
+    return complete[-1]
+
+
+def _complete_learn_run(run_dir: Path) -> bool:
+    """Whether the run directory's manifest is that of a complete learn run."""
+    try:
+        m = json.loads((run_dir / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(m, dict) and m.get("command") == "learn" and m.get("status") == "complete"
 
 
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,

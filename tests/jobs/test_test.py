@@ -6,7 +6,8 @@ from typer.testing import CliRunner
 from cnnav.cli import app
 from cnnav.config import load_config
 from cnnav.errors import CnnavError, ConfigError
-from cnnav.jobs.test import build_test_spec, run_test
+from cnnav.jobs.test import build_test_spec, latest_model, run_test
+from cnnav.modelfile import ModelFile, SensingState, save_model
 
 runner = CliRunner()
 
@@ -88,3 +89,49 @@ def test_moving_target_scenario(default_config_path, tmp_path):
     assert (path / "distance.png").exists()
     with pytest.raises(ConfigError, match="moving"):
         spec(c, scenario="moving-target", arena_path=c.arena)
+
+
+# --------------------------------------------------------------------------- the model to test
+def fake_learn_run(path, config, status="complete", bins=10):
+    """A learn run directory as `cnnav learn` leaves it: config, model (of ``config``), manifest."""
+    path.mkdir(parents=True)
+    (path / "config.yaml").write_text(config.to_yaml())
+    save_model(ModelFile(config_digest=config.model_digest(),
+                         sensing=SensingState(theta=[[0.0] * bins] * 6)), path / "model.json")
+    (path / "manifest.json").write_text(json.dumps({"command": "learn", "status": status}))
+    return path
+
+
+def test_latest_model_is_the_newest_complete_learn_run(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path)
+    done = fake_learn_run(tmp_path / "20250101-000000-learn", c)
+    fake_learn_run(tmp_path / "20250102-000000-learn", c, status="interrupted")
+    fake_learn_run(tmp_path / "20250103-000000-learn", c, status="failed")
+    fake_learn_run(tmp_path / "20250104-000000-learn", c, status="running")
+    (tmp_path / "20250105-000000-learn").mkdir()
+    (tmp_path / "20250105-000000-learn" / "model.json").write_text("{}")  # no manifest
+    assert latest_model(c) == done / "model.json"
+    assert spec(c, policy="learned").model == str(done / "model.json")
+    (done / "manifest.json").write_text(json.dumps({"command": "learn", "status": "interrupted"}))
+    with pytest.raises(CnnavError, match="no complete learn run under"):
+        latest_model(c)
+
+
+def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path):
+    run = fake_learn_run(tmp_path / "learned", cfg(default_config_path, tmp_path))
+    common = ["test", "--policy", "learned", "--model", str(run), "-c", str(default_config_path),
+              "--no-log", "--set", f"output_dir={tmp_path}"]
+    res = runner.invoke(app, [*common, "--set", "rdcnn.dt=0.1", "--set", "sensing.m0=0.4",
+                              "--out", str(tmp_path / "a")])
+    assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
+    assert res.stderr == (f"error: {run / 'model.json'}: learned with a different config "
+                          "(sections rdcnn, sensing differ from this config); rerun with "
+                          f"--config {run / 'config.yaml'}\n")
+    assert not (tmp_path / "a").exists()
+    res = runner.invoke(app, [*common, "--set", "sensing.bins=12", "--out", str(tmp_path / "b")])
+    assert res.exit_code == 2 and "Traceback" not in res.output
+    assert (f"error: {run / 'model.json'}: sensing.theta: the model has 10 SN bins, this "
+            "config 12 (sensing.bins)") in res.stderr.splitlines()
+    res = runner.invoke(app, [*common, "--set", "seed=9", "--set", "test.max_actions=3",
+                              "--set", "robot.sonar.noise_m=0", "--out", str(tmp_path / "c")])
+    assert res.exit_code == 0, res.output  # seed, phases and robot are not the model's
