@@ -243,7 +243,7 @@ def test_cmd(
     policy: Annotated[str, typer.Option("--policy", help="learned | fixed | random")] = "learned",
     model: Annotated[
         Path | None,
-        typer.Option("--model", help="learn run or its model.json (default: the newest learn run)"),
+        typer.Option("--model", help="learn run or its model.json (default: the newest complete learn run)"),
     ] = None,
     arena: Annotated[Path | None, typer.Option("--arena", help="arena file (default: config's)")] = None,
     heading: Annotated[float | None, typer.Option("--heading", help="start heading [deg]")] = None,
