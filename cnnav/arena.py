@@ -1,9 +1,12 @@
 """Arena files: walls, obstacles, numbered targets, start poses, an optional moving target.
 
 An arena is a YAML file validated by frozen pydantic models (unknown keys rejected), then
-checked geometrically against the simulator's own shapes, so what is accepted is what the
-robot meets. Every problem is reported as ``FILE: element: message``, e.g.
-``arena.yaml: targets[2] (id 3): outside the bounds``.
+checked geometrically without physics (degenerate shapes, unknown ids, points outside the
+bounds). This module is plain data: it never imports pymunk. Whether targets, starts and
+waypoints are clear of the walls is judged by the simulator's own shapes, so that what is
+accepted is what the robot meets: :func:`cnnav.robot.placement.load_placed_arena` loads an
+arena for a run with both checks. Every problem is reported as ``FILE: element: message``,
+e.g. ``arena.yaml: targets[2] (id 3): outside the bounds``.
 
 Format (lengths in metres, angles in degrees CCW)::
 
@@ -38,9 +41,8 @@ from typing import Annotated, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from cnnav.config import P3AT_BODY, Frozen, _read_yaml
+from cnnav.config import Frozen, _read_yaml
 from cnnav.errors import ConfigError, located
-from cnnav.robot import world
 from cnnav.robot.interface import Pose
 
 Point = tuple[float, float]
@@ -289,51 +291,22 @@ def _reference_problems(arena: Arena) -> list[tuple[str, str]]:
     return out
 
 
-def _placement_problems(arena: Arena, body) -> list[tuple[str, str]]:
-    """Targets, starts and waypoints outside the bounds or inside walls; the simulator's own
-    shapes judge what is inside."""
-    space, labels = world.static_space(arena)
-    out = []
+def _bounds_problems(arena: Arena) -> list[tuple[str, str]]:
+    """Targets, starts and moving-target waypoints outside the bounds."""
     b = arena.bounds
-    for i, t in enumerate(arena.targets):
-        where = f"targets[{i}] (id {t.id})"
-        if not b.contains(t.x, t.y):
-            out.append((where, "outside the bounds"))
-        elif inside := world.inside(space, labels, (t.x, t.y)):
-            out.append((where, f"inside {inside}"))
-    for name, s in arena.starts.items():
-        where = f"starts.{name}"
-        if not b.contains(s.x, s.y):
-            out.append((where, "outside the bounds"))
-        elif hits := world.body_overlaps(space, labels, body, s.pose()):
-            out.append((where, f"the robot's body overlaps {', '.join(hits)}"))
+    points = [(f"targets[{i}] (id {t.id})", (t.x, t.y)) for i, t in enumerate(arena.targets)]
+    points += [(f"starts.{name}", (s.x, s.y)) for name, s in arena.starts.items()]
     if arena.moving is not None:
-        for i, p in enumerate(arena.moving.path or ()):
-            where = f"moving.path[{i}]"
-            if not b.contains(*p):
-                out.append((where, "outside the bounds"))
-            elif inside := world.inside(space, labels, p):
-                out.append((where, f"inside {inside}"))
-        path = list(arena.moving.path or ())
-        legs = list(zip(path[:-1], path[1:], strict=True))
-        if arena.moving.loop and len(path) > 2:
-            legs.append((path[-1], path[0]))
-        for i, (p, q) in enumerate(legs):
-            hit = space.segment_query_first(p, q, 0.0, world.wall_filter())
-            if hit is not None:
-                j = (i + 1) % len(path)
-                label = labels.get(id(hit.shape), "a wall")
-                out.append((f"moving.path[{i}]..[{j}]", f"the leg crosses {label}"))
-    return out
+        points += [(f"moving.path[{i}]", p) for i, p in enumerate(arena.moving.path or ())]
+    return [(where, "outside the bounds") for where, xy in points if not b.contains(*xy)]
 
 
-def arena_problems(arena: Arena, body) -> list[tuple[str, str]]:
-    """Every geometric and reference problem of ``arena``, as (element, message) pairs.
-
-    ``body`` is the robot's body polygon [m] (config ``robot.body``), to check the start poses.
-    """
-    out = _shape_problems(arena) + _reference_problems(arena)
-    return out or _placement_problems(arena, body)
+def arena_problems(arena: Arena) -> list[tuple[str, str]]:
+    """Every problem of ``arena`` that needs no physics, as (element, message) pairs: degenerate
+    shapes, duplicate or unknown target ids, points outside the bounds. Whether targets, starts
+    and waypoints are clear of the walls is judged by the simulator's shapes
+    (:func:`cnnav.robot.placement.placement_problems`)."""
+    return _shape_problems(arena) + _reference_problems(arena) + _bounds_problems(arena)
 
 
 # --------------------------------------------------------------------------- loading
@@ -368,7 +341,7 @@ def _validation_problems(exc: ValidationError, source) -> list[str]:
     return lines
 
 
-def parse_arena(data: dict, source: str | Path, body=None) -> Arena:
+def parse_arena(data: dict, source: str | Path) -> Arena:
     """Validate a raw mapping as an arena; ConfigError lines name ``source`` and the element."""
     try:
         arena = Arena.model_validate(data)
@@ -376,14 +349,14 @@ def parse_arena(data: dict, source: str | Path, body=None) -> Arena:
         raise ConfigError(*_validation_problems(exc, source)) from None
     if not arena.name:
         arena = arena.model_copy(update={"name": Path(source).stem})
-    problems = arena_problems(arena, body if body is not None else P3AT_BODY)
+    problems = arena_problems(arena)
     if problems:
         raise ConfigError(*(located(source, where, msg) for where, msg in problems))
     return arena
 
 
-def load_arena(path: str | Path, body=None) -> Arena:
-    """Read and validate an arena file (``body``: the robot polygon for the start-pose check,
-    default the P3-AT's). Raises ConfigError naming the file and the element."""
+def load_arena(path: str | Path) -> Arena:
+    """Read and validate an arena file (no physics: see the module docstring). Raises
+    ConfigError naming the file and the element."""
     p = Path(path)
-    return parse_arena(_read_yaml(p), p, body)
+    return parse_arena(_read_yaml(p), p)

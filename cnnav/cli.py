@@ -441,9 +441,9 @@ ArenaArg = Annotated[Path, typer.Argument(help="arena file (YAML)")]
 @arena_app.command("validate")
 def arena_validate(file: ArenaArg) -> None:
     """Check an arena file; prints 'FILE: ok' or one line per problem (exit 2)."""
-    from cnnav.arena import load_arena
+    from cnnav.robot.placement import load_placed_arena
 
-    load_arena(file)
+    load_placed_arena(file)
     typer.echo(f"{file}: ok")
 
 
@@ -458,12 +458,12 @@ def arena_show(
     start: Annotated[str | None, typer.Option("--start", help="start pose name")] = None,
 ) -> None:
     """Draw an arena with the robot at a start pose and its sonar rays; prints the PNG path."""
-    from cnnav.arena import load_arena
     from cnnav.draw.arena import save_arena_png
+    from cnnav.robot.placement import load_placed_arena
     from cnnav.runs import Run
 
     cfg = _config(config, set_).model_copy(update={"arena": str(file.resolve())})
-    arena = load_arena(file, cfg.robot.body)
+    arena = load_placed_arena(file, cfg.robot.body)
     if out is not None:
         typer.echo(save_arena_png(cfg, arena, out, start))
         return
@@ -554,11 +554,11 @@ def emulate_cmd(
     set_: SetOpt = None,
 ) -> None:
     """An emulated P3-AT (ARCOS protocol) in the simulated arena, until Ctrl-C."""
-    from cnnav.arena import load_arena
     from cnnav.p3at.emulator import run_emulator
+    from cnnav.robot.placement import load_placed_arena
 
     cfg = _config(config, set_)
-    arena = load_arena(cfg.arena, cfg.robot.body)
+    arena = load_placed_arena(cfg.arena, cfg.robot.body)
     pose = arena.start_pose(start)
     run_emulator(cfg, arena, tcp=tcp, pty=pty, speed=speed, start_pose=pose, echo=typer.echo)
 

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +18,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError
 from cnnav.robot import world
 from cnnav.robot.interface import Pose
+from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.sim import SimRobot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,14 +175,35 @@ BAD = {
 }
 
 
+#: problems only the simulator's shapes can see: cnnav.arena (plain data) lets them through
+PLACEMENT = {
+    "start inside a wall",
+    "start on an obstacle",
+    "target in an obstacle",
+    "target in a wall",
+    "moving leg through an obstacle",
+}
+
+
 @pytest.mark.parametrize("case", BAD, ids=list(BAD))
 def test_bad_arenas_are_rejected_naming_file_and_element(tmp_path, case):
     text, expected = BAD[case]
     path = tmp_path / "arena.yaml"
     path.write_text(text)
     with pytest.raises(ConfigError) as err:
-        load_arena(path)
+        load_placed_arena(path)
     assert any(str(path) in p and expected in p for p in err.value.problems), err.value.problems
+    if case in PLACEMENT:
+        load_arena(path)
+    else:
+        with pytest.raises(ConfigError):
+            load_arena(path)
+
+
+def test_the_arena_module_is_plain_data():
+    code = "import sys, cnnav.arena; print('pymunk' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_the_good_arena_is_good(tmp_path):
@@ -246,6 +270,11 @@ def test_arena_commands_report_bad_files_in_one_line(tmp_path):
     assert res.exit_code == 2
     assert f"error: {bad}: targets[2] (id 3): outside the bounds" in res.output
     assert "Traceback" not in res.output
+    walled = tmp_path / "walled.yaml"
+    walled.write_text(_with(starts={"H": {"x": 0.1, "y": 1.5}}))
+    res = runner.invoke(app, ["arena", "validate", str(walled)])
+    assert res.exit_code == 2
+    assert f"error: {walled}: starts.H: the robot's body overlaps walls[0]" in res.output
     res = runner.invoke(
         app,
         [

@@ -20,13 +20,13 @@ import os
 import signal
 from pathlib import Path
 
-from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
 from cnnav.jobs.test import EpisodeSpec, run_episode
 from cnnav.modelfile import load_model, resolve_model_path
+from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run
 
 TABLE4_POLICIES = ("fixed", "learned")
@@ -61,7 +61,7 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
                   policies=POLICY_ORDER) -> list[EpisodeSpec]:
     """The episodes of one seed (Tables 2-3 sequences, then Table 4 headings)."""
     specs = []
-    arena2 = load_arena(config.test.second_arena, config.robot.body)
+    arena2 = load_placed_arena(config.test.second_arena, config.robot.body)
     for policy in policies:
         m = model if policy == "learned" else None
         for name, ids in config.test.sequences.items():

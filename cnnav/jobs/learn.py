@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
@@ -25,6 +24,7 @@ from cnnav.modelfile import load_model, save_model
 from cnnav.phases import LearningStop, PhaseResult, run_phase
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.robot.interface import Pose
+from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
@@ -65,7 +65,7 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
     model, state = None, None
     if resume is not None:
         config, model, state = load_resume(resume, resume_overrides or [])
-    arena = load_arena(config.arena, config.robot.body)
+    arena = load_placed_arena(config.arena, config.robot.body)
     rng = np.random.default_rng(config.seed)
     first_step, prev = 0, {"targets_found": 0, "collisions": 0}
     pose = None

@@ -7,7 +7,6 @@ import io
 from pathlib import Path
 from types import SimpleNamespace
 
-from cnnav.arena import load_arena
 from cnnav.config import ExperimentConfig
 from cnnav.evaluation import (
     PAPER_TABLE2,
@@ -17,6 +16,7 @@ from cnnav.evaluation import (
     improvement,
     stat,
 )
+from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import atomic_write_json, atomic_write_text
 
 METRICS = {"table2": ("actions", PAPER_TABLE2), "table3": ("collisions", PAPER_TABLE3)}
@@ -198,7 +198,7 @@ def _panels(out, config, episodes, trajs, plot_panel) -> list[str]:
                        and e["seed"] == min(x["seed"] for x in episodes))
             items.append((res, SimpleNamespace(**t)))
         if items:
-            arena = load_arena(arena_path, config.robot.body)
+            arena = load_placed_arena(arena_path, config.robot.body)
             plot_panel(arena, items, out / name, title)
             made.append(name)
     return made

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnnav.arena import Arena, load_arena
+from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import CnnavError, ConfigError, located
@@ -26,6 +26,7 @@ from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.phases import run_phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
+from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run, atomic_write_json
 
 SCENARIOS = ("sequence", "moving-target")
@@ -91,7 +92,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
-    arena = arena or load_arena(spec.arena, config.robot.body)
+    arena = arena or load_placed_arena(spec.arena, config.robot.body)
     if spec.policy == "learned" and model is None:
         if spec.model is None:
             raise CnnavError("the learned policy needs a model")
@@ -154,7 +155,7 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
         path = Path(arena_path) if arena_path else Path(config.test.moving_arena)
     else:
         path = Path(arena_path) if arena_path else Path(config.arena)
-    arena = load_arena(path, config.robot.body)
+    arena = load_placed_arena(path, config.robot.body)
     if scenario == "moving-target" and arena.moving is None:
         raise ConfigError(located(path, "moving", "the moving-target scenario needs an arena "
                                   "with a `moving` section"))
@@ -177,7 +178,7 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
     """One test episode into a fresh run directory."""
     from cnnav.draw.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
 
-    arena = load_arena(spec.arena, config.robot.body)
+    arena = load_placed_arena(spec.arena, config.robot.body)
     # connect first: a robot that cannot be reached leaves no run directory behind
     with make_robot(robot, config, arena) as bot, Run.create(
         config, "test", out, policy=spec.policy, sequence=spec.sequence_name, model=spec.model,

@@ -7,10 +7,11 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from cnnav.arena import Arena, load_arena
+from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot import sonar, world
 from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.reading import assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
 
@@ -83,7 +84,7 @@ class SimRobot(Robot):
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> SimRobot:
         """A simulator in the config's arena file (``config.arena``)."""
-        return cls(config, load_arena(config.arena, config.robot.body))
+        return cls(config, load_placed_arena(config.arena, config.robot.body))
 
     # ------------------------------------------------------------------ interface
     def reset(

@@ -1,0 +1,65 @@
+"""Is an arena fit for a run? Targets, start poses and moving-target waypoints checked against
+the simulator's own pymunk shapes, so that what is accepted is what the robot meets.
+
+:mod:`cnnav.arena` validates the data (schema, shapes, ids, bounds) without physics; this module
+adds the checks that need the world. Problems are reported as ``FILE: element: message``, e.g.
+``arena.yaml: starts.H: the robot's body overlaps walls[0]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from cnnav.arena import Arena, load_arena
+from cnnav.config import P3AT_BODY
+from cnnav.errors import ConfigError, located
+from cnnav.robot import world
+
+
+def placement_problems(arena: Arena, body: Sequence[Sequence[float]]) -> list[tuple[str, str]]:
+    """Targets and waypoints inside walls or obstacles, start poses where the robot's body
+    polygon ``body`` [m] (config ``robot.body``) overlaps one, moving-target legs that cross
+    one; as (element, message) pairs. Expects an arena from :func:`cnnav.arena.parse_arena`
+    (its points inside the bounds, its shapes not degenerate)."""
+    space, labels = world.static_space(arena)
+    out = []
+    for i, t in enumerate(arena.targets):
+        if inside := world.inside(space, labels, (t.x, t.y)):
+            out.append((f"targets[{i}] (id {t.id})", f"inside {inside}"))
+    for name, s in arena.starts.items():
+        if hits := world.body_overlaps(space, labels, body, s.pose()):
+            out.append((f"starts.{name}", f"the robot's body overlaps {', '.join(hits)}"))
+    if arena.moving is not None:
+        path = list(arena.moving.path or ())
+        for i, p in enumerate(path):
+            if inside := world.inside(space, labels, p):
+                out.append((f"moving.path[{i}]", f"inside {inside}"))
+        legs = list(zip(path[:-1], path[1:], strict=True))
+        if arena.moving.loop and len(path) > 2:
+            legs.append((path[-1], path[0]))
+        for i, (p, q) in enumerate(legs):
+            hit = space.segment_query_first(p, q, 0.0, world.wall_filter())
+            if hit is not None:
+                j = (i + 1) % len(path)
+                label = labels.get(id(hit.shape), "a wall")
+                out.append((f"moving.path[{i}]..[{j}]", f"the leg crosses {label}"))
+    return out
+
+
+def check_placement(
+    arena: Arena, body: Sequence[Sequence[float]], source: str | Path
+) -> None:
+    """Raise ConfigError, one line per problem naming ``source`` and the element, if
+    :func:`placement_problems` finds any."""
+    if problems := placement_problems(arena, body):
+        raise ConfigError(*(located(source, where, msg) for where, msg in problems))
+
+
+def load_placed_arena(path: str | Path, body: Sequence[Sequence[float]] | None = None) -> Arena:
+    """An arena file loaded for a run: :func:`cnnav.arena.load_arena`, then
+    :func:`check_placement` with ``body`` (default: the P3-AT's polygon). Raises ConfigError
+    naming the file and the element."""
+    arena = load_arena(path)
+    check_placement(arena, P3AT_BODY if body is None else body, Path(path))
+    return arena
