@@ -8,6 +8,10 @@ accepted is what the robot meets: :func:`cnnav.robot.placement.load_placed_arena
 arena for a run with both checks. Every problem is reported as ``FILE: element: message``,
 e.g. ``arena.yaml: targets[2] (id 3): outside the bounds``.
 
+The shipped arenas are package data (``cnnav/arenas/*.yaml``) found by name: ``three_rooms``,
+``second_arena``, ``moving_target`` (see :func:`arena_file`); anything with a path separator or
+a ``.yaml`` / ``.yml`` suffix is a file.
+
 Format (lengths in metres, angles in degrees CCW)::
 
     name: three rooms                 # optional; default: the file name
@@ -36,16 +40,21 @@ Format (lengths in metres, angles in degrees CCW)::
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
+from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import Field, ValidationError, model_validator
 
-from cnnav.config import Frozen, _read_yaml
+from cnnav.config import Frozen, _read_yaml, is_bundled_name
 from cnnav.errors import ConfigError, located
 from cnnav.robot.interface import Pose
 
 Point = tuple[float, float]
+
+BUNDLED_DIR = "arenas"  # the bundled arenas: cnnav/arenas/NAME.yaml, package data
 
 
 # --------------------------------------------------------------------------- models
@@ -355,8 +364,33 @@ def parse_arena(data: dict, source: str | Path) -> Arena:
     return arena
 
 
+def bundled_arenas() -> tuple[str, ...]:
+    """Names of the arenas shipped in the package (``cnnav/arenas/NAME.yaml``)."""
+    folder = resources.files("cnnav") / BUNDLED_DIR
+    return tuple(sorted(f.name[: -len(".yaml")] for f in folder.iterdir()
+                        if f.name.endswith(".yaml")))
+
+
+@contextmanager
+def arena_file(value: str | Path) -> Iterator[Path]:
+    """The file of an arena, as a context manager: a bundled arena's name gives its packaged
+    file (through :mod:`importlib.resources`), a path is used as given (relative to the working
+    directory). An unknown name is a ConfigError listing the bundled ones."""
+    if not is_bundled_name(value):
+        yield Path(value)
+        return
+    ref = resources.files("cnnav") / BUNDLED_DIR / f"{value}.yaml"
+    if not ref.is_file():
+        raise ConfigError(located(
+            value, None, f"no bundled arena of that name (bundled: "
+            f"{', '.join(bundled_arenas())}); a file path needs a '/' or a .yaml suffix"))
+    with resources.as_file(ref) as path:
+        yield path
+
+
 def load_arena(path: str | Path) -> Arena:
-    """Read and validate an arena file (no physics: see the module docstring). Raises
-    ConfigError naming the file and the element."""
-    p = Path(path)
-    return parse_arena(_read_yaml(p), p)
+    """Read and validate an arena: a bundled one by name (``three_rooms``) or a file (see
+    :func:`arena_file`); no physics (see the module docstring). Raises ConfigError naming the
+    file and the element."""
+    with arena_file(path) as p:
+        return parse_arena(_read_yaml(p), p)

@@ -14,7 +14,7 @@ from typing import Annotated
 import typer
 from typer.core import TyperGroup
 
-from cnnav.config import config_schema, load_config
+from cnnav.config import config_schema, is_bundled_name, load_config
 from cnnav.errors import CnnavError
 
 
@@ -245,7 +245,10 @@ def test_cmd(
         Path | None,
         typer.Option("--model", help="learn run or its model.json (default: the newest learn run)"),
     ] = None,
-    arena: Annotated[Path | None, typer.Option("--arena", help="arena file (default: config's)")] = None,
+    arena: Annotated[
+        str | None,
+        typer.Option("--arena", help="a bundled arena's name or an arena file (default: config's)"),
+    ] = None,
     heading: Annotated[float | None, typer.Option("--heading", help="start heading [deg]")] = None,
     scenario: Annotated[
         str, typer.Option("--scenario", help="sequence | moving-target (Fig. 10)")
@@ -433,14 +436,18 @@ class _progress:
 
 
 # arena -----------------------------------------------------------------------------------------
-arena_app = typer.Typer(help="Check and draw arena files.", no_args_is_help=True)
+arena_app = typer.Typer(help="Check and draw arenas (bundled ones by name, or files).", no_args_is_help=True)
 app.add_typer(arena_app, name="arena")
-ArenaArg = Annotated[Path, typer.Argument(help="arena file (YAML)")]
+ArenaArg = Annotated[
+    str, typer.Argument(help="a bundled arena's name (three_rooms, second_arena, moving_target) "
+                        "or an arena file (YAML)")
+]
 
 
 @arena_app.command("validate")
 def arena_validate(file: ArenaArg) -> None:
-    """Check an arena file; prints 'FILE: ok' or one line per problem (exit 2)."""
+    """Check an arena (a bundled one by name, or a file); prints 'ARENA: ok' or one line per
+    problem (exit 2)."""
     from cnnav.robot.placement import load_placed_arena
 
     load_placed_arena(file)
@@ -462,7 +469,8 @@ def arena_show(
     from cnnav.robot.placement import load_placed_arena
     from cnnav.runs import Run
 
-    cfg = _config(config, set_).model_copy(update={"arena": str(file.resolve())})
+    arena_value = file if is_bundled_name(file) else str(Path(file).resolve())
+    cfg = _config(config, set_).model_copy(update={"arena": arena_value})
     arena = load_placed_arena(file, cfg.robot.body)
     if out is not None:
         typer.echo(save_arena_png(cfg, arena, out, start))

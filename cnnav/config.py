@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -287,9 +288,9 @@ class TestPhaseConfig(Frozen):
         2000, ge=1, description="a run that has not found every target by then is unfinished [count]"
     )
     second_arena: str = Field(
-        "arenas/second_arena.yaml",
-        description="arena of the Table 4 statistics (its own target sequence); relative to "
-        "the config file",
+        "second_arena",
+        description="arena of the Table 4 statistics (its own target sequence): a bundled "
+        "arena's name or a file (relative to the config file)",
     )
     headings_deg: tuple[float, ...] = Field(
         tuple(float(h) for h in range(0, 360, 36)),
@@ -297,8 +298,9 @@ class TestPhaseConfig(Frozen):
         description="initial headings of the Table 4 runs [deg]",
     )
     moving_arena: str = Field(
-        "arenas/moving_target.yaml",
-        description="arena of the moving-target scenario (Fig. 10); relative to the config file",
+        "moving_target",
+        description="arena of the moving-target scenario (Fig. 10): a bundled arena's name or "
+        "a file (relative to the config file)",
     )
     moving_max_actions: int = Field(
         400, ge=1, description="the moving-target run gives up after this many actions [count]"
@@ -407,8 +409,9 @@ class ExperimentConfig(Frozen):
 
     seed: int = Field(0, ge=0, description="seed of the run's one numpy Generator")
     arena: str = Field(
-        "arenas/three_rooms.yaml",
-        description="arena file; a relative path is relative to the config file",
+        "three_rooms",
+        description="a bundled arena's name (three_rooms, second_arena, moving_target: no '/' "
+        "and no .yaml suffix) or an arena file; a relative path is relative to the config file",
     )
     output_dir: str = Field("runs", description="where fresh run directories are created")
     rdcnn: RDCNNConfig = RDCNNConfig()
@@ -506,8 +509,9 @@ def validate_config(data: dict[str, Any], source: str | Path, overridden=()) -> 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> ExperimentConfig:
     """Read, override and validate a config file.
 
-    ``path=None`` means ``configs/default.yaml`` of the working directory. The ``arena`` path
-    is resolved against the config file's directory, so the returned config is self-contained.
+    ``path=None`` means ``configs/default.yaml`` of the working directory. Arena files
+    (:data:`PATH_KEYS`) are resolved against the config file's directory, so the returned config
+    is self-contained; bundled arenas' names are kept as they are.
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG
     if path is None and not p.exists():
@@ -521,7 +525,18 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     return validate_config(data, p, overridden)
 
 
-#: config values that are file paths, resolved against the config file's folder
+def is_bundled_name(value: str | Path) -> bool:
+    """True for the name of an arena bundled in the package (``three_rooms``, see
+    :func:`cnnav.arena.arena_file`), False for a file path: a name has no path separator and no
+    ``.yaml`` / ``.yml`` suffix."""
+    text = str(value)
+    return not any(sep and sep in text for sep in ("/", os.sep, os.altsep)) and not (
+        text.endswith((".yaml", ".yml"))
+    )
+
+
+#: config values that are arenas: a file path is resolved against the config file's folder,
+#: a bundled arena's name (see :func:`is_bundled_name`) is left as it is
 PATH_KEYS = (("arena",), ("test", "second_arena"), ("test", "moving_arena"))
 
 
@@ -534,7 +549,7 @@ def _resolve_paths(data: dict[str, Any], base: Path) -> None:
         if not isinstance(node, dict):
             continue
         value = node.get(key[-1], model.model_fields[key[-1]].default)
-        if isinstance(value, str) and not Path(value).is_absolute():
+        if isinstance(value, str) and not is_bundled_name(value) and not Path(value).is_absolute():
             node[key[-1]] = str((base / value).resolve())
 
 

@@ -2,7 +2,7 @@
 # Every key is optional; `cnnav config show` prints the resolved config with every default,
 # `cnnav config schema` the JSON Schema. Override one value with --set, e.g. --set rdcnn.dt=0.02
 seed: 0
-arena: arenas/three_rooms.yaml   # relative to this file
+arena: three_rooms   # a bundled arena (cnnav/arenas/); or a file, relative to this file
 output_dir: runs
 
 rdcnn:            # SPEC §4, Eq. 1

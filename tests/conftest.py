@@ -10,7 +10,6 @@ from cnnav.arena import Arena, load_arena  # noqa: E402
 from cnnav.config import ExperimentConfig  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-ARENAS = REPO / "configs" / "arenas"
 
 
 @pytest.fixture(scope="session")
@@ -26,9 +25,9 @@ def default_config_path() -> Path:
 @pytest.fixture
 def config() -> ExperimentConfig:
     """The model defaults (no sonar noise) in the three-room arena."""
-    return ExperimentConfig(arena=str(ARENAS / "three_rooms.yaml"))
+    return ExperimentConfig()
 
 
 @pytest.fixture
 def three_rooms() -> Arena:
-    return load_arena(ARENAS / "three_rooms.yaml")
+    return load_arena("three_rooms")

@@ -12,7 +12,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from cnnav.arena import load_arena
+from cnnav.arena import arena_file, bundled_arenas, load_arena
 from cnnav.cli import app
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError
@@ -22,17 +22,16 @@ from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.sim import SimRobot
 
 ROOT = Path(__file__).resolve().parents[1]
-ARENAS = ROOT / "configs" / "arenas"
-SHIPPED = sorted(ARENAS.glob("*.yaml"))
+BUNDLED = ("moving_target", "second_arena", "three_rooms")
 
 
-def test_the_three_arenas_are_shipped():
-    assert {p.stem for p in SHIPPED} >= {"three_rooms", "second_arena", "moving_target"}
+def test_the_three_arenas_are_bundled():
+    assert set(bundled_arenas()) >= set(BUNDLED)
 
 
-@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
-def test_shipped_arenas_load_and_their_targets_are_reachable(path):
-    arena = load_arena(path)
+@pytest.mark.parametrize("name", BUNDLED)
+def test_shipped_arenas_load_and_their_targets_are_reachable(name):
+    arena = load_placed_arena(name)
     space, labels = world.static_space(arena)
     for t in arena.targets:  # the robot is 0.2525 m half-wide: it can get its centre there
         assert world.clearance(space, (t.x, t.y), 1.0) >= 0.35, f"target {t.id}"
@@ -40,13 +39,44 @@ def test_shipped_arenas_load_and_their_targets_are_reachable(path):
 
 
 def test_three_rooms_matches_the_paper():
-    arena = load_arena(ARENAS / "three_rooms.yaml")
+    arena = load_arena("three_rooms")
     assert (arena.bounds.width, arena.bounds.height) == (7.5, 4.5)
     assert sorted(t.id for t in arena.targets) == [1, 2, 3, 4, 5, 6]
     assert "H" in arena.starts and arena.start_pose() == Pose(2.2, 1.2, 90.0)
-    second = load_arena(ARENAS / "second_arena.yaml")
+    second = load_arena("second_arena")
     assert second.sequence and second.sequence != arena.sequence
-    assert load_arena(ARENAS / "moving_target.yaml").moving is not None
+    assert load_arena("moving_target").moving is not None
+
+
+def test_names_and_paths(tmp_path, monkeypatch):
+    with arena_file("three_rooms") as packaged:
+        assert packaged.is_file() and packaged.parent.name == "arenas"
+        text = packaged.read_text()
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "three_rooms").mkdir()
+    (tmp_path / "three_rooms" / "x").write_text(text)
+    (tmp_path / "mine.yml").write_text(text)
+    assert load_arena("three_rooms") == load_arena("three_rooms/x") == load_arena("mine.yml")
+    with pytest.raises(ConfigError, match="three_rooms.yaml: file not found"):
+        load_arena("three_rooms.yaml")  # a suffix makes it a file, relative to the cwd
+    with pytest.raises(ConfigError) as err:
+        load_arena("four_rooms")
+    assert err.value.problems == [
+        "four_rooms: no bundled arena of that name (bundled: moving_target, second_arena, "
+        "three_rooms); a file path needs a '/' or a .yaml suffix"
+    ]
+
+
+def test_the_default_arena_works_from_any_directory(tmp_path):
+    code = (
+        "from cnnav.arena import load_arena; from cnnav.config import ExperimentConfig; "
+        "from cnnav.robot.sim import SimRobot; import numpy as np; c = ExperimentConfig(); "
+        "r = SimRobot(c, load_arena(c.arena)); print(r.reset(rng=np.random.default_rng(0)).pose)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path
+    )
+    assert "x=2.2" in out.stdout and "y=1.2" in out.stdout, out.stdout
 
 
 @pytest.mark.parametrize(
@@ -58,7 +88,7 @@ def test_three_rooms_matches_the_paper():
     ],
 )
 def test_the_robot_fits_through_the_doors(pose, distance):
-    arena = load_arena(ARENAS / "three_rooms.yaml")
+    arena = load_arena("three_rooms")
     with SimRobot(ExperimentConfig(), arena) as robot:
         robot.reset(rng=np.random.default_rng(0), pose=pose, targets=[])
         for _ in range(round(distance / 0.25)):
@@ -221,14 +251,17 @@ def test_missing_arena_file(tmp_path):
 runner = CliRunner()
 
 
-def test_arena_show_writes_a_png(tmp_path):
+def test_arena_show_writes_a_png(tmp_path, monkeypatch):
     out = tmp_path / "three.png"
+    with arena_file("three_rooms") as packaged:
+        (tmp_path / "my_rooms.yaml").write_text(packaged.read_text())
+    monkeypatch.chdir(tmp_path)  # a file argument is relative to the working directory
     res = runner.invoke(
         app,
         [
             "arena",
             "show",
-            str(ARENAS / "three_rooms.yaml"),
+            "my_rooms.yaml",
             "--out",
             str(out),
             "--config",
@@ -240,13 +273,14 @@ def test_arena_show_writes_a_png(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 20_000
 
 
-def test_arena_show_without_out_makes_a_run_directory(tmp_path):
+def test_arena_show_without_out_makes_a_run_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     res = runner.invoke(
         app,
         [
             "arena",
             "show",
-            str(ARENAS / "moving_target.yaml"),
+            "moving_target",
             "--config",
             str(ROOT / "configs" / "default.yaml"),
             "--set",
@@ -258,9 +292,7 @@ def test_arena_show_without_out_makes_a_run_directory(tmp_path):
     assert png.name == "arena.png" and png.read_bytes()[:4] == b"\x89PNG"
     manifest = json.loads((png.parent / "manifest.json").read_text())
     assert manifest["command"] == "arena-show" and manifest["status"] == "complete"
-    assert yaml.safe_load((png.parent / "config.yaml").read_text())["arena"].endswith(
-        "moving_target.yaml"
-    )
+    assert yaml.safe_load((png.parent / "config.yaml").read_text())["arena"] == "moving_target"
 
 
 def test_arena_commands_report_bad_files_in_one_line(tmp_path):
@@ -288,5 +320,7 @@ def test_arena_commands_report_bad_files_in_one_line(tmp_path):
         ],
     )
     assert res.exit_code == 2 and not (tmp_path / "x.png").exists()
-    ok = runner.invoke(app, ["arena", "validate", str(ARENAS / "second_arena.yaml")])
-    assert ok.exit_code == 0 and ok.output.strip().endswith(": ok")
+    ok = runner.invoke(app, ["arena", "validate", "second_arena"])
+    assert ok.exit_code == 0 and ok.output.strip() == "second_arena: ok"
+    unknown = runner.invoke(app, ["arena", "validate", "fourth_arena"])
+    assert unknown.exit_code == 2 and "bundled: moving_target, second_arena" in unknown.output

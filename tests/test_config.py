@@ -22,8 +22,7 @@ def test_default_config_holds_the_papers_values(default_config_path):
     assert cfg.behaviours.fixed.k_a == 0.35 and cfg.behaviours.forward_m == 0.25
     assert cfg.test.sequences["P1"] == (2, 4, 6, 1, 3, 5)
     assert cfg.learning.max_actions == 15000 and cfg.sensing.m0 == 0.5
-    # the arena path is resolved against the config file's folder
-    assert cfg.arena == str((default_config_path.parent / "arenas/three_rooms.yaml").resolve())
+    assert cfg.arena == "three_rooms"  # a bundled arena's name is kept as it is
 
 
 def test_every_shipped_config_validates(repo):
@@ -106,3 +105,16 @@ def test_schema_describes_units():
     json.dumps(schema)
     dt = schema["$defs"]["RDCNNConfig"]["properties"]["dt"]
     assert "time units" in dt["description"] and dt["exclusiveMinimum"] == 0
+
+
+def test_arenas_are_bundled_names_or_paths_relative_to_the_config(tmp_path, monkeypatch):
+    sub = tmp_path / "exp"
+    sub.mkdir()
+    p = write(sub, "arena: rooms/mine.yaml\ntest:\n  second_arena: three_rooms\n")
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config(p)
+    assert cfg.arena == str(sub / "rooms" / "mine.yaml")  # against the config file, not the cwd
+    assert cfg.test.second_arena == "three_rooms" and cfg.test.moving_arena == "moving_target"
+    absolute = load_config(p, [f"arena={tmp_path / 'a.yml'}"])
+    assert absolute.arena == str(tmp_path / "a.yml")
+    assert ExperimentConfig().arena == "three_rooms"

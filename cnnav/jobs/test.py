@@ -145,16 +145,16 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
 
 
 def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | None, model: Path | None,
-              arena_path: Path | None, heading: float | None, scenario: str) -> EpisodeSpec:
+              arena_path: str | None, heading: float | None, scenario: str) -> EpisodeSpec:
     """Check the test command's arguments and build its episode."""
     if policy not in POLICIES:
         raise ConfigError(located("--policy", None, f"{policy!r}: choose {', '.join(POLICIES)}"))
     if scenario not in SCENARIOS:
         raise ConfigError(located("--scenario", None, f"{scenario!r}: choose {', '.join(SCENARIOS)}"))
     if scenario == "moving-target":
-        path = Path(arena_path) if arena_path else Path(config.test.moving_arena)
+        path = arena_path or config.test.moving_arena
     else:
-        path = Path(arena_path) if arena_path else Path(config.arena)
+        path = arena_path or config.arena
     arena = load_placed_arena(path, config.robot.body)
     if scenario == "moving-target" and arena.moving is None:
         raise ConfigError(located(path, "moving", "the moving-target scenario needs an arena "
@@ -166,7 +166,7 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
         load_model(model_path)  # fail early on a bad file
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions
-    return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=str(path),
+    return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=path,
                        seed=config.seed, heading_deg=heading,
                        model=str(model_path) if model_path else None, max_actions=cap,
                        scenario=scenario)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from cnnav.arena import Arena, load_arena
+from cnnav.arena import Arena, arena_file, load_arena
 from cnnav.config import P3AT_BODY
 from cnnav.errors import ConfigError, located
 from cnnav.robot import world
@@ -57,9 +57,10 @@ def check_placement(
 
 
 def load_placed_arena(path: str | Path, body: Sequence[Sequence[float]] | None = None) -> Arena:
-    """An arena file loaded for a run: :func:`cnnav.arena.load_arena`, then
-    :func:`check_placement` with ``body`` (default: the P3-AT's polygon). Raises ConfigError
-    naming the file and the element."""
-    arena = load_arena(path)
-    check_placement(arena, P3AT_BODY if body is None else body, Path(path))
+    """An arena loaded for a run (a bundled one by name, or a file): :func:`cnnav.arena.load_arena`,
+    then :func:`check_placement` with ``body`` (default: the P3-AT's polygon). Raises
+    ConfigError naming the file and the element."""
+    with arena_file(path) as file:
+        arena = load_arena(file)
+        check_placement(arena, P3AT_BODY if body is None else body, file)
     return arena

@@ -83,7 +83,7 @@ class SimRobot(Robot):
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> SimRobot:
-        """A simulator in the config's arena file (``config.arena``)."""
+        """A simulator in the config's arena (``config.arena``: a bundled name or a file)."""
         return cls(config, load_placed_arena(config.arena, config.robot.body))
 
     # ------------------------------------------------------------------ interface

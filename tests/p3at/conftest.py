@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from cnnav.arena import Arena, parse_arena
 from cnnav.p3at.emulator import Emulator
-
-ARENAS = Path(__file__).resolve().parents[2] / "configs" / "arenas"
 
 
 @pytest.fixture

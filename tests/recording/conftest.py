@@ -1,14 +1,9 @@
-from pathlib import Path
-
 import pytest
 
-from cnnav.arena import load_arena, parse_arena
-from cnnav.bench.mcap import BENCH_ARENA, synthetic_records
+from cnnav.arena import load_arena
+from cnnav.bench.mcap import synthetic_records
 from cnnav.config import ExperimentConfig
 from cnnav.recording.mcap_log import McapRecorder
-
-REPO = Path(__file__).resolve().parents[2]
-THREE_ROOMS = REPO / "configs" / "arenas" / "three_rooms.yaml"
 
 
 @pytest.fixture
@@ -18,9 +13,7 @@ def config() -> ExperimentConfig:
 
 @pytest.fixture
 def arena():
-    if THREE_ROOMS.exists():
-        return load_arena(THREE_ROOMS)
-    return parse_arena(BENCH_ARENA, "test")
+    return load_arena("three_rooms")
 
 
 @pytest.fixture

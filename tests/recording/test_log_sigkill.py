@@ -11,15 +11,13 @@ import pytest
 from cnnav.recording.inspect import log_info
 
 CHILD = Path(__file__).with_name("mcap_child.py")
-THREE_ROOMS = Path(__file__).resolve().parents[2] / "configs" / "arenas" / "three_rooms.yaml"
 
 
 @pytest.mark.skipif(not hasattr(signal, "SIGKILL"), reason="needs SIGKILL")
 def test_sigkill_loses_at_most_about_the_last_second(tmp_path):
     out = tmp_path / "killed.mcap"
-    arena = str(THREE_ROOMS) if THREE_ROOMS.exists() else "-"
     child = subprocess.Popen(
-        [sys.executable, str(CHILD), str(out), arena, "3000"],  # 3 s worth
+        [sys.executable, str(CHILD), str(out), "three_rooms", "3000"],  # 3 s worth
         stdout=subprocess.PIPE,
         text=True,
     )

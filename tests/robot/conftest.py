@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from cnnav.arena import Arena, parse_arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot.sim import SimRobot
-
-ARENAS = Path(__file__).resolve().parents[2] / "configs" / "arenas"
 
 
 @pytest.fixture
