@@ -49,7 +49,7 @@ from typing import Annotated, Literal
 from pydantic import Field, ValidationError, model_validator
 
 from cnnav.config import Frozen, _read_yaml, is_bundled_name
-from cnnav.errors import ConfigError, located
+from cnnav.errors import ConfigError, located, pydantic_problems
 from cnnav.robot.interface import Pose
 
 Point = tuple[float, float]
@@ -319,43 +319,12 @@ def arena_problems(arena: Arena) -> list[tuple[str, str]]:
 
 
 # --------------------------------------------------------------------------- loading
-def _where(loc) -> str:
-    """A pydantic location as ``targets[2].x``."""
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out
-
-
-def _validation_problems(exc: ValidationError, source) -> list[str]:
-    lines = []
-    for err in exc.errors():
-        msg = err.get("msg", "invalid")
-        kind = err.get("type")
-        if kind == "extra_forbidden":
-            msg = "unknown key"
-        elif kind == "missing":
-            msg = "required key is missing"
-        elif kind == "value_error":
-            msg = msg.removeprefix("Value error, ")
-        inp = err.get("input")
-        if kind not in ("extra_forbidden", "missing", "value_error") and not isinstance(
-            inp, dict | list
-        ):
-            msg = f"{msg} (got {inp!r})"
-        lines.append(located(source, _where(err.get("loc", ())) or None, msg))
-    return lines
-
-
 def parse_arena(data: dict, source: str | Path) -> Arena:
     """Validate a raw mapping as an arena; ConfigError lines name ``source`` and the element."""
     try:
         arena = Arena.model_validate(data)
     except ValidationError as exc:
-        raise ConfigError(*_validation_problems(exc, source)) from None
+        raise ConfigError(*pydantic_problems(exc, source)) from None
     if not arena.name:
         arena = arena.model_copy(update={"name": Path(source).stem})
     problems = arena_problems(arena)

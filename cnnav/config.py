@@ -17,7 +17,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from cnnav.errors import ConfigError, located, pydantic_problems
+from cnnav.errors import ConfigError, located, validation_problems
 
 DEFAULT_CONFIG = Path("configs/default.yaml")
 
@@ -499,10 +499,11 @@ def validate_config(data: dict[str, Any], source: str | Path, overridden=()) -> 
         return ExperimentConfig.model_validate(data)
     except ValidationError as exc:
         lines = []
-        for err, line in zip(exc.errors(), pydantic_problems(exc, None), strict=True):
-            key = ".".join(str(p) for p in err.get("loc", ()))
-            src = "--set" if any(key == p or key.startswith(p + ".") for p in overridden) else source
-            lines.append(f"{src}: {line}")
+        for key, msg in validation_problems(exc):
+            by_set = key is not None and any(
+                key == p or key.startswith((p + ".", p + "[")) for p in overridden
+            )
+            lines.append(located("--set" if by_set else source, key, msg))
         raise ConfigError(*lines) from None
 
 

@@ -31,18 +31,38 @@ def located(source: str | Path | None, key: str | None, message: str) -> str:
     return ": ".join(parts)
 
 
-def pydantic_problems(exc, source: str | Path | None) -> list[str]:
-    """Turn a pydantic ``ValidationError`` into ``FILE: key.path: message`` lines."""
-    lines = []
+def error_key(loc) -> str | None:
+    """A pydantic error location as dotted keys with bracketed list indices, e.g.
+    ``targets[2].x`` or ``test.headings_deg[1]``; None for the top level."""
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or None
+
+
+def validation_problems(exc) -> list[tuple[str | None, str]]:
+    """A pydantic ``ValidationError`` as (key, message) pairs, one per error: the key as
+    :func:`error_key`, the message with the rejected value (``(got -1)``) when it is a scalar."""
+    out = []
     for err in exc.errors():
-        key = ".".join(str(p) for p in err.get("loc", ())) or None
+        kind = err.get("type")
         msg = err.get("msg", "invalid")
-        if err.get("type") == "extra_forbidden":
+        if kind == "extra_forbidden":
             msg = "unknown key"
-        elif err.get("type") == "missing":
+        elif kind == "missing":
             msg = "required key is missing"
-        inp = err.get("input")
-        if err.get("type") not in ("extra_forbidden", "missing") and not isinstance(inp, dict | list):
-            msg = f"{msg} (got {inp!r})"
-        lines.append(located(source, key, msg))
-    return lines
+        elif kind == "value_error":
+            msg = msg.removeprefix("Value error, ")
+        elif not isinstance(err.get("input"), dict | list):
+            msg = f"{msg} (got {err.get('input')!r})"
+        out.append((error_key(err.get("loc", ())), msg))
+    return out
+
+
+def pydantic_problems(exc, source: str | Path | None) -> list[str]:
+    """A pydantic ``ValidationError`` as ``FILE: key: message`` lines (see
+    :func:`validation_problems`); the one formatter of config, arena and model files."""
+    return [located(source, key, msg) for key, msg in validation_problems(exc)]

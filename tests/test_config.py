@@ -118,3 +118,22 @@ def test_arenas_are_bundled_names_or_paths_relative_to_the_config(tmp_path, monk
     absolute = load_config(p, [f"arena={tmp_path / 'a.yml'}"])
     assert absolute.arena == str(tmp_path / "a.yml")
     assert ExperimentConfig().arena == "three_rooms"
+
+
+def test_list_items_are_named_with_brackets_in_files_and_overrides(tmp_path, default_config_path):
+    p = write(tmp_path, "test:\n  headings_deg: [0, north]\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(p)
+    assert e.value.problems == [
+        f"{p}: test.headings_deg[1]: Input should be a valid number, unable to parse string as a "
+        "number (got 'north')"
+    ]
+    with pytest.raises(ConfigError) as e:
+        load_config(default_config_path, ["test.headings_deg=[0, 90, north]"])
+    assert e.value.problems[0].startswith("--set: test.headings_deg[2]: Input should be a valid")
+    with pytest.raises(ConfigError) as e:  # a validator's message, without pydantic's prefix
+        load_config(default_config_path, ["rdcnn.integrator=euler", "rdcnn.dt=0.02"])
+    assert e.value.problems == [
+        f"{default_config_path}: rdcnn: dt: forward Euler diverges for dt > 0.01 "
+        "(stiffest eigenvalue ~ -104)"
+    ]

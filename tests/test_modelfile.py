@@ -25,10 +25,10 @@ def test_roundtrip_file_and_run_dir(tmp_path):
 @pytest.mark.parametrize(
     "edit, expect",
     [
-        (lambda d: d.update(version=99), "version: Value error, unsupported model version 99"),
+        (lambda d: d.update(version=99), "version: unsupported model version 99"),
         (lambda d: d.update(format="x"), "not a cnnav model file"),
         (lambda d: d["sensing"].update(theta=[[0.0] * 10] * 5), "sensing.theta"),
-        (lambda d: d["patterns"][0].update(code=70000), "patterns.0.code"),
+        (lambda d: d["patterns"][0].update(code=70000), "patterns[0].code: Input should be less than"),
         (lambda d: d.update(extra=1), "extra: unknown key"),
     ],
 )
