@@ -340,12 +340,12 @@ class ArcosController:
 
     def _advance(self, dt: float) -> None:
         w = self._sim.world
-        body, control = w.body, w.control
+        body = w.body
         n = max(1, math.ceil(dt / self.config.sim.substep_s - 1e-9))
         h = dt / n
         x0, y0 = body.position
         a0 = body.angle
-        w.touched = False
+        touched = False
         commanded = False
         sign = 0.0
         for _ in range(n):
@@ -354,15 +354,11 @@ class ArcosController:
                 commanded = True
                 sign = math.copysign(1.0, v) if abs(v) > 1e-6 else sign
             hx, hy = body.rotation_vector
-            control.velocity = (hx * v, hy * v)
-            control.angular_velocity = omega
             px, py = body.position
-            w.space.step(h)
+            touched |= w.drive(v, omega, h)
             qx, qy = body.position
             if self.m.move_goal is not None:
                 self.m.moved += ((qx - px) * hx + (qy - py) * hy) * 1000.0
-        control.velocity = (0.0, 0.0)
-        control.angular_velocity = 0.0
         x1, y1 = body.position
         dx, dy, da = x1 - x0, y1 - y0, body.angle - a0
         c, s = math.cos(self._offset), math.sin(self._offset)
@@ -372,7 +368,7 @@ class ArcosController:
         self._omega = da / dt
         self._commanded = commanded
         bits = 0
-        if w.touched and commanded:
+        if touched and commanded:
             bits = codec.LEFT_STALL | codec.RIGHT_STALL
             if sign > 0:
                 bits |= FRONT_BUMPER

@@ -193,11 +193,10 @@ class SimRobot(Robot):
     def _rotate(self, goal: float) -> None:
         """Turn on the spot until the body angle is ``goal`` [rad] (see the class docstring)."""
         w, sim = self._world, self.config.sim
-        body, control, step = w.body, w.control, w.space.step
+        body = w.body
         dt, max_rate = sim.substep_s, math.radians(sim.turn_deg_s)
         tol, stall = math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg)
         check = self._targets.check
-        control.velocity = (0.0, 0.0)
         stalled = 0
         angle = body.angle
         for _ in range(sim.max_substeps):
@@ -205,8 +204,7 @@ class SimRobot(Robot):
             remaining = goal - angle
             if abs(remaining) <= tol and abs(rate) * dt <= tol:
                 break
-            control.angular_velocity = rate_command(remaining, rate, max_rate, dt)
-            step(dt)
+            w.drive(0.0, rate_command(remaining, rate, max_rate, dt), dt)
             self._time += dt
             previous, angle = angle, body.angle
             check(*body.position)
@@ -216,29 +214,25 @@ class SimRobot(Robot):
                     break
             else:
                 stalled = 0
-        control.angular_velocity = 0.0
 
     def _settle(self) -> None:
         """Step at rest until the body overlaps walls by less than ``sim.settle_m``: the last step
         of a motion may have pushed it into a wall, which the contact solver undoes only over
         the following steps."""
         w, sim = self._world, self.config.sim
-        w.control.velocity = (0.0, 0.0)
-        w.control.angular_velocity = 0.0
         for _ in range(sim.settle_substeps):
             if not w.touched or world.penetration(w.space, w.shape) < sim.settle_m:
                 return
-            w.space.step(sim.substep_s)
+            w.drive(0.0, 0.0, sim.substep_s)
             self._time += sim.substep_s
             self._targets.check(*w.body.position)
 
     def _drive(self, distance: float) -> float:
         """Drive along the heading for ``distance`` [m] of path; returns the path length [m]."""
         w, sim = self._world, self.config.sim
-        body, control, step = w.body, w.control, w.space.step
+        body = w.body
         dt, tol = sim.substep_s, sim.distance_tol_m
         check = self._targets.check
-        control.angular_velocity = 0.0
         travelled = 0.0
         stalled = 0
         px, py = body.position
@@ -249,9 +243,7 @@ class SimRobot(Robot):
             if remaining <= tol and speed * dt <= tol:
                 break
             cmd = rate_command(remaining, speed, sim.speed_m_s, dt)
-            hx, hy = body.rotation_vector
-            control.velocity = (hx * cmd, hy * cmd) if cmd > 0 else (0.0, 0.0)
-            step(dt)
+            w.drive(max(cmd, 0.0), 0.0, dt)  # forward only
             self._time += dt
             x, y = body.position
             moved = math.hypot(x - px, y - py)
@@ -264,11 +256,8 @@ class SimRobot(Robot):
                     break
             else:
                 stalled = 0
-        control.velocity = (0.0, 0.0)
-        if (
-            body.velocity.length * dt > tol
-        ):  # stopped early: brake so the next action starts at rest
-            step(dt)
+        if body.velocity.length * dt > tol:  # stopped early: brake so the next action starts at rest
+            w.drive(0.0, 0.0, dt)
             self._time += dt
             x, y = body.position
             travelled += math.hypot(x - px, y - py)

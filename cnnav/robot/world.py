@@ -8,7 +8,7 @@ range sensors query the walls only, and with a collision type so ``Space.on_coll
 robot-wall contacts.
 
 The drive follows pymunk's ``examples/tank.py``: a kinematic *control body* carries the
-commanded velocities, coupled to the dynamic robot body by a PivotJoint (linear) and a GearJoint
+commanded velocities (:meth:`World.drive`, one physics step at a time), coupled to the dynamic robot body by a PivotJoint (linear) and a GearJoint
 (angular), both with ``max_bias = 0`` (no position correction: velocity coupling only) and a
 bounded ``max_force``, so a wall, whose contact force is unbounded, always wins.
 """
@@ -149,6 +149,20 @@ class World:
         """The robot's true pose."""
         x, y = self.body.position
         return Pose(x, y, wrap_deg(math.degrees(self.body.angle)))
+
+    def drive(self, v_m_s: float, omega_rad_s: float, dt_s: float) -> bool:
+        """One physics step of ``dt_s`` [s] with the control body commanded to ``v_m_s`` [m/s]
+        along the body's current heading and ``omega_rad_s`` [rad/s] (CCW); the one drive of
+        the simulator and the emulator. Returns True if the body touched a wall or an obstacle
+        during the step; ``touched`` collects that too (until the caller clears it)."""
+        hx, hy = self.body.rotation_vector
+        self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
+        self.control.angular_velocity = omega_rad_s
+        before, self.touched = self.touched, False
+        self.space.step(dt_s)
+        contact = self.touched
+        self.touched = before or contact
+        return contact
 
 
 def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
