@@ -108,96 +108,100 @@ def check_robot(
     def rng() -> np.random.Generator:
         return np.random.default_rng(seed)
 
-    # -- reset and the shape of a reading
+    # -- reset and the shape of a reading, actions, close (closed on every path)
     robot = make_robot()
-    _expect(isinstance(robot, Robot), "make_robot() must return a Robot")
-    r0 = robot.reset(rng=rng(), pose=pose, targets=list(targets))
-    check_reading(r0, sonar, "reset()")
-    _expect(
-        r0.pose.distance_to(pose.x, pose.y) <= distance_tol_m
-        and _angle_close(r0.pose.theta_deg, pose.theta_deg, angle_tol_deg),
-        f"reset(pose={pose}) put the robot at {r0.pose}",
-    )
-    _expect(
-        not r0.collided and r0.targets_found == () and not r0.done, "reset() reports an outcome"
-    )
-    _expect(
-        r0.active_target == targets[0], f"active target {r0.active_target}, expected {targets[0]}"
-    )
-    passed.append("reset gives a valid reading at the requested pose")
-
-    s1 = robot.sense()
-    check_reading(s1, sonar, "sense()")
-    _expect(
-        s1.pose.distance_to(r0.pose.x, r0.pose.y) <= 1e-3,
-        f"sense() moved the robot: {r0.pose} -> {s1.pose}",
-    )
-    passed.append("sense does not move the robot")
-
-    # -- forward in free space, along the heading
-    robot.act(0.0, forward_m)
-    r1 = robot.sense()
-    check_reading(r1, sonar, "after act(0, forward)")
-    t = math.radians(r0.pose.theta_deg)
-    dx, dy = r1.pose.x - r0.pose.x, r1.pose.y - r0.pose.y
-    along = dx * math.cos(t) + dy * math.sin(t)
-    across = -dx * math.sin(t) + dy * math.cos(t)
-    _expect(
-        abs(along - forward_m) <= distance_tol_m and abs(across) <= distance_tol_m,
-        f"act(0, {forward_m}) in free space moved {along:.4f} m along and {across:.4f} m across "
-        "the heading",
-    )
-    _expect(not r1.collided, "act(0, forward) in free space reported a collision")
-    passed.append("forward moves forward_m along the heading")
-
-    # -- rotation: +90 is counter-clockwise, on the spot
-    robot.act(90.0, 0.0)
-    r2 = robot.sense()
-    check_reading(r2, sonar, "after act(+90, 0)")
-    _expect(
-        _angle_close(r2.pose.theta_deg, r1.pose.theta_deg + 90.0, angle_tol_deg),
-        f"act(+90, 0) turned from {r1.pose.theta_deg:.2f} to {r2.pose.theta_deg:.2f} deg "
-        "(expected +90, counter-clockwise)",
-    )
-    _expect(
-        r2.pose.distance_to(r1.pose.x, r1.pose.y) <= distance_tol_m,
-        "act(+90, 0) moved the robot's centre",
-    )
-    robot.act(-180.0, 0.0)
-    r3 = robot.sense()
-    _expect(
-        _angle_close(r3.pose.theta_deg, r1.pose.theta_deg - 90.0, angle_tol_deg),
-        f"act(-180, 0) turned from {r2.pose.theta_deg:.2f} to {r3.pose.theta_deg:.2f} deg",
-    )
-    passed.append("rotation +90 turns CCW by 90 deg, on the spot")
-
-    # -- phase sign: target to the left -> positive
-    bearing = r3.target_bearing_deg
-    _expect(bearing is not None, "no bearing to the active target")
-    for offset, sign in ((45.0, -1), (-45.0, +1)):  # turn so the target lies at -45 / +45 deg
-        robot.act(wrap_deg(bearing + offset), 0.0)
-        rp = robot.sense()
-        check_reading(rp, sonar, "phase check")
-        _expect(rp.target_detected, f"target at {rp.target_bearing_deg:.1f} deg not detected")
-        _expect(
-            math.copysign(1, rp.target_phase_deg) == sign,
-            f"target at {'left' if sign > 0 else 'right'}: phase {rp.target_phase_deg:.1f} deg, "
-            "expected " + ("positive" if sign > 0 else "negative"),
-        )
-        bearing = rp.target_bearing_deg
-    passed.append("target phase is positive to the left")
-
-    # -- close: idempotent, then sensing fails
-    robot.close()
-    robot.close()
-    _expect(robot.closed, "closed is False after close()")
     try:
-        robot.sense()
-    except RobotClosedError:
-        pass
-    else:
-        raise ConformanceError("sense() after close() did not raise RobotClosedError")
-    passed.append("close is idempotent and final")
+        _expect(isinstance(robot, Robot), "make_robot() must return a Robot")
+        r0 = robot.reset(rng=rng(), pose=pose, targets=list(targets))
+        check_reading(r0, sonar, "reset()")
+        _expect(
+            r0.pose.distance_to(pose.x, pose.y) <= distance_tol_m
+            and _angle_close(r0.pose.theta_deg, pose.theta_deg, angle_tol_deg),
+            f"reset(pose={pose}) put the robot at {r0.pose}",
+        )
+        _expect(
+            not r0.collided and r0.targets_found == () and not r0.done, "reset() reports an outcome"
+        )
+        _expect(
+            r0.active_target == targets[0], f"active target {r0.active_target}, expected {targets[0]}"
+        )
+        passed.append("reset gives a valid reading at the requested pose")
+
+        s1 = robot.sense()
+        check_reading(s1, sonar, "sense()")
+        _expect(
+            s1.pose.distance_to(r0.pose.x, r0.pose.y) <= 1e-3,
+            f"sense() moved the robot: {r0.pose} -> {s1.pose}",
+        )
+        passed.append("sense does not move the robot")
+
+        # -- forward in free space, along the heading
+        robot.act(0.0, forward_m)
+        r1 = robot.sense()
+        check_reading(r1, sonar, "after act(0, forward)")
+        t = math.radians(r0.pose.theta_deg)
+        dx, dy = r1.pose.x - r0.pose.x, r1.pose.y - r0.pose.y
+        along = dx * math.cos(t) + dy * math.sin(t)
+        across = -dx * math.sin(t) + dy * math.cos(t)
+        _expect(
+            abs(along - forward_m) <= distance_tol_m and abs(across) <= distance_tol_m,
+            f"act(0, {forward_m}) in free space moved {along:.4f} m along and {across:.4f} m across "
+            "the heading",
+        )
+        _expect(not r1.collided, "act(0, forward) in free space reported a collision")
+        passed.append("forward moves forward_m along the heading")
+
+        # -- rotation: +90 is counter-clockwise, on the spot
+        robot.act(90.0, 0.0)
+        r2 = robot.sense()
+        check_reading(r2, sonar, "after act(+90, 0)")
+        _expect(
+            _angle_close(r2.pose.theta_deg, r1.pose.theta_deg + 90.0, angle_tol_deg),
+            f"act(+90, 0) turned from {r1.pose.theta_deg:.2f} to {r2.pose.theta_deg:.2f} deg "
+            "(expected +90, counter-clockwise)",
+        )
+        _expect(
+            r2.pose.distance_to(r1.pose.x, r1.pose.y) <= distance_tol_m,
+            "act(+90, 0) moved the robot's centre",
+        )
+        robot.act(-180.0, 0.0)
+        r3 = robot.sense()
+        _expect(
+            _angle_close(r3.pose.theta_deg, r1.pose.theta_deg - 90.0, angle_tol_deg),
+            f"act(-180, 0) turned from {r2.pose.theta_deg:.2f} to {r3.pose.theta_deg:.2f} deg",
+        )
+        passed.append("rotation +90 turns CCW by 90 deg, on the spot")
+
+        # -- phase sign: target to the left -> positive
+        bearing = r3.target_bearing_deg
+        _expect(bearing is not None, "no bearing to the active target")
+        for offset, sign in ((45.0, -1), (-45.0, +1)):  # turn so the target lies at -45 / +45 deg
+            robot.act(wrap_deg(bearing + offset), 0.0)
+            rp = robot.sense()
+            check_reading(rp, sonar, "phase check")
+            _expect(rp.target_detected, f"target at {rp.target_bearing_deg:.1f} deg not detected")
+            _expect(
+                math.copysign(1, rp.target_phase_deg) == sign,
+                f"target at {'left' if sign > 0 else 'right'}: phase {rp.target_phase_deg:.1f} deg, "
+                "expected " + ("positive" if sign > 0 else "negative"),
+            )
+            bearing = rp.target_bearing_deg
+        passed.append("target phase is positive to the left")
+
+        # -- close: idempotent, then sensing fails
+        robot.close()
+        robot.close()
+        _expect(robot.closed, "closed is False after close()")
+        try:
+            robot.sense()
+        except RobotClosedError:
+            pass
+        else:
+            raise ConformanceError("sense() after close() did not raise RobotClosedError")
+        passed.append("close is idempotent and final")
+    finally:  # a failed check must not leave the robot (a serial link, a thread) open
+        if callable(getattr(robot, "close", None)):
+            robot.close()
 
     # -- sequences are consumed lazily: an endless one is fine
     with make_robot() as robot:

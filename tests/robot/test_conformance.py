@@ -56,3 +56,16 @@ def test_broken_robots_fail(config, three_rooms, cls, message):
         check_robot(
             lambda: cls(config, three_rooms), sonar=config.robot.sonar, pose=POSE, targets=[6, 1]
         )
+
+
+@pytest.mark.parametrize("cls", [_Clockwise, _MirroredPhase])
+def test_a_failed_check_closes_the_robot(config, three_rooms, cls):
+    made: list[SimRobot] = []
+
+    def make():
+        made.append(cls(config, three_rooms))
+        return made[-1]
+
+    with pytest.raises(ConformanceError):
+        check_robot(make, sonar=config.robot.sonar, pose=POSE, targets=[6, 1])
+    assert len(made) == 1 and made[0].closed
