@@ -27,3 +27,22 @@ def test_inside_clearance_and_overlaps(make_arena):
     assert world.body_overlaps(space, labels, P3AT_BODY, Pose(1.0, 0.1 + 0.30, 90)) == ["walls[0]"]
     both = world.body_overlaps(space, labels, P3AT_BODY, Pose(1.6, 1.2, 90))
     assert both == ["obstacles[0] (box)"]
+
+
+def test_drive_moves_along_the_heading_and_reports_contacts(make_arena, config):
+    arena = make_arena(walls=[{"points": [[6, 0], [6, 10]], "thickness": 0.1}])
+    w = world.build_world(arena, config.robot.body, config.sim)
+    w.place(Pose(5.0, 5.0, 90.0))  # facing +y, the wall 0.95 m to the right
+    dt = config.sim.substep_s
+    assert not any(w.drive(0.5, 0.0, dt) for _ in range(50))
+    x, y = w.body.position
+    assert x == pytest.approx(5.0, abs=1e-6) and 5.8 < y < 6.1  # ~0.5 m/s, one step late
+    a0 = w.body.angle
+    for _ in range(20):
+        w.drive(0.0, 0.5, dt)
+    assert w.body.angle - a0 == pytest.approx(0.5 * 20 * dt, abs=0.5 * dt)  # CCW, one step late
+    assert not w.touched
+    w.place(Pose(5.0, 5.0, 0.0))  # facing the wall
+    contacts = [w.drive(0.5, 0.0, dt) for _ in range(100)]
+    assert any(contacts) and w.touched
+    assert w.body.position.x < 6.0 - 0.05 - 0.3  # the wall stops the body (half-length 0.313)
