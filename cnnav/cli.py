@@ -436,7 +436,9 @@ class _progress:
 
 
 # arena -----------------------------------------------------------------------------------------
-arena_app = typer.Typer(help="Check and draw arenas (bundled ones by name, or files).", no_args_is_help=True)
+arena_app = typer.Typer(
+    help="Check and draw arenas (bundled ones by name, or files).", no_args_is_help=True
+)
 app.add_typer(arena_app, name="arena")
 ArenaArg = Annotated[
     str, typer.Argument(help="a bundled arena's name (three_rooms, second_arena, moving_target) "

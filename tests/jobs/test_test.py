@@ -88,3 +88,15 @@ def test_moving_target_scenario(default_config_path, tmp_path):
     assert (path / "distance.png").exists()
     with pytest.raises(ConfigError, match="moving"):
         spec(c, scenario="moving-target", arena_path=c.arena)
+
+
+def test_arena_option_takes_a_bundled_name_from_any_directory(default_config_path, tmp_path,
+                                                              monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["test", "--policy", "fixed", "--arena", "second_arena",
+                              "-c", str(default_config_path), "--set", "test.max_actions=7",
+                              "--no-log", "--out", "run"])
+    assert res.exit_code == 0, res.output
+    saved = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert saved["arena"] == "second_arena" and saved["arena_name"] == "second arena"
+    assert saved["sequence_name"] == "arena" and saved["sequence"] == [1, 2, 3]
