@@ -1,11 +1,10 @@
 import json
-from pathlib import Path
 
 import pytest
 import yaml
 from pydantic import ValidationError
 
-from cnnav.config import PATH_KEYS, ExperimentConfig, config_schema, load_config
+from cnnav.config import ExperimentConfig, config_schema, load_config
 from cnnav.errors import ConfigError
 
 
@@ -23,24 +22,12 @@ def test_default_config_holds_the_papers_values(default_config_path):
     assert cfg.behaviours.fixed.k_a == 0.35 and cfg.behaviours.forward_m == 0.25
     assert cfg.test.sequences["P1"] == (2, 4, 6, 1, 3, 5)
     assert cfg.learning.max_actions == 15000 and cfg.sensing.m0 == 0.5
-    # the arena path is resolved against the config file's folder
-    assert cfg.arena == str((default_config_path.parent / "arenas/three_rooms.yaml").resolve())
-
-
-def _resolved(dump: dict, base: Path) -> dict:
-    """``dump`` with its file-path values resolved against ``base`` (as load_config does)."""
-    for key in PATH_KEYS:
-        node = dump
-        for part in key[:-1]:
-            node = node[part]
-        node[key[-1]] = str((base / node[key[-1]]).resolve())
-    return dump
+    assert cfg.arena == "three_rooms"  # a bundled arena's name is kept as it is
 
 
 def test_the_shipped_default_config_is_the_model_defaults(default_config_path):
-    loaded = load_config(default_config_path).model_dump(mode="json")
-    defaults = _resolved(ExperimentConfig().model_dump(mode="json"), default_config_path.parent)
-    assert loaded == defaults
+    # every arena of the default config is a bundled name, so nothing needs resolving
+    assert load_config(default_config_path) == ExperimentConfig()
     assert ExperimentConfig().robot.sonar.noise_m == 0.03  # the shipped value, not noise-free
 
 
@@ -124,3 +111,35 @@ def test_schema_describes_units():
     json.dumps(schema)
     dt = schema["$defs"]["RDCNNConfig"]["properties"]["dt"]
     assert "time units" in dt["description"] and dt["exclusiveMinimum"] == 0
+
+
+def test_arenas_are_bundled_names_or_paths_relative_to_the_config(tmp_path, monkeypatch):
+    sub = tmp_path / "exp"
+    sub.mkdir()
+    p = write(sub, "arena: rooms/mine.yaml\ntest:\n  second_arena: three_rooms\n")
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config(p)
+    assert cfg.arena == str(sub / "rooms" / "mine.yaml")  # against the config file, not the cwd
+    assert cfg.test.second_arena == "three_rooms" and cfg.test.moving_arena == "moving_target"
+    absolute = load_config(p, [f"arena={tmp_path / 'a.yml'}"])
+    assert absolute.arena == str(tmp_path / "a.yml")
+    assert ExperimentConfig().arena == "three_rooms"
+
+
+def test_list_items_are_named_with_brackets_in_files_and_overrides(tmp_path, default_config_path):
+    p = write(tmp_path, "test:\n  headings_deg: [0, north]\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(p)
+    assert e.value.problems == [
+        f"{p}: test.headings_deg[1]: Input should be a valid number, unable to parse string as a "
+        "number (got 'north')"
+    ]
+    with pytest.raises(ConfigError) as e:
+        load_config(default_config_path, ["test.headings_deg=[0, 90, north]"])
+    assert e.value.problems[0].startswith("--set: test.headings_deg[2]: Input should be a valid")
+    with pytest.raises(ConfigError) as e:  # a validator's message, without pydantic's prefix
+        load_config(default_config_path, ["rdcnn.integrator=euler", "rdcnn.dt=0.02"])
+    assert e.value.problems == [
+        f"{default_config_path}: rdcnn: dt: forward Euler diverges for dt > 0.01 "
+        "(stiffest eigenvalue ~ -104)"
+    ]

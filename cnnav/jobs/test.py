@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cnnav.arena import Arena, load_arena
+from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import CnnavError, ConfigError, located
@@ -27,6 +27,7 @@ from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.phases import run_phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
+from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run, atomic_write_json
 
 SCENARIOS = ("sequence", "moving-target")
@@ -103,7 +104,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
-    arena = arena or load_arena(spec.arena, config.robot.body)
+    arena = arena or load_placed_arena(spec.arena, config.robot.body)
     if spec.policy == "learned" and model is None:
         if spec.model is None:
             raise CnnavError("the learned policy needs a model")
@@ -156,17 +157,17 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
 
 
 def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | None, model: Path | None,
-              arena_path: Path | None, heading: float | None, scenario: str) -> EpisodeSpec:
+              arena_path: str | None, heading: float | None, scenario: str) -> EpisodeSpec:
     """Check the test command's arguments and build its episode."""
     if policy not in POLICIES:
         raise ConfigError(located("--policy", None, f"{policy!r}: choose {', '.join(POLICIES)}"))
     if scenario not in SCENARIOS:
         raise ConfigError(located("--scenario", None, f"{scenario!r}: choose {', '.join(SCENARIOS)}"))
     if scenario == "moving-target":
-        path = Path(arena_path) if arena_path else Path(config.test.moving_arena)
+        path = arena_path or config.test.moving_arena
     else:
-        path = Path(arena_path) if arena_path else Path(config.arena)
-    arena = load_arena(path, config.robot.body)
+        path = arena_path or config.arena
+    arena = load_placed_arena(path, config.robot.body)
     if scenario == "moving-target" and arena.moving is None:
         raise ConfigError(located(path, "moving", "the moving-target scenario needs an arena "
                                   "with a `moving` section"))
@@ -177,7 +178,7 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
         load_model(model_path, config)  # fail early on a bad file or another config
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions
-    return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=str(path),
+    return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=path,
                        seed=config.seed, heading_deg=heading,
                        model=str(model_path) if model_path else None, max_actions=cap,
                        scenario=scenario)
@@ -189,7 +190,7 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
     """One test episode into a fresh run directory."""
     from cnnav.draw.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
 
-    arena = load_arena(spec.arena, config.robot.body)
+    arena = load_placed_arena(spec.arena, config.robot.body)
     # connect first: a robot that cannot be reached leaves no run directory behind
     with make_robot(robot, config, arena) as bot, Run.create(
         config, "test", out, policy=spec.policy, sequence=spec.sequence_name, model=spec.model,

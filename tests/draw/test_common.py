@@ -34,9 +34,8 @@ def test_drawing_never_imports_pyplot(repo, tmp_path):
         from cnnav.recording.curves import Curves
 
         repo, out = Path({str(repo)!r}), Path({str(tmp_path)!r})
-        arena_file = repo / "configs" / "arenas" / "three_rooms.yaml"
-        config = ExperimentConfig(arena=str(arena_file))
-        save_arena_png(config, load_arena(arena_file, config.robot.body), out / "arena.png")
+        config = ExperimentConfig()
+        save_arena_png(config, load_arena(config.arena), out / "arena.png")
         n = 1200
         rng = np.random.default_rng(0)
         curves = Curves(

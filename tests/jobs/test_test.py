@@ -135,3 +135,15 @@ def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path
     res = runner.invoke(app, [*common, "--set", "seed=9", "--set", "test.max_actions=3",
                               "--set", "robot.sonar.noise_m=0", "--out", str(tmp_path / "c")])
     assert res.exit_code == 0, res.output  # seed, phases and robot are not the model's
+
+
+def test_arena_option_takes_a_bundled_name_from_any_directory(default_config_path, tmp_path,
+                                                              monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["test", "--policy", "fixed", "--arena", "second_arena",
+                              "-c", str(default_config_path), "--set", "test.max_actions=7",
+                              "--no-log", "--out", "run"])
+    assert res.exit_code == 0, res.output
+    saved = json.loads((tmp_path / "run" / "result.json").read_text())
+    assert saved["arena"] == "second_arena" and saved["arena_name"] == "second arena"
+    assert saved["sequence_name"] == "arena" and saved["sequence"] == [1, 2, 3]
