@@ -4,8 +4,8 @@
 - obstacle avoidance ``a``: a simplified virtual-force field on the three pair distances;
 - phonotaxis ``p``: turn towards the target phase when the target is heard.
 
-The registry :data:`BEHAVIOURS` maps each name to its function, in the order of the weights
-(k_o, k_a, k_p).
+The registry :data:`BEHAVIOURS` maps each name to its behaviour, in the order of the weights
+(k_o, k_a, k_p); :func:`behaviour_rotations` runs them all.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 
 from cnnav.config import BehaviourConfig, SonarConfig
+from cnnav.robot.interface import Reading
 
 
 def optomotor(prev_rotation_deg: float) -> float:
@@ -49,25 +50,27 @@ def phonotaxis(phase_deg: float | None) -> float:
     return min(max(phase_deg, -90.0), 90.0)
 
 
-def behaviour_rotations(reading, prev_rotation_deg: float, cfg: BehaviourConfig,
+#: a behaviour: (reading, A_F(t-1) [deg], behaviour config, sonar config) -> its rotation [deg]
+Behaviour = Callable[[Reading, float, BehaviourConfig, SonarConfig], float]
+
+#: name -> behaviour, in weight order (k_o, k_a, k_p); the names also name the weights
+BEHAVIOURS: dict[str, Behaviour] = {
+    "o": lambda reading, prev_rotation_deg, cfg, sonar: optomotor(prev_rotation_deg),
+    "a": lambda reading, prev_rotation_deg, cfg, sonar: avoidance(
+        reading.d_front, reading.d_left, reading.d_right, cfg, sonar),
+    "p": lambda reading, prev_rotation_deg, cfg, sonar: phonotaxis(
+        reading.target_phase_deg if reading.target_detected else None),
+}
+
+
+def behaviour_rotations(reading: Reading, prev_rotation_deg: float, cfg: BehaviourConfig,
                         sonar: SonarConfig) -> tuple[float, float, float]:
-    """(A_o, A_a, A_p) [deg] for a reading."""
-    return (
-        optomotor(prev_rotation_deg),
-        avoidance(reading.d_front, reading.d_left, reading.d_right, cfg, sonar),
-        phonotaxis(reading.target_phase_deg if reading.target_detected else None),
-    )
+    """(A_o, A_a, A_p) [deg] for a reading: every behaviour of :data:`BEHAVIOURS`, in order."""
+    a_o, a_a, a_p = (b(reading, prev_rotation_deg, cfg, sonar) for b in BEHAVIOURS.values())
+    return a_o, a_a, a_p
 
 
 def final_action(weights, rotations, max_turn_deg: float) -> float:
     """A_F = sum_i w_i A_i clipped to +-max_turn [deg] (Eq. 4 with w = k + g)."""
     a = sum(wi * ai for wi, ai in zip(weights, rotations, strict=True))
     return min(max(a, -max_turn_deg), max_turn_deg)
-
-
-#: name -> behaviour function, in weight order (o, a, p)
-BEHAVIOURS: dict[str, Callable[..., float]] = {
-    "o": optomotor,
-    "a": avoidance,
-    "p": phonotaxis,
-}

@@ -12,23 +12,26 @@ import math
 from dataclasses import dataclass
 
 from cnnav.config import RewardConfig
+from cnnav.model.rdcnn import STIMULUS_NAMES
+from cnnav.quantities import quantity
 
-#: the afferent components (§2.3.4) and the stimulus (SN) each one trains:
-#: o -> O, F -> F, L -> L, R -> R, p -> P (stimulus order F, L, R, T, O, P)
-COMPONENT_SN = {"o": 4, "F": 0, "L": 1, "R": 2, "p": 5}
+#: the afferent components (§2.3.4) and the index of the stimulus (SN) each one trains:
+#: o -> O, F -> F, L -> L, R -> R, p -> P
+COMPONENT_SN = {c: STIMULUS_NAMES.index(s)
+                for c, s in (("o", "O"), ("F", "F"), ("L", "L"), ("R", "R"), ("p", "P"))}
 
 
 @dataclass(frozen=True, slots=True)
 class Reward:
     """RF and its parts. ``rf_o, rf_a, rf_p`` unweighted; ``r_f, r_l, r_r`` parts of rf_a."""
 
-    rf: float
-    rf_o: float
-    rf_a: float
-    rf_p: float
-    r_f: float
-    r_l: float
-    r_r: float
+    rf: float = quantity("reward RF(t) after the action")
+    rf_o: float = quantity("optomotor reward term RF_o (unweighted)")
+    rf_a: float = quantity("avoidance reward term RF_a (unweighted)")
+    rf_p: float = quantity("phonotaxis reward term RF_p (unweighted)")
+    r_f: float = quantity("avoidance part of the front pair")
+    r_l: float = quantity("avoidance part of the left pair")
+    r_r: float = quantity("avoidance part of the right pair")
 
     def weighted_components(self, cfg: RewardConfig) -> dict[str, float]:
         """h_c RF_c per afferent component c in (o, F, L, R, p)."""
