@@ -214,7 +214,7 @@ class _LearnProgress:
         if self._bar is None:
             return
         self._n += 1
-        self._sigma += (rec.sigma - self._sigma) * 0.01
+        self._sigma += (rec.decision.sigma - self._sigma) * 0.01
         if self._n % self.EVERY == 0:
             dt = __import__("time").perf_counter() - self._t0
             self._bar.update(

@@ -1,6 +1,6 @@
 """Phases: the loop that drives a robot with a controller, one action at a time.
 
-:func:`loop_step` is SPEC §1 in five stages; :func:`run_phase` repeats it until a stop rule,
+:func:`loop_step` is SPEC §1 in five stages; a :class:`Phase` repeats it until a stop rule,
 hands every :class:`~cnnav.records.StepRecord` to the recorders and stops cleanly on Ctrl-C
 (the result says ``interrupted``; what was done is kept).
 """
@@ -11,44 +11,32 @@ import signal
 import sys
 import threading
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from cnnav.config import LearningConfig
 from cnnav.errors import CnnavError
 from cnnav.model.controller import Controller
 from cnnav.records import Recorder, StepRecord
+from cnnav.robot.interface import Reading, Robot
 
 
-def loop_step(robot, controller: Controller, reading, step: int, phase: str,
-              forward_m: float) -> tuple:
+def loop_step(robot: Robot, controller: Controller, reading: Reading, step: int,
+              phase: str) -> StepRecord:
     """One action: perceive and select, act, sense, reward and learn, record."""
     decision = controller.decide(reading)           # stimuli -> SN -> pattern -> weights -> A_F
-    robot.act(decision.a_f, forward_m)              # rotate by A_F, then move forward
+    robot.act(decision.action)                      # rotate by A_F, then move forward
     after = robot.sense()                           # the world after the action
     outcome = controller.observe(decision, after)   # RF, DRF -> efferent / afferent learning
-    return after, make_record(step, phase, reading, after, decision, outcome,
-                              len(controller.patterns))
-
-
-def make_record(step, phase, before, after, decision, outcome, n_patterns) -> StepRecord:
-    rw = outcome.reward
-    return StepRecord(
-        step=step, time_s=after.time_s, phase=phase, before=before, after=after,
-        stimuli=tuple(float(v) for v in decision.stimuli), sn=decision.sn, code=decision.code,
-        new_pattern=decision.new_pattern, settled=decision.settled,
-        settle_time=decision.settle_time,
-        k=tuple(float(v) for v in decision.k), noise=tuple(float(v) for v in decision.noise),
-        sigma=float(decision.sigma), a_o=decision.rotations[0], a_a=decision.rotations[1],
-        a_p=decision.rotations[2], a_f=decision.a_f, rf=rw.rf, rf_o=rw.rf_o, rf_a=rw.rf_a,
-        rf_p=rw.rf_p, r_f=rw.r_f, r_l=rw.r_l, r_r=rw.r_r, drf=outcome.drf,
-        efferent=outcome.efferent, afferent=outcome.afferent, n_patterns=n_patterns,
-    )
+    return StepRecord(step=step, phase=phase, before=reading, decision=decision,
+                      outcome=outcome, n_patterns=len(controller.patterns), after=after)
 
 
 @dataclass
 class PhaseResult:
-    """What a phase did. ``stop_reason``: done, max_actions, sigma, targets, interrupted."""
+    """What a phase did. ``stop_reason``: done (every target found), max_actions (the cap),
+    sigma or targets (:class:`LearningStop`), interrupted (Ctrl-C), error (``error`` ended it,
+    e.g. a lost robot link)."""
 
     actions: int = 0
     targets_found: list[int] = field(default_factory=list)
@@ -56,7 +44,7 @@ class PhaseResult:
     collisions: int = 0
     done: bool = False
     stop_reason: str = "max_actions"
-    last_reading: object = None
+    last_reading: Reading | None = None
     #: the error that ended the phase early (e.g. the robot's link was lost), to re-raise
     #: once what was done is saved
     error: CnnavError | None = None
@@ -78,7 +66,7 @@ class LearningStop:
         self._sum = 0.0
 
     def __call__(self, rec: StepRecord, result: PhaseResult) -> str | None:
-        sigma = rec.sigma * self.cfg.lam  # the pattern's sigma after this use
+        sigma = rec.decision.sigma * self.cfg.lam  # the pattern's sigma after this use
         if len(self._sigmas) == self._sigmas.maxlen:
             self._sum -= self._sigmas[0]
         self._sigmas.append(sigma)
@@ -122,54 +110,69 @@ class _DeferredInterrupt:
         return False
 
 
-def run_phase(robot, controller: Controller, reading, *, phase: str, max_actions: int,
-              forward_m: float, recorders: Iterable[Recorder] = (),
-              stop: Callable[[StepRecord, PhaseResult], str | None] | None = None,
-              progress: Callable[[StepRecord, PhaseResult], None] | None = None,
-              first_step: int = 0) -> PhaseResult:
-    """Drive ``robot`` from ``reading`` (just after reset) until done, a stop rule, the action
-    cap or Ctrl-C. ``first_step`` numbers the actions of a resumed run."""
-    recorders = list(recorders)
-    result = PhaseResult(last_reading=reading)
-    controller.start(reading)
-    step = first_step
-    try:
-        with _DeferredInterrupt(getattr(robot, "defer_interrupts", True)) as ctrl_c:
-            _loop(robot, controller, reading, result, recorders, phase, max_actions, forward_m,
-                  stop, progress, step, ctrl_c)
-    except KeyboardInterrupt:
-        result.stop_reason = "interrupted"
-    except CnnavError as exc:  # a lost robot link: stop, let the job save, then report
-        result.stop_reason, result.error = "error", exc
-    return result
+#: a stop rule: the reason to stop after this record, or None to go on
+StopRule = Callable[[StepRecord, PhaseResult], str | None]
+#: called after every record with the result so far
+Progress = Callable[[StepRecord, PhaseResult], None]
 
 
-def _loop(robot, controller, reading, result, recorders, phase, max_actions, forward_m, stop,
-          progress, step, ctrl_c) -> None:
-    """The body of :func:`run_phase`: steps until done, a stop rule, the cap or Ctrl-C."""
-    result.stop_reason = "max_actions"
-    while result.actions < max_actions:
+@dataclass
+class Phase:
+    """A learn or test phase: ``controller`` drives ``robot`` for at most ``max_actions``
+    actions, from the reading just after the reset, numbering them from ``first_step`` (a
+    resumed run), handing each record to the ``recorders`` and to ``progress``, until the
+    robot is done, the ``stop`` rule says why, the cap or Ctrl-C."""
+
+    robot: Robot
+    controller: Controller
+    name: str
+    max_actions: int
+    recorders: Sequence[Recorder] = ()
+    stop: StopRule | None = None
+    progress: Progress | None = None
+    first_step: int = 0
+
+    def run(self, reading: Reading) -> PhaseResult:
+        """Drive the robot from ``reading``; a lost link (CnnavError) ends the phase with
+        ``stop_reason`` error and the error in the result."""
+        result = PhaseResult(last_reading=reading)
+        self.controller.start(reading)
+        try:
+            with _DeferredInterrupt(getattr(self.robot, "defer_interrupts", True)) as ctrl_c:
+                self._loop(reading, result, ctrl_c)
+        except KeyboardInterrupt:
+            result.stop_reason = "interrupted"
+        except CnnavError as exc:  # a lost robot link: stop, let the job save, then report
+            result.stop_reason, result.error = "error", exc
+        return result
+
+    def _loop(self, reading: Reading, result: PhaseResult, ctrl_c: _DeferredInterrupt) -> None:
+        """Steps until done, a stop rule, the cap or Ctrl-C."""
+        result.stop_reason = "max_actions"
+        step = self.first_step
+        while result.actions < self.max_actions:
+            if ctrl_c.requested:
+                result.stop_reason = "interrupted"
+                return
+            rec = loop_step(self.robot, self.controller, reading, step, self.name)
+            reading = rec.after
+            result.actions += 1
+            result.last_reading = reading
+            result.collisions += int(reading.collided)
+            for t in reading.targets_found:
+                result.targets_found.append(t)
+                result.found_at.append(step)
+            for r in self.recorders:
+                r.record(rec)
+            if self.progress is not None:
+                self.progress(rec, result)
+            step += 1
+            if reading.done:
+                result.done, result.stop_reason = True, "done"
+                return
+            reason = self.stop(rec, result) if self.stop is not None else None
+            if reason:
+                result.stop_reason = reason
+                return
         if ctrl_c.requested:
             result.stop_reason = "interrupted"
-            return
-        reading, rec = loop_step(robot, controller, reading, step, phase, forward_m)
-        result.actions += 1
-        result.last_reading = reading
-        result.collisions += int(reading.collided)
-        for t in reading.targets_found:
-            result.targets_found.append(t)
-            result.found_at.append(step)
-        for r in recorders:
-            r.record(rec)
-        if progress is not None:
-            progress(rec, result)
-        step += 1
-        if reading.done:
-            result.done, result.stop_reason = True, "done"
-            return
-        reason = stop(rec, result) if stop is not None else None
-        if reason:
-            result.stop_reason = reason
-            return
-    if ctrl_c.requested:
-        result.stop_reason = "interrupted"

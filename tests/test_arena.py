@@ -15,7 +15,7 @@ from cnnav.cli import app
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError
 from cnnav.robot import world
-from cnnav.robot.interface import Pose
+from cnnav.robot.interface import Action, Pose
 from cnnav.robot.sim import SimRobot
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +59,7 @@ def test_the_robot_fits_through_the_doors(pose, distance):
     with SimRobot(ExperimentConfig(), arena) as robot:
         robot.reset(rng=np.random.default_rng(0), pose=pose, targets=[])
         for _ in range(round(distance / 0.25)):
-            robot.act(0.0, 0.25)
+            robot.act(Action(0.0, 0.25))
             r = robot.sense()
             assert not r.collided and r.moved_m == pytest.approx(0.25, abs=1e-3)
 

@@ -16,8 +16,11 @@ import numpy as np
 
 from cnnav.arena import Arena, parse_arena
 from cnnav.config import ExperimentConfig
+from cnnav.model.controller import Decision, Outcome
+from cnnav.model.reward import Reward
+from cnnav.model.selection import PatternState
 from cnnav.records import StepRecord
-from cnnav.robot.interface import Pose, Reading, wrap_deg
+from cnnav.robot.interface import Action, Pose, Reading, wrap_deg
 
 BENCH_ARENA = {
     "name": "bench box",
@@ -88,20 +91,29 @@ def synthetic_records(
         u = rng.uniform(-1, 1, 6)
         kw = rng.uniform(0, 1, 3)
         g = rng.normal(0, 0.1, 3)
-        out.append(StepRecord(
-            step=step, time_s=t, phase="learn", before=before, after=after,
-            stimuli=tuple(float(v) for v in u), sn=tuple(float(v) for v in u * 1.1),
-            code=int(rng.integers(0, 1 << 16)), new_pattern=bool(rng.random() < 0.01),
-            settled=True, settle_time=float(rng.uniform(18, 94)),
-            k=tuple(float(v) for v in kw), noise=tuple(float(v) for v in g),
-            sigma=float(0.99 ** (step / 10)), a_o=float(rng.uniform(-90, 90)),
-            a_a=float(rng.uniform(-90, 90)), a_p=float(rng.uniform(-90, 90)), a_f=a_f,
-            rf=float(rng.normal()), rf_o=float(rng.normal()), rf_a=float(rng.normal()),
-            rf_p=float(rng.normal()), r_f=float(-rng.random()), r_l=float(-rng.random()),
-            r_r=float(-rng.random()), drf=float(rng.normal()), efferent=bool(rng.random() < 0.3),
+        code = int(rng.integers(0, 1 << 16))
+        new_pattern = bool(rng.random() < 0.01)
+        settle_time = float(rng.uniform(18, 94))
+        sigma = float(0.99 ** (step / 10))
+        rotations = (float(rng.uniform(-90, 90)), float(rng.uniform(-90, 90)),
+                     float(rng.uniform(-90, 90)))
+        decision = Decision(
+            stimuli=tuple(float(v) for v in u), sn=tuple(float(v) for v in u * 1.1), code=code,
+            new_pattern=new_pattern, settled=True, settle_time=settle_time,
+            k=tuple(kw.tolist()), noise=tuple(g.tolist()),
+            sigma=sigma, rotations=rotations, action=Action(a_f, 0.25),
+            entry=PatternState(code=code, k=kw.copy(), sigma=sigma),
+        )
+        rf, rf_o, rf_a, rf_p = (float(v) for v in rng.normal(size=4))
+        r_f, r_l, r_r = (float(-v) for v in rng.random(3))
+        outcome = Outcome(
+            reward=Reward(rf, rf_o, rf_a, rf_p, r_f, r_l, r_r), drf=float(rng.normal()),
+            efferent=bool(rng.random() < 0.3),
             afferent=("o", "F", "L", "R", "p", None)[int(rng.integers(0, 6))],
-            n_patterns=int(min(39, 1 + step // 50)),
-        ))  # fmt: skip
+        )
+        out.append(StepRecord(step=step, phase="learn", before=before, decision=decision,
+                              outcome=outcome, n_patterns=int(min(39, 1 + step // 50)),
+                              after=after))
         before = after
     return out
 

@@ -7,14 +7,15 @@ import time
 import numpy as np
 
 from cnnav.config import ExperimentConfig
+from cnnav.robot.interface import Action
 from cnnav.robot.sim import SimRobot
 from cnnav.robot.targets import random_target_order
 
 
 def bench_world(config: ExperimentConfig, n_actions: int = 2000, seed: int = 0) -> dict:
     """Time ``n_actions`` random actions in the config's arena, as the learning loop drives it:
-    each ``act(rotation ~ U(-max_turn, max_turn) [deg], forward_m [m])`` then ``sense()``,
-    with an endless random target sequence. Building the world is not timed.
+    each ``act(Action(rotation ~ U(-max_turn, max_turn) [deg], forward_m [m]))`` then
+    ``sense()``, with an endless random target sequence. Building the world is not timed.
 
     Returns ``world_actions_per_s`` [1/s], ``seconds`` [s] of wall time, ``n_actions``,
     ``substeps_per_action`` (physics steps, mean), ``collisions`` and ``targets_found``.
@@ -28,7 +29,7 @@ def bench_world(config: ExperimentConfig, n_actions: int = 2000, seed: int = 0) 
     collisions = found = 0
     t0 = time.perf_counter()
     for turn in turns:
-        robot.act(turn, forward)
+        robot.act(Action(turn, forward))
         reading = robot.sense()
         collisions += reading.collided
         found += len(reading.targets_found)

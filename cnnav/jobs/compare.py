@@ -26,10 +26,15 @@ from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
 from cnnav.jobs.test import EpisodeSpec, run_episode
+from cnnav.model.policies import POLICIES
 from cnnav.modelfile import load_model, resolve_model_path
 from cnnav.runs import Run
 
 TABLE4_POLICIES = ("fixed", "learned")
+#: the compared policies that test a learned model (they wait for their seed's learning run),
+#: and those that start fresh (they run at once)
+MODEL_POLICIES = tuple(p for p in POLICY_ORDER if POLICIES[p].uses_model)
+FRESH_POLICIES = tuple(p for p in POLICY_ORDER if not POLICIES[p].uses_model)
 
 
 # --------------------------------------------------------------------------- worker tasks
@@ -63,7 +68,7 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
     specs = []
     arena2 = load_arena(config.test.second_arena, config.robot.body)
     for policy in policies:
-        m = model if policy == "learned" else None
+        m = model if POLICIES[policy].uses_model else None
         for name, ids in config.test.sequences.items():
             specs.append(EpisodeSpec(policy=policy, sequence_name=name, sequence=ids,
                                      arena=config.arena, seed=seed, model=m,
@@ -153,7 +158,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                         progress(done["units"], total, f"{kind} seed {seed}")
                     if kind == "learn":
                         learned[seed] = res
-                        submit_episodes(seed, ("learned",), res["model"])
+                        submit_episodes(seed, MODEL_POLICIES, res["model"])
                     else:
                         episodes.append(res)
 
@@ -165,7 +170,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                         cfg = config.model_copy(update={"seed": seed})
                         submit("learn", seed, learn_units, _learn_task, cfg,
                                str(run.path / "learn" / f"seed-{seed}"), log, robot)
-                        submit_episodes(seed, ("random", "fixed"), None)
+                        submit_episodes(seed, FRESH_POLICIES, None)
                     else:
                         submit_episodes(seed, POLICY_ORDER, model_path)
                 while pending:

@@ -21,8 +21,9 @@ from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
+from cnnav.model.policies import LearnedPolicy
 from cnnav.modelfile import load_model, save_model
-from cnnav.phases import LearningStop, PhaseResult, run_phase
+from cnnav.phases import LearningStop, Phase, PhaseResult
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.robot.interface import Pose
 from cnnav.robot.targets import random_target_order
@@ -83,7 +84,7 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
              "robot": (robot or RobotSpec()).kind}
     # connect first: a robot that cannot be reached leaves no run directory behind
     with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
-        controller = Controller(config, rng, "learned", learning=True, model=model)
+        controller = Controller(config, rng, LearnedPolicy(model), learning=True)
         if state is not None:
             controller.step = first_step
         curves = CurveRecorder()
@@ -99,11 +100,8 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
         stop = LearningStop(config.learning, prev["targets_found"])
         try:
-            result = run_phase(bot, controller, reading, phase="learn",
-                               max_actions=remaining, forward_m=config.behaviours.forward_m,
-                               recorders=recorders,
-                               stop=stop,
-                               progress=progress, first_step=first_step)
+            result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
+                           progress=progress, first_step=first_step).run(reading)
         finally:
             for r in recorders:
                 r.close()

@@ -21,9 +21,10 @@ from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import CnnavError, ConfigError, located
 from cnnav.jobs.common import open_log
-from cnnav.model.controller import POLICIES, Controller
+from cnnav.model.controller import Controller
+from cnnav.model.policies import POLICIES, make_policy
 from cnnav.modelfile import ModelFile, load_model, resolve_model_path
-from cnnav.phases import run_phase
+from cnnav.phases import Phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
 from cnnav.runs import Run, atomic_write_json
@@ -92,14 +93,14 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
     arena = arena or load_arena(spec.arena, config.robot.body)
-    if spec.policy == "learned" and model is None:
+    if POLICIES[spec.policy].uses_model and model is None:
         if spec.model is None:
-            raise CnnavError("the learned policy needs a model")
+            raise CnnavError(f"the {spec.policy} policy needs a model")
         model = load_model(spec.model)
     rng = np.random.default_rng(spec.seed)
-    controller = Controller(config, rng, spec.policy, learning=False,
-                            model=model if spec.policy == "learned" else None)
-    known = controller.patterns.codes() if spec.policy == "learned" else set()
+    policy = make_policy(spec.policy, config, model)
+    controller = Controller(config, rng, policy, learning=False)
+    known = controller.patterns.codes() if policy.uses_model else set()
     pose = arena.start_pose()
     if spec.heading_deg is not None:
         pose = Pose(pose.x, pose.y, spec.heading_deg)
@@ -114,10 +115,8 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
             recorders.append(open_log(log_path, config, arena, {
                 "phase": "test", "policy": spec.policy, "sequence": spec.sequence_name}))
         try:
-            result = run_phase(bot, controller, reading, phase="test",
-                               max_actions=spec.max_actions,
-                               forward_m=config.behaviours.forward_m, recorders=recorders,
-                               progress=progress)
+            result = Phase(bot, controller, "test", spec.max_actions, recorders,
+                           progress=progress).run(reading)
         finally:
             for r in recorders:
                 r.close()
@@ -132,7 +131,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         "targets_found": result.targets_found,
         "found_at": result.found_at,
         "patterns_used": len(set(codes)),
-        "unseen_patterns": len(set(codes) - known) if spec.policy == "learned" else None,
+        "unseen_patterns": len(set(codes) - known) if policy.uses_model else None,
         "path_length_m": float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
         "wall_s": time.perf_counter() - t0,
         "error": str(result.error) if result.error is not None else None,
@@ -161,7 +160,7 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
     default_arena = arena_path is None and scenario == "sequence"
     name, ids = resolve_sequence(config, arena, sequence, default_arena)
     model_path = None
-    if policy == "learned":
+    if POLICIES[policy].uses_model:
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
         load_model(model_path)  # fail early on a bad file
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions

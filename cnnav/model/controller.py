@@ -3,28 +3,26 @@
 One :class:`Controller` per phase holds the learned state (sensing-neuron steps theta and
 their noise width m, the pattern vector, the previous rotation and reward); the math lives in
 pure functions of :mod:`cnnav.model.stimuli`, :mod:`cnnav.model.sensing`, :mod:`cnnav.model.rdcnn`,
-:mod:`cnnav.model.selection`, :mod:`cnnav.model.behaviours` and :mod:`cnnav.model.reward`.
+:mod:`cnnav.model.selection`, :mod:`cnnav.model.behaviours` and :mod:`cnnav.model.reward`; the
+weights of a pattern come from a :class:`~cnnav.model.policies.Policy` (learned, fixed,
+random). A pattern that a learned model has never seen gets a fresh entry with random k, as at
+its first occurrence during learning; the fixed policy's pattern vector records the patterns
+too (their k unused).
 
-Policies (SPEC §5, paper §4.3):
-  ``learned`` -- the pattern vector and sensing neurons of a model (or of the learning run);
-  ``fixed``   -- K_o, K_a, K_p of the config for every pattern (the architecture without the
-                 RD-CNN's modulation);
-  ``random``  -- fresh simplex-random k per pattern, identity sensing neurons, no learning
-                 (the architecture at the start of learning).
-A pattern that a learned model has never seen gets a fresh entry with random k, as at its
-first occurrence during learning.
+:class:`Decision` and :class:`Outcome` declare their quantities with units
+(:func:`cnnav.quantities.quantity`): the step record and the log are derived from them.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from cnnav.config import ExperimentConfig
-from cnnav.model.behaviours import behaviour_rotations, final_action
-from cnnav.model.rdcnn import Settler, initial_conditions
+from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, final_action
+from cnnav.model.policies import Policy
+from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions
 from cnnav.model.reward import COMPONENT_SN, Reward, reward, worst_component
 from cnnav.model.selection import (
     PatternState,
@@ -37,67 +35,74 @@ from cnnav.model.selection import (
 from cnnav.model.sensing import afferent_update, initial_theta, sn_outputs
 from cnnav.model.stimuli import scale_distance, stimuli
 from cnnav.modelfile import ModelFile, SensingState
-
-PolicyName = Literal["learned", "fixed", "random"]
-POLICIES: tuple[str, ...] = ("learned", "fixed", "random")
+from cnnav.quantities import quantity, unlogged
+from cnnav.robot.interface import Action, Reading
 
 _ZERO3 = np.zeros(3)
+#: names of the weights k, the noise g and the behaviour rotations A (o, a, p)
+_WEIGHTS = tuple(BEHAVIOURS)
 
 
 @dataclass(frozen=True, slots=True)
 class Decision:
     """What the controller decided for one reading (before the action)."""
 
-    stimuli: tuple[float, ...]
-    sn: tuple[float, ...]
-    code: int
-    new_pattern: bool
-    settled: bool
-    settle_time: float
-    k: np.ndarray
-    noise: np.ndarray
-    sigma: float
-    rotations: tuple[float, float, float]
-    a_f: float
+    stimuli: tuple[float, ...] = quantity("scaled stimulus {item} in [-1, 1]",
+                                          key="stim_{item}", items=STIMULUS_NAMES)
+    sn: tuple[float, ...] = quantity("sensing-neuron output of cell {item}", "state",
+                                     key="sn_{item}", items=STIMULUS_NAMES)
+    code: int = quantity("RD-CNN pattern code (16 bits)")
+    new_pattern: bool = quantity("the pattern was first seen at this action")
+    settled: bool = quantity("the RD-CNN settled before t_max")
+    settle_time: float = quantity("RD-CNN settle time", "time units of Eq. 1")
+    k: tuple[float, float, float] = quantity("weight k_{item} used", "dimensionless",
+                                             key="k_{item}", items=_WEIGHTS)
+    noise: tuple[float, float, float] = quantity("exploration noise g_{item} added to k_{item}",
+                                                 "dimensionless", key="g_{item}", items=_WEIGHTS)
+    sigma: float = quantity("exploration std of the pattern when used", "weight")
+    rotations: tuple[float, float, float] = quantity("rotation A_{item} of behaviour {item}",
+                                                     "deg", key="a_{item}", items=_WEIGHTS)
+    action: Action = quantity("the action to execute: A_F, then the forward move")
+    entry: PatternState = unlogged("the pattern-vector entry chosen (observe updates it)")
 
 
 @dataclass(frozen=True, slots=True)
 class Outcome:
     """What the controller made of the reading after the action."""
 
-    reward: Reward
-    drf: float
-    efferent: bool
-    afferent: str | None
+    reward: Reward = quantity("RF(t) and its terms")
+    drf: float = quantity("DRF = RF(t) - RF(t-1)")
+    efferent: bool = quantity("the motor map moved k (DRF > b_q)")
+    afferent: str | None = quantity("reward component (o, F, L, R, p) whose SN was perturbed; "
+                                    "absent if none")
 
 
 class Controller:
     """Representation layer, basic behaviours and motivation of one robot.
 
     Inputs : a :class:`~cnnav.robot.interface.Reading` per step.
-    Outputs: :meth:`decide` -> :class:`Decision` (the rotation A_F [deg] to execute, then the
-             config's forward move); :meth:`observe` -> :class:`Outcome` (reward, learning).
+    Outputs: :meth:`decide` -> :class:`Decision` (its :class:`~cnnav.robot.interface.Action`:
+             the rotation A_F [deg], then ``behaviours.forward_m`` [m]); :meth:`observe` ->
+             :class:`Outcome` (reward, learning).
     State  : ``theta`` (6, bins) SN steps, ``m`` afferent noise width, ``patterns``,
-             ``prev_rotation`` A_F(t-1) [deg], ``prev_reward`` RF(t-1), ``step``.
-    ``learning=True`` adds exploration noise and applies the efferent and afferent updates.
-    All randomness comes from ``rng``, the run's one generator.
+             ``prev_rotation`` A_F(t-1) [deg], ``prev_reward`` RF(t-1), ``step``; from
+             ``policy.model`` if it has one, else identity SNs and an empty pattern vector.
+    ``learning=True`` (only for a policy that ``learns``) adds exploration noise and applies
+    the efferent and afferent updates. All randomness comes from ``rng``, the run's one
+    generator.
     """
 
-    def __init__(self, config: ExperimentConfig, rng: np.random.Generator,
-                 policy: PolicyName = "learned", learning: bool = False,
-                 model: ModelFile | None = None, settler: Settler | None = None):
-        if policy not in POLICIES:
-            raise ValueError(f"unknown policy {policy!r}; expected one of {POLICIES}")
-        if learning and policy != "learned":
-            raise ValueError("only the learned policy learns")
+    def __init__(self, config: ExperimentConfig, rng: np.random.Generator, policy: Policy,
+                 learning: bool = False, settler: Settler | None = None):
+        if learning and not policy.learns:
+            raise ValueError(f"the {policy.name} policy does not learn")
         self.config = config
         self.rng = rng
         self.policy = policy
         self.learning = learning
         self.settle = settler or Settler(config.rdcnn)
-        fixed = config.behaviours.fixed
-        self._fixed_k = np.array([fixed.k_o, fixed.k_a, fixed.k_p])
-        if model is not None and policy == "learned":
+        model = policy.model
+        if model is not None:
             self.theta = np.array(model.sensing.theta, dtype=np.float64)
             self.m = model.sensing.m
             self.patterns = PatternVector.from_entries(model.patterns)
@@ -111,15 +116,14 @@ class Controller:
         self.prev_rotation = 0.0
         self.prev_reward: Reward | None = None
         self.step = 0
-        self._entry: PatternState | None = None
 
     # -- the loop's stages ------------------------------------------------------------------
-    def start(self, reading) -> None:
+    def start(self, reading: Reading) -> None:
         """Begin an episode at ``reading``: no previous rotation, RF(0) from the reading."""
         self.prev_rotation = 0.0
         self.prev_reward = self._reward(0.0, reading)
 
-    def decide(self, reading) -> Decision:
+    def decide(self, reading: Reading) -> Decision:
         """Perceive (stimuli -> SN -> RD-CNN pattern), select weights, combine behaviours."""
         cfg = self.config
         st = stimuli(reading, self.prev_rotation, cfg)
@@ -128,23 +132,25 @@ class Controller:
         res = self.settle(x1, x2)
         code = int(res.codes)
         entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng)
-        self._entry = entry
-        k = self._fixed_k if self.policy == "fixed" else entry.k
+        k = self.policy.weights(entry)
         g = exploration_noise(entry.sigma, self.rng) if self.learning else _ZERO3
         rotations = behaviour_rotations(reading, self.prev_rotation, cfg.behaviours,
                                         cfg.robot.sonar)
         a_f = final_action(k + g, rotations, cfg.behaviours.max_turn_deg)
         return Decision(st, tuple(float(v) for v in sn), code, new, bool(res.settled),
-                        float(res.time), k.copy(), g, entry.sigma, rotations, a_f)
+                        float(res.time), tuple(k.tolist()), tuple(g.tolist()),
+                        float(entry.sigma), rotations,
+                        Action(a_f, cfg.behaviours.forward_m), entry)
 
-    def observe(self, decision: Decision, after) -> Outcome:
+    def observe(self, decision: Decision, after: Reading) -> Outcome:
         """Reward the action; while learning, update the motor map and the sensing neurons."""
-        rw = self._reward(decision.a_f, after)
+        a_f = decision.action.rotation_deg
+        rw = self._reward(a_f, after)
         drf = rw.rf - self.prev_reward.rf
-        entry = self._entry
+        entry = decision.entry
         moved, afferent = False, None
         if self.learning:
-            entry.k, moved = efferent_update(entry.k, decision.noise, drf, entry.b,
+            entry.k, moved = efferent_update(entry.k, np.array(decision.noise), drf, entry.b,
                                              self.config.learning)
             entry.sigma = decay_sigma(entry.sigma, self.config.learning)
             entry.b = update_baseline(entry.b, drf, self.config.learning)
@@ -156,13 +162,13 @@ class Controller:
             self.m *= self.config.sensing.aging
         entry.count += 1
         entry.last_step = self.step
-        self.prev_rotation = decision.a_f
+        self.prev_rotation = a_f
         self.prev_reward = rw
         self.step += 1
         return Outcome(rw, drf, moved, afferent)
 
     # -- helpers ----------------------------------------------------------------------------
-    def _reward(self, rotation_deg: float, reading) -> Reward:
+    def _reward(self, rotation_deg: float, reading: Reading) -> Reward:
         s = self.config.robot.sonar
         d = tuple(scale_distance(v, s.min_m, s.max_m)
                   for v in (reading.d_front, reading.d_left, reading.d_right))

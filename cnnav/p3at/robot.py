@@ -1,7 +1,7 @@
 """The P3-AT (or MobileSim) behind the :class:`~cnnav.robot.Robot` interface, over a
 :class:`~cnnav.p3at.link.P3atLink`.
 
-Action ``act(rotation_deg, forward_m)``:
+Action ``act(Action(rotation_deg, forward_m))``:
     1. rotate: HEAD to the odometric heading + ``rotation_deg`` (rotations above
        ``link.max_turn_step_deg`` in several HEAD steps, so the robot turns the commanded way);
        done when the heading is within ``link.heading_tol_deg`` and both wheels are below
@@ -44,7 +44,7 @@ from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.p3at import codec
 from cnnav.p3at.link import LinkState, P3atLink
-from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 from cnnav.robot.reading import assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
 
@@ -161,7 +161,8 @@ class P3atRobot(Robot):
             last=self._last, time_s=time.monotonic() - self._t0, line_clear=self._clear_line,
         )
 
-    def act(self, rotation_deg: float, forward_m: float) -> None:
+    def act(self, action: Action) -> None:
+        rotation_deg, forward_m = action.rotation_deg, action.forward_m
         self._require_reset()
         if not (math.isfinite(rotation_deg) and math.isfinite(forward_m)) or forward_m < 0:
             raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")

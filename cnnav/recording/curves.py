@@ -52,8 +52,9 @@ class CurveRecorder:
         self._rows: list[tuple] = []
 
     def record(self, rec: StepRecord) -> None:
-        self._rows.append((rec.step, rec.code, rec.new_pattern, *rec.k, rec.rf,
-                           rec.after.collided, len(rec.after.targets_found), rec.sigma))
+        d = rec.decision
+        self._rows.append((rec.step, d.code, d.new_pattern, *d.k, rec.outcome.reward.rf,
+                           rec.after.collided, len(rec.after.targets_found), d.sigma))
 
     def close(self) -> None:
         pass

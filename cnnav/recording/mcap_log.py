@@ -13,10 +13,12 @@ Channels (JSON messages with JSON Schemas, see :mod:`cnnav.recording.schemas`):
 - ``/sonar`` (``foxglove.SceneUpdate``), every action and the start: one beam per sonar from
   the transducer to its range, in ``base_link``;
 - ``/metrics`` (``cnnav.Metrics``), every action: every scalar of the StepRecord, flat, for
-  the Plot panel (``/metrics.rf``, ``/metrics.sigma``, ``/metrics.k_a`` ...).
+  the Plot panel (``/metrics.rf``, ``/metrics.sigma``, ``/metrics.k_a`` ...); its keys, schema
+  and message are derived from the record's dataclass fields
+  (:func:`cnnav.recording.schemas.metric_quantities`).
 
-Log times are **simulated** time (``rec.time_s`` in nanoseconds, the static scene at 0), never
-the wall clock, so one recorder holds one episode (times must not go back). The file also
+Log times are **simulated** time (``rec.after.time_s`` in nanoseconds, the static scene at
+0), never the wall clock, so one recorder holds one episode (times must not go back). The file also
 carries the resolved config (attachment ``config.yaml``, ``application/yaml``), the arena
 (``arena.yaml``) and a metadata record ``cnnav`` (seed, cnnav version, config digest, arena
 name, and the caller's ``metadata``).
@@ -62,8 +64,11 @@ simulator), 720 KiB per 1,000 actions (about 11 MB for 15,000).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
+from collections.abc import Callable
+from operator import attrgetter
 from pathlib import Path
 from types import TracebackType
 
@@ -75,12 +80,12 @@ from cnnav import __version__
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError, located
+from cnnav.quantities import flat_quantities
 from cnnav.recording import scene
 from cnnav.recording.schemas import frame_transform_schema, metrics_schema, scene_update_schema
 from cnnav.records import StepRecord
 from cnnav.robot.interface import Reading
 
-STIMULI = ("F", "L", "R", "T", "O", "P")
 _DUMPS_OPT = orjson.OPT_SERIALIZE_NUMPY  # numpy scalars from the model serialise as numbers
 
 
@@ -93,41 +98,38 @@ def _dumps(obj) -> bytes:
     return orjson.dumps(obj, option=_DUMPS_OPT)
 
 
+@functools.cache
+def _metrics_plan(record: type) -> tuple[tuple[Callable, str | tuple[str, ...]], ...]:
+    """(getter, key) per scalar and (getter, keys) per tuple of named elements, in the order of
+    :func:`~cnnav.recording.schemas.metric_quantities` (without the log's counts)."""
+    plan: list[tuple[Callable, str | tuple[str, ...]]] = []
+    for q in flat_quantities(record):
+        get = attrgetter(".".join(q.path))
+        if q.index is None:
+            plan.append((get, q.key))
+        elif q.index == 0:
+            plan.append((get, (q.key,)))
+        else:
+            plan[-1] = (plan[-1][0], (*plan[-1][1], q.key))
+    return tuple(plan)
+
+
 def metrics_message(rec: StepRecord, found_total: int) -> dict:
-    """The ``/metrics`` message of one action: the keys of ``schemas.METRIC_FIELDS``.
+    """The ``/metrics`` message of one action: the keys of ``schemas.metric_quantities``.
 
     Optional values that are None are left out: Foxglove's JSON Schema support has no null.
     """
-    a = rec.after
-    p = a.pose
-    msg = {
-        "step": rec.step, "time_s": rec.time_s, "phase": rec.phase,
-        **{f"stim_{s}": v for s, v in zip(STIMULI, rec.stimuli, strict=True)},
-        **{f"sn_{s}": v for s, v in zip(STIMULI, rec.sn, strict=True)},
-        "code": rec.code, "new_pattern": rec.new_pattern, "settled": rec.settled,
-        "settle_time": rec.settle_time,
-        "k_o": rec.k[0], "k_a": rec.k[1], "k_p": rec.k[2],
-        "g_o": rec.noise[0], "g_a": rec.noise[1], "g_p": rec.noise[2],
-        "sigma": rec.sigma, "a_o": rec.a_o, "a_a": rec.a_a, "a_p": rec.a_p, "a_f": rec.a_f,
-        "rf": rec.rf, "rf_o": rec.rf_o, "rf_a": rec.rf_a, "rf_p": rec.rf_p,
-        "r_f": rec.r_f, "r_l": rec.r_l, "r_r": rec.r_r, "drf": rec.drf,
-        "efferent": rec.efferent, "n_patterns": rec.n_patterns,
-        "collision": a.collided, "targets_found": list(a.targets_found),
-        "n_found": len(a.targets_found), "found_total": found_total, "done": a.done,
-        "x": p.x, "y": p.y, "theta_deg": p.theta_deg,
-        "turned_deg": a.turned_deg, "moved_m": a.moved_m,
-        "d_front": a.d_front, "d_left": a.d_left, "d_right": a.d_right,
-        "target_detected": a.target_detected,
-    }  # fmt: skip
-    for key, value in (
-        ("afferent", rec.afferent),
-        ("target_phase_deg", a.target_phase_deg),
-        ("target_distance_m", a.target_distance_m),
-        ("target_bearing_deg", a.target_bearing_deg),
-        ("active_target", a.active_target),
-    ):
-        if value is not None:
+    msg: dict = {}
+    for get, key in _metrics_plan(type(rec)):
+        value = get(rec)
+        if value is None:
+            continue
+        if isinstance(key, tuple):
+            msg.update(zip(key, value, strict=True))
+        else:
             msg[key] = value
+    msg["n_found"] = len(rec.after.targets_found)
+    msg["found_total"] = found_total
     return msg
 
 
@@ -256,10 +258,10 @@ class McapRecorder:
         return changed
 
     def record(self, rec: StepRecord) -> None:
-        """Log one action at simulated time ``rec.time_s``."""
+        """Log one action at simulated time ``rec.after.time_s``."""
         if self._closed:
             raise RuntimeError(f"{self.path}: record() after close()")
-        t = time_ns(rec.time_s)
+        t = time_ns(rec.after.time_s)
         if not self._started:
             self._started = True
             b = rec.before

@@ -12,7 +12,9 @@ every schema here keeps to:
   numeric ``const`` alternatives; arrays have typed ``items``.
 
 So a value that may be missing (a target bearing when no target is active) is an optional
-property left out of the message, not ``null``. The Foxglove types are written out here field
+property left out of the message, not ``null``. The ``cnnav.Metrics`` schema is derived from
+the fields of :class:`~cnnav.records.StepRecord` (their JSON type from the annotation, ``X |
+None`` optional, the description and unit from the field's metadata). The Foxglove types are written out here field
 by field, as the Foxglove message reference describes them, with every field the 3D panel
 reads; the schemas are also valid JSON Schema (draft 2020-12), so a standard validator checks
 the messages against them.
@@ -21,6 +23,9 @@ the messages against them.
 from __future__ import annotations
 
 from typing import Any
+
+from cnnav.quantities import FlatQuantity, flat_quantities
+from cnnav.records import StepRecord
 
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
 
@@ -294,78 +299,40 @@ def frame_transform_schema() -> Schema:
 
 
 # --------------------------------------------------------------------------- cnnav metrics
-# (name, JSON type, description with unit, always present). Order = order in the message.
-METRIC_FIELDS: tuple[tuple[str, str, str, bool], ...] = (
-    ("step", "integer", "action index from 0 [action]", True),
-    ("time_s", "number", "simulated time after the action [s]", True),
-    ("phase", "string", "'learn' or 'test'", True),
-    *(
-        (f"stim_{s}", "number", f"scaled stimulus {s} in [-1, 1]", True)
-        for s in ("F", "L", "R", "T", "O", "P")
-    ),
-    *(
-        (f"sn_{s}", "number", f"sensing-neuron output of cell {s} [state]", True)
-        for s in ("F", "L", "R", "T", "O", "P")
-    ),
-    ("code", "integer", "RD-CNN pattern code (16 bits)", True),
-    ("new_pattern", "boolean", "the pattern was first seen at this action", True),
-    ("settled", "boolean", "the RD-CNN settled before t_max", True),
-    ("settle_time", "number", "RD-CNN settle time [time units of Eq. 1]", True),
-    ("k_o", "number", "optomotor weight used [dimensionless]", True),
-    ("k_a", "number", "avoidance weight used [dimensionless]", True),
-    ("k_p", "number", "phonotaxis weight used [dimensionless]", True),
-    ("g_o", "number", "exploration noise added to k_o [dimensionless]", True),
-    ("g_a", "number", "exploration noise added to k_a [dimensionless]", True),
-    ("g_p", "number", "exploration noise added to k_p [dimensionless]", True),
-    ("sigma", "number", "exploration std of the pattern [weight]", True),
-    ("a_o", "number", "optomotor rotation A_o [deg]", True),
-    ("a_a", "number", "avoidance rotation A_a [deg]", True),
-    ("a_p", "number", "phonotaxis rotation A_p [deg]", True),
-    ("a_f", "number", "final rotation A_F executed [deg]", True),
-    ("rf", "number", "reward RF(t)", True),
-    ("rf_o", "number", "optomotor reward term RF_o", True),
-    ("rf_a", "number", "avoidance reward term RF_a", True),
-    ("rf_p", "number", "phonotaxis reward term RF_p", True),
-    ("r_f", "number", "avoidance part of the front pair", True),
-    ("r_l", "number", "avoidance part of the left pair", True),
-    ("r_r", "number", "avoidance part of the right pair", True),
-    ("drf", "number", "DRF = RF(t) - RF(t-1)", True),
-    ("efferent", "boolean", "the motor map moved k (DRF > b_q)", True),
-    ("afferent", "string", "reward component whose SN was perturbed; absent if none", False),
-    ("n_patterns", "integer", "patterns in the pattern vector [count]", True),
-    ("collision", "boolean", "the body touched a wall or obstacle during the action", True),
-    ("n_found", "integer", "targets found during the action [count]", True),
-    ("found_total", "integer", "targets found since the log started [count]", True),
-    ("done", "boolean", "every target of the sequence has been found", True),
-    ("x", "number", "robot position x after the action [m]", True),
-    ("y", "number", "robot position y after the action [m]", True),
-    ("theta_deg", "number", "robot heading after the action, CCW from +x [deg]", True),
-    ("turned_deg", "number", "rotation actually executed [deg]", True),
-    ("moved_m", "number", "path length actually driven [m]", True),
-    ("d_front", "number", "front sonar pair range [m]", True),
-    ("d_left", "number", "left sonar pair range [m]", True),
-    ("d_right", "number", "right sonar pair range [m]", True),
-    ("target_detected", "boolean", "the target sensor hears the active target", True),
-    ("target_phase_deg", "number", "sensed target bearing, + left [deg]; absent if unheard", False),
-    ("target_distance_m", "number", "sensed target distance [m]; absent if unheard", False),
-    ("target_bearing_deg", "number", "true bearing of the active target [deg]; or absent", False),
-    ("active_target", "integer", "number of the active target; absent when done", False),
+#: /metrics keys the log adds to a record's flat view (counted by the recorder)
+LOG_COUNTS: tuple[FlatQuantity, ...] = (
+    FlatQuantity("n_found", "integer", "targets found during the action [count]", False, ()),
+    FlatQuantity("found_total", "integer", "targets found since the log started [count]", False,
+                 ()),
 )
 
 
-def metrics_schema() -> Schema:
-    """``cnnav.Metrics``: every scalar of one action (a StepRecord), flat, for the Plot panel."""
-    props: dict[str, Schema] = {name: _t(kind, desc) for name, kind, desc, _ in METRIC_FIELDS}
-    props["targets_found"] = _arr(
-        {"type": "integer", "minimum": 0}, "numbers of the targets found during the action"
-    )
-    required = [name for name, _, _, always in METRIC_FIELDS if always] + ["targets_found"]
+def metric_quantities(record: type = StepRecord) -> tuple[FlatQuantity, ...]:
+    """The ``/metrics`` keys in message order: the flat view of ``record``, then
+    :data:`LOG_COUNTS`. Two fields with one key are an error."""
+    out = flat_quantities(record) + LOG_COUNTS
+    keys = [q.key for q in out]
+    if len(set(keys)) != len(keys):
+        raise TypeError(f"{record.__name__}: /metrics keys used twice: "
+                        f"{sorted({k for k in keys if keys.count(k) > 1})}")
+    return out
+
+
+def metrics_schema(record: type = StepRecord) -> Schema:
+    """``cnnav.Metrics``: every scalar of one action (a StepRecord), flat, for the Plot panel;
+    derived from the record's fields (:func:`cnnav.quantities.flat_quantities`)."""
+    props: dict[str, Schema] = {}
+    for q in metric_quantities(record):
+        if q.kind == "array":
+            props[q.key] = _arr({"type": q.item_kind}, q.description)
+        else:
+            props[q.key] = _t(q.kind, q.description)
     return {
         "$schema": DRAFT,
         "title": "cnnav.Metrics",
         "description": "One action of a cnnav learn or test phase",
         "type": "object",
         "properties": props,
-        "required": required,
+        "required": [q.key for q in metric_quantities(record) if not q.optional],
         "additionalProperties": False,
     }

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from cnnav.records import StepRecord
+from cnnav.robot.interface import Reading
 
 
 class TrajectoryRecorder:
     """Poses, collisions, patterns used (with their weights) and the target's positions."""
 
-    def __init__(self, start_reading):
+    def __init__(self, start_reading: Reading):
         p = start_reading.pose
         self.path: list[tuple[float, float]] = [(p.x, p.y)]
         self.target_path: list[tuple[float, float] | None] = [start_reading.target_xy]
@@ -27,8 +28,8 @@ class TrajectoryRecorder:
             self.collisions.append((p.x, p.y))
         for t in rec.after.targets_found:
             self.found.append((rec.step, t, p.x, p.y))
-        self.codes.append(rec.code)
-        self.k.append(rec.k)
+        self.codes.append(rec.decision.code)
+        self.k.append(rec.decision.k)
 
     def close(self) -> None:
         pass
@@ -44,7 +45,7 @@ class TrajectoryRecorder:
         return runs
 
 
-def _distance(reading) -> float | None:
+def _distance(reading: Reading) -> float | None:
     if reading.target_xy is None:
         return None
     return reading.pose.distance_to(*reading.target_xy)

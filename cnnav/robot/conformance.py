@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from cnnav.config import SonarConfig
-from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 
 
 class ConformanceError(AssertionError):
@@ -135,9 +135,9 @@ def check_robot(
     passed.append("sense does not move the robot")
 
     # -- forward in free space, along the heading
-    robot.act(0.0, forward_m)
+    robot.act(Action(0.0, forward_m))
     r1 = robot.sense()
-    check_reading(r1, sonar, "after act(0, forward)")
+    check_reading(r1, sonar, "after act(Action(0, forward))")
     t = math.radians(r0.pose.theta_deg)
     dx, dy = r1.pose.x - r0.pose.x, r1.pose.y - r0.pose.y
     along = dx * math.cos(t) + dy * math.sin(t)
@@ -151,7 +151,7 @@ def check_robot(
     passed.append("forward moves forward_m along the heading")
 
     # -- rotation: +90 is counter-clockwise, on the spot
-    robot.act(90.0, 0.0)
+    robot.act(Action(90.0, 0.0))
     r2 = robot.sense()
     check_reading(r2, sonar, "after act(+90, 0)")
     _expect(
@@ -163,7 +163,7 @@ def check_robot(
         r2.pose.distance_to(r1.pose.x, r1.pose.y) <= distance_tol_m,
         "act(+90, 0) moved the robot's centre",
     )
-    robot.act(-180.0, 0.0)
+    robot.act(Action(-180.0, 0.0))
     r3 = robot.sense()
     _expect(
         _angle_close(r3.pose.theta_deg, r1.pose.theta_deg - 90.0, angle_tol_deg),
@@ -175,7 +175,7 @@ def check_robot(
     bearing = r3.target_bearing_deg
     _expect(bearing is not None, "no bearing to the active target")
     for offset, sign in ((45.0, -1), (-45.0, +1)):  # turn so the target lies at -45 / +45 deg
-        robot.act(wrap_deg(bearing + offset), 0.0)
+        robot.act(Action(wrap_deg(bearing + offset), 0.0))
         rp = robot.sense()
         check_reading(rp, sonar, "phase check")
         _expect(rp.target_detected, f"target at {rp.target_bearing_deg:.1f} deg not detected")

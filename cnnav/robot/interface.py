@@ -1,8 +1,8 @@
 """The one robot interface shared by the simulator and the real P3-AT link.
 
 A robot is driven one whole action at a time (SPEC §1): the loop calls :meth:`Robot.sense`,
-decides a rotation, calls :meth:`Robot.act` (rotate on the spot, then drive forward) and senses
-again. Every implementation must pass :func:`cnnav.robot.conformance.check_robot`.
+decides an :class:`Action`, calls :meth:`Robot.act` (rotate on the spot, then drive forward)
+and senses again. Every implementation must pass :func:`cnnav.robot.conformance.check_robot`.
 
 Frames and units: the arena frame has x to the right, y up, lengths in metres; headings and
 bearings are degrees, counter-clockwise positive (to the left), wrapped to (-180, 180].
@@ -16,6 +16,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
+
+from cnnav.quantities import quantity, unlogged
 
 
 def wrap_deg(angle_deg: float) -> float:
@@ -32,9 +34,9 @@ def wrap_deg(angle_deg: float) -> float:
 class Pose:
     """A planar pose: position ``x, y`` [m] and heading ``theta_deg`` [deg, CCW from +x]."""
 
-    x: float
-    y: float
-    theta_deg: float
+    x: float = quantity("robot position x", "m")
+    y: float = quantity("robot position y", "m")
+    theta_deg: float = quantity("robot heading, CCW from +x", "deg")
 
     def bearing_to(self, x: float, y: float) -> float:
         """Bearing of the point ``(x, y)`` relative to the heading, in (-180, 180] [deg]."""
@@ -73,23 +75,35 @@ class Reading:
       - ``time_s`` [s]: simulated (or wall-clock) time since the reset.
     """
 
-    d_front: float
-    d_left: float
-    d_right: float
-    sonar: tuple[float, ...]
-    target_detected: bool
-    target_phase_deg: float | None
-    target_distance_m: float | None
-    pose: Pose
-    target_bearing_deg: float | None
-    target_xy: tuple[float, float] | None
-    active_target: int | None
-    collided: bool
-    targets_found: tuple[int, ...]
-    done: bool
-    turned_deg: float = 0.0
-    moved_m: float = 0.0
-    time_s: float = 0.0
+    d_front: float = quantity("front sonar pair range", "m")
+    d_left: float = quantity("left sonar pair range", "m")
+    d_right: float = quantity("right sonar pair range", "m")
+    sonar: tuple[float, ...] = unlogged("range of every sonar of the ring [m]")
+    target_detected: bool = quantity("the target sensor hears the active target")
+    target_phase_deg: float | None = quantity("sensed target bearing, + left; absent if unheard",
+                                              "deg")
+    target_distance_m: float | None = quantity("sensed target distance; absent if unheard", "m")
+    pose: Pose = quantity("the true pose")
+    target_bearing_deg: float | None = quantity("true bearing of the active target; or absent",
+                                                "deg")
+    target_xy: tuple[float, float] | None = unlogged("true position of the active target [m]")
+    active_target: int | None = quantity("number of the active target; absent when done")
+    collided: bool = quantity("the body touched a wall or obstacle during the action",
+                              key="collision")
+    targets_found: tuple[int, ...] = quantity("numbers of the targets found during the action")
+    done: bool = quantity("every target of the sequence has been found")
+    turned_deg: float = quantity("rotation actually executed", "deg", default=0.0)
+    moved_m: float = quantity("path length actually driven", "m", default=0.0)
+    time_s: float = quantity("time since the reset (simulated or wall clock)", "s", default=0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class Action:
+    """One whole action: rotate on the spot by ``rotation_deg`` [deg, CCW positive], then drive
+    ``forward_m`` [m, >= 0] along the new heading (less if blocked)."""
+
+    rotation_deg: float = quantity("final rotation A_F commanded", "deg", key="a_f")
+    forward_m: float = quantity("forward move commanded", "m")
 
 
 class RobotClosedError(RuntimeError):
@@ -105,9 +119,9 @@ class Robot(ABC):
         sequence is consumed lazily, so it may be a finite list (tests) or an infinite
         generator (learning). ``rng`` is the run's one generator (sensor noise, moving target).
       - ``sense() -> Reading``: read the sensors; does not move the robot.
-      - ``act(rotation_deg, forward_m)``: one whole action, rotate on the spot by
-        ``rotation_deg`` [deg, CCW positive], then drive ``forward_m`` [m] along the new heading
-        (less if blocked).
+      - ``act(action)``: one whole :class:`Action`, rotate on the spot by
+        ``action.rotation_deg`` [deg, CCW positive], then drive ``action.forward_m`` [m] along
+        the new heading (less if blocked).
       - ``close()``: release the robot; idempotent. ``closed`` tells whether it was called.
 
     ``defer_interrupts``: whether the phase loop may let a first Ctrl-C wait for the end of the
@@ -130,7 +144,7 @@ class Robot(ABC):
     def sense(self) -> Reading: ...
 
     @abstractmethod
-    def act(self, rotation_deg: float, forward_m: float) -> None: ...
+    def act(self, action: Action) -> None: ...
 
     @abstractmethod
     def close(self) -> None: ...

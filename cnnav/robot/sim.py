@@ -10,7 +10,7 @@ import numpy as np
 from cnnav.arena import Arena, load_arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot import sonar, world
-from cnnav.robot.interface import Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 from cnnav.robot.reading import assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
 
@@ -125,7 +125,8 @@ class SimRobot(Robot):
             line_clear=lambda a, b: w.space.segment_query_first(a, b, 0.0, self._filter) is None,
         )
 
-    def act(self, rotation_deg: float, forward_m: float) -> None:
+    def act(self, action: Action) -> None:
+        rotation_deg, forward_m = action.rotation_deg, action.forward_m
         w = self._require_world()
         if not (math.isfinite(rotation_deg) and math.isfinite(forward_m)) or forward_m < 0:
             raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")

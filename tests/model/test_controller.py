@@ -3,9 +3,10 @@ import pytest
 
 from cnnav.config import ExperimentConfig
 from cnnav.model.controller import Controller
+from cnnav.model.policies import LearnedPolicy, make_policy
 from cnnav.model.reward import COMPONENT_SN
 from cnnav.model.sensing import sn_bin
-from cnnav.robot.interface import Pose, Reading
+from cnnav.robot.interface import Action, Pose, Reading
 
 CFG = ExperimentConfig()
 
@@ -21,7 +22,7 @@ def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, thet
 
 
 def learning_controller(seed=0):
-    c = Controller(CFG, np.random.default_rng(seed), "learned", learning=True)
+    c = Controller(CFG, np.random.default_rng(seed), LearnedPolicy(), learning=True)
     c.start(reading())
     return c
 
@@ -66,13 +67,13 @@ def test_m_ages_every_action_and_sigma_decays_per_use():
 
 def test_learning_noise_only_while_learning():
     rng = np.random.default_rng(0)
-    learner = Controller(CFG, rng, "learned", learning=True)
+    learner = Controller(CFG, rng, LearnedPolicy(), learning=True)
     learner.start(reading())
-    assert np.any(learner.decide(reading()).noise != 0)
-    tester = Controller(CFG, np.random.default_rng(0), "learned", learning=False)
+    assert np.any(np.asarray(learner.decide(reading()).noise) != 0)
+    tester = Controller(CFG, np.random.default_rng(0), LearnedPolicy(), learning=False)
     tester.start(reading())
     d = tester.decide(reading(d_left=0.5))
-    assert np.all(d.noise == 0)
+    assert np.all(np.asarray(d.noise) == 0)
     before = tester.theta.copy()
     tester.observe(d, reading(d_left=0.2))
     np.testing.assert_array_equal(tester.theta, before)
@@ -80,11 +81,46 @@ def test_learning_noise_only_while_learning():
 
 
 def test_fixed_policy_uses_the_papers_weights():
-    c = Controller(CFG, np.random.default_rng(0), "fixed")
+    c = Controller(CFG, np.random.default_rng(0), make_policy("fixed", CFG))
     c.start(reading())
     d = c.decide(reading(d_left=0.6, phase=40.0))
     np.testing.assert_allclose(d.k, [0.05, 0.35, 0.2])
     a_o, a_a, a_p = d.rotations
-    assert d.a_f == pytest.approx(0.05 * a_o + 0.35 * a_a + 0.2 * a_p)
-    with pytest.raises(ValueError):
-        Controller(CFG, np.random.default_rng(0), "fixed", learning=True)
+    assert d.action.rotation_deg == pytest.approx(0.05 * a_o + 0.35 * a_a + 0.2 * a_p)
+    with pytest.raises(ValueError, match="fixed policy does not learn"):
+        Controller(CFG, np.random.default_rng(0), make_policy("fixed", CFG), learning=True)
+    with pytest.raises(ValueError, match="random policy does not learn"):
+        Controller(CFG, np.random.default_rng(0), make_policy("random", CFG), learning=True)
+
+
+def test_decision_carries_the_action_and_the_entry_that_observe_updates():
+    c = learning_controller()
+    d = c.decide(reading(d_left=3.0))
+    assert d.action == Action(d.action.rotation_deg, CFG.behaviours.forward_m)
+    assert d.entry is c.patterns.get(d.code)
+    assert d.sigma == d.entry.sigma and d.entry.count == 0
+    c.observe(d, reading(d_left=0.3))
+    assert d.entry.count == 1 and d.entry.sigma == pytest.approx(d.sigma * CFG.learning.lam)
+    assert c.prev_rotation == d.action.rotation_deg
+    assert not hasattr(c, "_entry")
+
+
+def test_forward_move_comes_from_the_config():
+    cfg = CFG.model_copy(update={"behaviours": CFG.behaviours.model_copy(
+        update={"forward_m": 0.4})})
+    c = Controller(cfg, np.random.default_rng(0), make_policy("random", cfg))
+    c.start(reading())
+    assert c.decide(reading()).action.forward_m == 0.4
+
+
+def test_a_learned_policy_starts_from_its_model():
+    c = learning_controller()
+    for _ in range(5):
+        c.observe(c.decide(reading()), reading(d_left=0.4))
+    model = c.model()
+    t = Controller(CFG, np.random.default_rng(1), LearnedPolicy(model))
+    np.testing.assert_array_equal(t.theta, c.theta)
+    assert t.m == c.m and t.patterns.codes() == c.patterns.codes()
+    # a fresh policy ignores the model: identity sensing neurons, no patterns
+    f = Controller(CFG, np.random.default_rng(1), make_policy("fixed", CFG, model))
+    assert len(f.patterns) == 0 and f.m == CFG.sensing.m0

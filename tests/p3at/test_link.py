@@ -18,6 +18,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
 from cnnav.p3at import codec, open_robot
 from cnnav.p3at.link import LinkError, LinkLostError, P3atLink, parse_host
+from cnnav.robot.interface import Action
 
 STOP, ENABLE, CLOSE = int(codec.Cmd.STOP), int(codec.Cmd.ENABLE), int(codec.Cmd.CLOSE)
 
@@ -174,7 +175,7 @@ def test_ctrl_c_during_an_action_stops_the_robot(mobilesim, config, three_rooms)
         timer = threading.Timer(0.4, _thread.interrupt_main)
         timer.start()
         with pytest.raises(KeyboardInterrupt):
-            robot.act(0.0, 1.0)  # 2.5 s of driving, interrupted
+            robot.act(Action(0.0, 1.0))  # 2.5 s of driving, interrupted
 
         def after_move() -> tuple[int, ...]:
             cmds = emu.snapshot().commands
@@ -194,12 +195,12 @@ def test_silent_robot_is_a_lost_link(mobilesim, config, three_rooms):
     cfg = _fast(config, sip_timeout_s=0.5)
     robot = open_robot("mobilesim", cfg, three_rooms, host=host)
     robot.reset(rng=np.random.default_rng(0))
-    robot.act(0.0, 0.1)
+    robot.act(Action(0.0, 0.1))
     before = robot.sense()
     emu.pause_sips()
     t = time.monotonic()
     with pytest.raises(LinkLostError, match="link lost: .*no SIP for") as err:
-        robot.act(0.0, 1.0)
+        robot.act(Action(0.0, 1.0))
     assert time.monotonic() - t < 2.0
     assert isinstance(err.value, CnnavError)  # the CLI prints it, exit 2
     assert _until(lambda: not emu.snapshot().commanded, 0.5)  # STOP sent on loss
@@ -217,7 +218,7 @@ def test_dropped_connection_is_a_lost_link(mobilesim, config, three_rooms):
         robot.reset(rng=np.random.default_rng(0))
         threading.Timer(0.3, emu.drop_client).start()
         with pytest.raises(LinkLostError, match="connection closed by the robot"):
-            robot.act(0.0, 1.0)
+            robot.act(Action(0.0, 1.0))
     assert _until(lambda: not emu.snapshot().open, 1.0)
     assert _until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
 

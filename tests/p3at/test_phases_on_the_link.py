@@ -94,21 +94,24 @@ def test_ctrl_c_stops_a_real_robot_at_once(emulators, corridor_free, tmp_path):
 
     from cnnav.config import ExperimentConfig
     from cnnav.model.controller import Controller
+    from cnnav.model.policies import make_policy
     from cnnav.p3at import open_robot
-    from cnnav.phases import run_phase
+    from cnnav.phases import Phase
 
     cfg = ExperimentConfig()
+    cfg = cfg.model_copy(update={"behaviours": cfg.behaviours.model_copy(
+        update={"forward_m": 2.0})})
     emu = emulators(cfg, corridor_free)
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", cfg, corridor_free, host=f"127.0.0.1:{port}") as robot:
         rng = np.random.default_rng(0)
         reading = robot.reset(rng=rng, targets=[1])
         start = emu.snapshot().pose
-        ctl = Controller(cfg, rng, "fixed")
+        ctl = Controller(cfg, rng, make_policy("fixed", cfg))
         timer = threading.Timer(1.0, os.kill, (os.getpid(), signal.SIGINT))
         timer.start()
         t0 = time.monotonic()
-        result = run_phase(robot, ctl, reading, phase="test", max_actions=3, forward_m=2.0)
+        result = Phase(robot, ctl, "test", max_actions=3).run(reading)
         elapsed = time.monotonic() - t0
         assert result.stop_reason == "interrupted" and result.actions == 0
         assert elapsed < 3.0  # the 2 m move alone takes 5 s at 400 mm/s

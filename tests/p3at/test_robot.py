@@ -16,7 +16,7 @@ from cnnav.p3at import open_robot
 from cnnav.p3at.codec import Odometry
 from cnnav.p3at.robot import odometry_pose
 from cnnav.robot.conformance import check_robot
-from cnnav.robot.interface import Pose
+from cnnav.robot.interface import Action, Pose
 
 # in three_rooms: faces north with free space ahead; target 6 is 1.9 m away (through a wall)
 POSE = Pose(2.2, 1.2, 90.0)
@@ -60,7 +60,7 @@ def test_serial_path_over_a_pty(emulators, config, three_rooms):
         truth = emu.snapshot().sonar
         assert r0.sonar == pytest.approx(truth, abs=1e-3)  # every sonar kept from earlier SIPs
         for rot, fwd in ((0.0, 0.3), (-60.0, 0.25)):
-            robot.act(rot, fwd)
+            robot.act(Action(rot, fwd))
         r = robot.sense()
         true = emu.snapshot().pose
         assert r.pose == robot.odometry()  # no SIM_STAT on a robot: the pose is odometry
@@ -81,7 +81,7 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
         fronts, found, times = [r.d_front], [], []
         for _ in range(3):
             t = time.monotonic()
-            robot.act(0.0, 0.25)
+            robot.act(Action(0.0, 0.25))
             times.append(time.monotonic() - t)
             r = robot.sense()
             fronts.append(r.d_front)
@@ -93,11 +93,11 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
         assert robot.pose_log[-1].truth == r.pose  # MobileSim: the pose is SIM_STAT's
         assert r.pose.distance_to(robot.odometry().x, robot.odometry().y) < 0.005
         assert max(times) < 0.75  # 0.625 s of driving at 400 mm/s, in half the time
-        robot.act(0.0, 1.5)  # into the wall at x = 2.95
+        robot.act(Action(0.0, 1.5))  # into the wall at x = 2.95
         r = robot.sense()
         assert r.collided and r.moved_m < 1.0
         assert r.pose.x + 0.313 == pytest.approx(2.95, abs=0.02)  # the body's nose at the wall
-        robot.act(180.0, 0.0)
+        robot.act(Action(180.0, 0.0))
         r = robot.sense()
         assert r.d_front > 1.5  # facing back into the room (its corners brushed the wall)
         assert r.target_phase_deg is not None and r.target_phase_deg < 0  # target 2 to the right
@@ -110,7 +110,7 @@ def test_odometry_pose_when_true_pose_is_off(emulators, config, corridor):
     with open_robot("mobilesim", cfg, corridor, host=f"127.0.0.1:{port}") as robot:
         robot.reset(rng=np.random.default_rng(0), pose=Pose(1.0, 1.0, 45.0))
         assert _near(emu.snapshot().pose, Pose(1.0, 1.0, 45.0), 1e-6, 1e-6)  # teleported
-        robot.act(-45.0, 0.2)
+        robot.act(Action(-45.0, 0.2))
         r = robot.sense()
         assert robot.pose_log[-1].truth is None and r.pose == robot.odometry()
         assert _near(r.pose, Pose(1.2, 1.0, 0.0), 0.01)

@@ -16,7 +16,7 @@ def test_complete_file_from_summary(write_log):
     assert c["/metrics"] == 120 and c["/tf"] == 121 and c["/arena"] == 1
     assert info["messages"] == sum(c.values())
     assert info["start_s"] == 0.0
-    assert info["end_s"] == pytest.approx(recs[-1].time_s)
+    assert info["end_s"] == pytest.approx(recs[-1].after.time_s)
     schemas = {c["topic"]: (c["schema"], c["encoding"]) for c in info["channels"]}
     assert schemas["/tf"] == ("foxglove.FrameTransform", "json")
     assert schemas["/metrics"] == ("cnnav.Metrics", "json")
@@ -42,7 +42,7 @@ def test_truncated_files_read_up_to_the_cut(write_log, tmp_path):
         last = n
         assert all(c[t] <= full[t] for t in c)
         if n:  # the metrics read are the first n actions: the time range ends at action n
-            assert info["end_s"] == pytest.approx(recs[n - 1].time_s)
+            assert info["end_s"] == pytest.approx(recs[n - 1].after.time_s)
             assert n % 50 == 0 or n == 300  # whole chunks only
     assert last == 300  # near the end, every chunk is there (the summary is what is cut)
 

@@ -8,14 +8,17 @@ from mcap.reader import make_reader
 
 from cnnav.bench.mcap import synthetic_records
 from cnnav.errors import CnnavError
+from cnnav.model.controller import Decision
+from cnnav.quantities import flat_quantities, quantity
 from cnnav.recording import scene
 from cnnav.recording.mcap_log import McapRecorder, encode_metrics, metrics_message, time_ns
 from cnnav.recording.schemas import (
-    METRIC_FIELDS,
     frame_transform_schema,
+    metric_quantities,
     metrics_schema,
     scene_update_schema,
 )
+from cnnav.records import StepRecord
 
 
 # --------------------------------------------------------------------------- helpers
@@ -142,7 +145,7 @@ def test_message_counts_per_topic(log):
 def test_log_times_are_simulated_time(log):
     path, recs = log
     msgs, *_ = read_all(path)
-    want = [round(r.time_s * 1e9) for r in recs]
+    want = [round(r.after.time_s * 1e9) for r in recs]
     assert [lt for lt, _, _ in msgs["/metrics"]] == want
     assert [pt for _, pt, _ in msgs["/metrics"]] == want
     assert [lt for lt, _, _ in msgs["/tf"]] == [round(recs[0].before.time_s * 1e9)] + want
@@ -162,17 +165,21 @@ def test_metrics_validate_against_declared_schema_and_match_records(log):
     for (_, _, m), r in zip(msgs["/metrics"], recs, strict=True):
         validate(m, schema)
         found_total += len(r.after.targets_found)
-        assert m["step"] == r.step and m["rf"] == r.rf and m["sigma"] == r.sigma
-        assert m["drf"] == r.drf and m["a_f"] == r.a_f and m["code"] == r.code
-        assert (m["k_o"], m["k_a"], m["k_p"]) == r.k
-        assert (m["g_o"], m["g_a"], m["g_p"]) == r.noise
+        d, o = r.decision, r.outcome
+        assert m["step"] == r.step and m["rf"] == o.reward.rf and m["sigma"] == d.sigma
+        assert m["drf"] == o.drf and m["a_f"] == d.action.rotation_deg and m["code"] == d.code
+        assert m["forward_m"] == d.action.forward_m and m["time_s"] == r.after.time_s
+        assert (m["k_o"], m["k_a"], m["k_p"]) == d.k
+        assert (m["g_o"], m["g_a"], m["g_p"]) == d.noise
+        assert (m["a_o"], m["a_a"], m["a_p"]) == d.rotations
         assert (m["x"], m["y"], m["theta_deg"]) == dataclasses.astuple(r.after.pose)
-        assert m["stim_T"] == r.stimuli[3] and m["sn_P"] == r.sn[5]
+        assert m["stim_T"] == d.stimuli[3] and m["sn_P"] == d.sn[5]
         assert m["collision"] == r.after.collided
         assert m["targets_found"] == list(r.after.targets_found)
+        assert m["n_found"] == len(r.after.targets_found)
         assert m["found_total"] == found_total
-        assert m.get("afferent") == r.afferent  # left out when None
-        assert ("afferent" in m) == (r.afferent is not None)
+        assert m.get("afferent") == o.afferent  # left out when None
+        assert ("afferent" in m) == (o.afferent is not None)
 
 
 def test_metrics_validate_with_jsonschema_library(log):
@@ -311,30 +318,131 @@ def test_schemas_fit_foxglove_json_schema_support(make):
     json.dumps(schema)  # serialisable
 
 
-def test_metric_fields_and_schema_agree(config, arena):
+def test_metric_keys_and_schema_agree(config, arena):
     (rec,) = synthetic_records(config, arena, 1)
     msg = metrics_message(rec, 0)
     schema = metrics_schema()
-    names = {f[0] for f in METRIC_FIELDS} | {"targets_found"}
+    names = {q.key for q in metric_quantities()}
     assert set(schema["properties"]) == names
-    always = {f[0] for f in METRIC_FIELDS if f[3]} | {"targets_found"}
+    always = {q.key for q in metric_quantities() if not q.optional}
+    assert set(schema["required"]) == always
     assert always <= set(msg) <= names
+
+
+#: the /metrics keys Foxglove layouts and the tests read (the keys before the StepRecord was
+#: derived from its dataclasses, plus forward_m, the commanded forward move)
+METRIC_KEYS = {
+    "step", "time_s", "phase", *(f"stim_{s}" for s in "FLRTOP"), *(f"sn_{s}" for s in "FLRTOP"),
+    "code", "new_pattern", "settled", "settle_time", "k_o", "k_a", "k_p", "g_o", "g_a", "g_p",
+    "sigma", "a_o", "a_a", "a_p", "a_f", "forward_m", "rf", "rf_o", "rf_a", "rf_p", "r_f", "r_l",
+    "r_r", "drf", "efferent", "afferent", "n_patterns", "collision", "targets_found", "n_found",
+    "found_total", "done", "x", "y", "theta_deg", "turned_deg", "moved_m", "d_front", "d_left",
+    "d_right", "target_detected", "target_phase_deg", "target_distance_m", "target_bearing_deg",
+    "active_target",
+}  # fmt: skip
+OPTIONAL_KEYS = {"afferent", "target_phase_deg", "target_distance_m", "target_bearing_deg",
+                 "active_target"}
+
+
+def test_metric_keys_are_stable():
+    schema = metrics_schema()
+    assert set(schema["properties"]) == METRIC_KEYS
+    assert set(schema["required"]) == METRIC_KEYS - OPTIONAL_KEYS
+    props = schema["properties"]
+    assert props["a_f"]["description"] == "final rotation A_F commanded [deg]"
+    assert props["stim_T"]["description"] == "scaled stimulus T in [-1, 1]"
+    assert props["k_a"] == {"type": "number", "description": "weight k_a used [dimensionless]"}
+    assert props["code"]["type"] == "integer" and props["efferent"]["type"] == "boolean"
+    assert props["afferent"]["type"] == "string" and props["phase"]["type"] == "string"
+    assert props["targets_found"] == {"type": "array", "items": {"type": "integer"},
+                                      "description": "numbers of the targets found during the action"}
+
+
+# a logged quantity added on its owning dataclass: one field, no other edit
+@dataclasses.dataclass(frozen=True, slots=True)
+class WindyDecision(Decision):
+    gust: tuple[float, float] = quantity("gust along {item}", "m/s", key="gust_{item}",
+                                         items=("x", "y"))
+    wind_dir_deg: float | None = quantity("wind direction; absent in calm air", "deg")
+
+
+@dataclasses.dataclass(frozen=True, slots=True)
+class WindyRecord(StepRecord):
+    decision: WindyDecision = quantity("the decision, with wind")
+    temperature: float = quantity("air temperature", "degC")
+
+
+def windy(rec, direction):
+    d = WindyDecision(**{f.name: getattr(rec.decision, f.name)
+                         for f in dataclasses.fields(Decision)},
+                      gust=(0.5, -1.5), wind_dir_deg=direction)
+    return WindyRecord(**{f.name: getattr(rec, f.name) for f in dataclasses.fields(StepRecord)
+                          if f.name != "decision"}, decision=d, temperature=21.5)
+
+
+def test_a_new_field_with_metadata_appears_in_schema_and_message(config, arena):
+    (rec,) = synthetic_records(config, arena, 1)
+    schema = metrics_schema(WindyRecord)
+    props = schema["properties"]
+    assert props["gust_x"] == {"type": "number", "description": "gust along x [m/s]"}
+    assert props["gust_y"] == {"type": "number", "description": "gust along y [m/s]"}
+    assert props["wind_dir_deg"]["description"] == "wind direction; absent in calm air [deg]"
+    assert props["temperature"] == {"type": "number", "description": "air temperature [degC]"}
+    assert {"gust_x", "gust_y", "temperature"} <= set(schema["required"])
+    assert "wind_dir_deg" not in schema["required"]
+    assert set(props) == METRIC_KEYS | {"gust_x", "gust_y", "wind_dir_deg", "temperature"}
+    foxglove_compatible(schema)
+    msg = json.loads(encode_metrics(metrics_message(windy(rec, 270.0), 3)))
+    validate(msg, schema)
+    assert (msg["gust_x"], msg["gust_y"], msg["wind_dir_deg"]) == (0.5, -1.5, 270.0)
+    assert msg["temperature"] == 21.5 and msg["found_total"] == 3
+    calm = json.loads(encode_metrics(metrics_message(windy(rec, None), 0)))
+    validate(calm, schema)
+    assert "wind_dir_deg" not in calm and calm["gust_y"] == -1.5
+    # the plain record's message has none of them
+    assert not {"gust_x", "temperature"} & set(metrics_message(rec, 0))
+
+
+def test_a_field_without_metadata_is_refused():
+    @dataclasses.dataclass(frozen=True)
+    class Bare:
+        step: int = quantity("action index")
+        forgotten: float = 0.0
+
+    with pytest.raises(TypeError, match="forgotten"):
+        flat_quantities(Bare)
+
+
+def test_two_fields_with_one_key_are_refused():
+    @dataclasses.dataclass(frozen=True)
+    class Twice(StepRecord):
+        again: float = quantity("a second rf", key="rf")
+
+    with pytest.raises(TypeError, match="rf"):
+        metrics_schema(Twice)
 
 
 def test_non_finite_and_none_values_are_left_out(config, arena):
     (rec,) = synthetic_records(config, arena, 1)
-    bad = dataclasses.replace(rec, rf=float("nan"), drf=float("inf"), afferent=None)
+    o = rec.outcome
+    bad = dataclasses.replace(rec, outcome=dataclasses.replace(
+        o, reward=dataclasses.replace(o.reward, rf=float("nan")), drf=float("inf"),
+        afferent=None))
     msg = json.loads(encode_metrics(metrics_message(bad, 0)))
     assert "rf" not in msg and "drf" not in msg and "afferent" not in msg
-    assert msg["sigma"] == rec.sigma
-    ok = json.loads(encode_metrics(metrics_message(dataclasses.replace(rec, afferent="F"), 0)))
-    assert ok["afferent"] == "F" and ok["rf"] == rec.rf
+    assert msg["sigma"] == rec.decision.sigma
+    ok = json.loads(encode_metrics(metrics_message(
+        dataclasses.replace(rec, outcome=dataclasses.replace(o, afferent="F")), 0)))
+    assert ok["afferent"] == "F" and ok["rf"] == o.reward.rf
 
 
 def test_numpy_scalars_serialise(config, arena):
     np = pytest.importorskip("numpy")
     (rec,) = synthetic_records(config, arena, 1)
-    rec = dataclasses.replace(rec, rf=np.float64(0.25), sigma=np.float32(0.5), code=np.int64(9))
+    o, d = rec.outcome, rec.decision
+    rec = dataclasses.replace(
+        rec, outcome=dataclasses.replace(o, reward=dataclasses.replace(o.reward, rf=np.float64(0.25))),
+        decision=dataclasses.replace(d, sigma=np.float32(0.5), code=np.int64(9)))
     msg = json.loads(encode_metrics(metrics_message(rec, 0)))
     assert (msg["rf"], msg["sigma"], msg["code"]) == (0.25, 0.5, 9)
 

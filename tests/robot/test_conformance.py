@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from cnnav.robot.conformance import ConformanceError, check_robot
-from cnnav.robot.interface import Pose, Reading
+from cnnav.robot.interface import Action, Pose, Reading
 from cnnav.robot.sim import SimRobot
 
 # in three_rooms: H faces north with free space ahead; target 6 is 1.9 m away (through a wall)
@@ -20,8 +20,8 @@ def test_simulator_conforms(config, three_rooms):
 
 
 class _Clockwise(SimRobot):
-    def act(self, rotation_deg, forward_m):
-        super().act(-rotation_deg, forward_m)
+    def act(self, action: Action) -> None:
+        super().act(Action(-action.rotation_deg, action.forward_m))
 
 
 class _MirroredPhase(SimRobot):

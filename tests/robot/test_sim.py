@@ -11,7 +11,7 @@ import pytest
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError
 from cnnav.robot import world
-from cnnav.robot.interface import Pose, RobotClosedError
+from cnnav.robot.interface import Action, Pose, RobotClosedError
 from cnnav.robot.sim import SimRobot, rate_command
 from cnnav.robot.targets import random_target_order
 
@@ -25,14 +25,14 @@ def test_rate_command_accounts_for_the_one_step_lag():
 
 def test_rotations_and_moves_are_exact_in_free_space(make_arena, make_sim):
     robot = make_sim(make_arena())
-    robot.act(37.0, 0.0)
+    robot.act(Action(37.0, 0.0))
     r = robot.sense()
     assert r.pose.theta_deg == pytest.approx(37.0, abs=0.05)
     assert (r.pose.x, r.pose.y) == pytest.approx((5.0, 5.0), abs=1e-6)
     assert r.turned_deg == pytest.approx(37.0, abs=0.05) and r.moved_m == 0.0
-    robot.act(-200.0, 0.0)  # more than half a turn: the heading wraps to (-180, 180]
+    robot.act(Action(-200.0, 0.0))  # more than half a turn: the heading wraps to (-180, 180]
     assert robot.sense().pose.theta_deg == pytest.approx(-163.0, abs=0.05)
-    robot.act(163.0, 0.25)
+    robot.act(Action(163.0, 0.25))
     r = robot.sense()
     assert (r.pose.x, r.pose.y) == pytest.approx((5.25, 5.0), abs=1e-3)
     assert r.moved_m == pytest.approx(0.25, abs=1e-3) and not r.collided
@@ -44,15 +44,15 @@ def test_a_wall_stops_the_robot_and_counts_collisions(make_arena, make_sim):
     robot = make_sim(make_arena(walls=[{"points": [[7, -4], [7, 14]]}]))
     outcomes = []
     for _ in range(10):
-        robot.act(0.0, 0.25)
+        robot.act(Action(0.0, 0.25))
         r = robot.sense()
         outcomes.append(r.collided)
         assert r.pose.x <= 6.95 - 0.313 + 0.005
     assert outcomes == [False] * 6 + [True] * 4  # 1.637 m of free run, then the wall
     assert r.pose.x == pytest.approx(6.95 - 0.313, abs=0.005)
     assert r.moved_m < 0.05 and r.d_front == 0.15
-    robot.act(180.0, 0.25)  # turning away from the wall (still touching) and leaving it
-    robot.act(0.0, 0.25)
+    robot.act(Action(180.0, 0.25))  # turning away from the wall (still touching) and leaving it
+    robot.act(Action(0.0, 0.25))
     assert not robot.sense().collided
 
 
@@ -103,7 +103,7 @@ def test_random_actions_never_end_inside_a_wall(config, three_rooms):
         turns = rng.uniform(-90, 90, 10_000)
         collisions = worst = 0.0
         for turn in turns:
-            robot.act(float(turn), 0.25)
+            robot.act(Action(float(turn), 0.25))
             worst = max(worst, world.penetration(w.space, w.shape))
             x, y = w.body.position
             c, s = math.cos(w.body.angle), math.sin(w.body.angle)
@@ -139,15 +139,15 @@ def test_a_target_is_found_mid_action_and_the_next_appears(make_arena, make_sim)
     robot = make_sim(arena, targets=[1, 2])
     r0 = robot.sense()
     assert r0.active_target == 1 and r0.target_xy == (5.125, 5.29) and not r0.done
-    robot.act(0.0, 0.25)
+    robot.act(Action(0.0, 0.25))
     r1 = robot.sense()
     assert r1.targets_found == (1,) and r1.active_target == 2 and r1.target_xy == (5.75, 5.0)
     assert r1.target_phase_deg == pytest.approx(0.0) and r1.target_distance_m == pytest.approx(0.5)
-    robot.act(0.0, 0.25)
+    robot.act(Action(0.0, 0.25))
     r2 = robot.sense()
     assert r2.targets_found == (2,) and r2.done and r2.active_target is None
     assert r2.target_bearing_deg is None and not r2.target_detected
-    robot.act(0.0, 0.25)
+    robot.act(Action(0.0, 0.25))
     assert robot.sense().targets_found == ()
 
 
@@ -188,7 +188,7 @@ def _rollout(config, arena, seed, n=150):
     with SimRobot(config, arena) as robot:
         out = [robot.reset(rng=rng, targets=random_target_order((1, 2), rng))]
         for t in turns:
-            robot.act(float(t), 0.25)
+            robot.act(Action(float(t), 0.25))
             out.append(robot.sense())
     return out
 
@@ -215,7 +215,7 @@ def test_reset_starts_afresh(make_arena, config):
     with SimRobot(config, arena) as robot:
         first = robot.reset(rng=np.random.default_rng(0))
         for _ in range(12):
-            robot.act(10.0, 0.25)
+            robot.act(Action(10.0, 0.25))
         again = robot.reset(rng=np.random.default_rng(0))
     assert again == first
 
@@ -226,12 +226,12 @@ def test_misuse_is_reported(make_arena, config):
         robot.sense()
     robot.reset(rng=np.random.default_rng(0))
     with pytest.raises(ValueError):
-        robot.act(float("nan"), 0.25)
+        robot.act(Action(float("nan"), 0.25))
     with pytest.raises(ValueError):
-        robot.act(0.0, -0.1)
+        robot.act(Action(0.0, -0.1))
     robot.close()
     with pytest.raises(RobotClosedError):
-        robot.act(0.0, 0.25)
+        robot.act(Action(0.0, 0.25))
     with pytest.raises(RobotClosedError):
         robot.reset(rng=np.random.default_rng(0))
 
@@ -247,5 +247,5 @@ def test_reset_accepts_a_pose_touching_a_wall(make_arena, config):
     robot = SimRobot(config, make_arena(walls=[{"points": [[7, -4], [7, 14]]}]))
     r = robot.reset(rng=np.random.default_rng(0), pose=Pose(6.95 - 0.313 + 0.003, 5, 0))
     assert r.d_front == 0.15
-    robot.act(0.0, 0.25)
+    robot.act(Action(0.0, 0.25))
     assert robot.sense().pose.x <= 6.95 - 0.313 + 0.005

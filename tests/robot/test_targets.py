@@ -9,7 +9,7 @@ import pytest
 
 from cnnav.config import TargetSensorConfig
 from cnnav.robot import world
-from cnnav.robot.interface import Pose
+from cnnav.robot.interface import Action, Pose
 from cnnav.robot.targets import random_step, step_along_path, target_percept
 
 
@@ -61,7 +61,7 @@ def test_moving_target_follows_its_path(make_arena, make_sim):
     loop = [(8, 2), *map(tuple, path), tuple(path[0])]
     xy = robot.sense().target_xy
     for _ in range(60):
-        robot.act(0.0, 0.0)
+        robot.act(Action(0.0, 0.0))
         new = robot.sense().target_xy
         assert 0 < math.dist(xy, new) <= 0.40 + 1e-9
         assert _on_polyline(new, loop)
@@ -82,7 +82,7 @@ def test_random_moving_target_keeps_to_the_free_space(make_arena, make_sim):
     steps = []
     xy = robot.sense().target_xy
     for _ in range(300):
-        robot.act(0.0, 0.0)
+        robot.act(Action(0.0, 0.0))
         new = robot.sense().target_xy
         assert world.clearance(space, new, 1.0) >= 0.4 - 1e-9
         steps.append(math.dist(xy, new))

@@ -1,0 +1,153 @@
+"""The phase loop on a scripted robot: what reaches ``robot.act``, records, stop reasons."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from cnnav.config import ExperimentConfig
+from cnnav.errors import CnnavError
+from cnnav.model.controller import Controller
+from cnnav.model.policies import make_policy
+from cnnav.phases import LearningStop, Phase, PhaseResult, loop_step
+from cnnav.records import StepRecord
+from cnnav.robot.interface import Action, Pose, Reading, Robot
+
+CFG = ExperimentConfig()
+
+
+def reading(t: float = 0.0, found=(), done=False, collided=False) -> Reading:
+    return Reading(
+        d_front=2.0, d_left=0.8, d_right=3.0, sonar=(5.0,) * 8, target_detected=True,
+        target_phase_deg=25.0, target_distance_m=1.5, pose=Pose(1.0, 1.0, 0.0),
+        target_bearing_deg=25.0, target_xy=(2.0, 2.0), active_target=1, collided=collided,
+        targets_found=tuple(found), done=done, time_s=t,
+    )
+
+
+class ScriptedRobot(Robot):
+    """Keeps every action it is given; senses the next reading of ``script``."""
+
+    def __init__(self, script: list[Reading], fail_at: int | None = None):
+        self.script = list(script)
+        self.fail_at = fail_at
+        self.actions: list[Action] = []
+        self._closed = False
+
+    def reset(self, *, rng, pose=None, targets=None) -> Reading:
+        return reading()
+
+    def sense(self) -> Reading:
+        return self.script[len(self.actions) - 1]
+
+    def act(self, action: Action) -> None:
+        if self.fail_at is not None and len(self.actions) == self.fail_at:
+            raise CnnavError("link lost")
+        self.actions.append(action)
+
+    def close(self) -> None:
+        self._closed = True
+
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+
+class Keep:
+    def __init__(self):
+        self.recs: list[StepRecord] = []
+
+    def record(self, rec: StepRecord) -> None:
+        self.recs.append(rec)
+
+    def close(self) -> None:
+        pass
+
+
+def phase(robot, policy="fixed", cfg=CFG, **kw) -> tuple[Phase, Keep]:
+    keep = Keep()
+    ctl = Controller(cfg, np.random.default_rng(0), make_policy(policy, cfg))
+    return Phase(robot, ctl, "test", recorders=[keep], **kw), keep
+
+
+def test_the_decisions_action_is_what_the_robot_executes():
+    cfg = CFG.model_copy(update={"behaviours": CFG.behaviours.model_copy(
+        update={"forward_m": 0.3})})
+    robot = ScriptedRobot([reading(t=0.5 * (i + 1)) for i in range(6)])
+    p, keep = phase(robot, cfg=cfg, max_actions=6)
+    result = p.run(robot.reset(rng=None))
+    assert result.actions == 6 and result.stop_reason == "max_actions"
+    assert robot.actions == [r.decision.action for r in keep.recs]
+    assert all(isinstance(a, Action) and a.forward_m == 0.3 for a in robot.actions)
+    f = cfg.behaviours.fixed
+    for rec, a in zip(keep.recs, robot.actions, strict=True):
+        a_o, a_a, a_p = rec.decision.rotations
+        want = np.clip(f.k_o * a_o + f.k_a * a_a + f.k_p * a_p, -90, 90)
+        assert a.rotation_deg == pytest.approx(want)
+    assert [r.step for r in keep.recs] == list(range(6))
+    assert [r.after.time_s for r in keep.recs] == [0.5 * (i + 1) for i in range(6)]
+    assert keep.recs[1].before is keep.recs[0].after  # each decision sees the last reading
+
+
+def test_loop_step_is_one_record_of_the_five_stages():
+    robot = ScriptedRobot([reading(t=0.7)])
+    ctl = Controller(CFG, np.random.default_rng(0), make_policy("random", CFG))
+    start = robot.reset(rng=None)
+    ctl.start(start)
+    rec = loop_step(robot, ctl, start, 41, "learn")
+    assert (rec.step, rec.phase, rec.before, rec.after) == (41, "learn", start, robot.script[0])
+    assert robot.actions == [rec.decision.action]
+    assert rec.n_patterns == len(ctl.patterns) == 1 and rec.decision.new_pattern
+    assert ctl.prev_reward is rec.outcome.reward
+
+
+@pytest.mark.parametrize(
+    ("script", "kw", "reason", "actions"),
+    [
+        ([reading(), reading(done=True), reading()], {}, "done", 2),
+        ([reading()] * 5, {"stop": lambda rec, res: "sigma" if rec.step == 2 else None},
+         "sigma", 3),
+        ([reading()] * 5, {}, "max_actions", 4),
+    ],
+)
+def test_stop_reasons(script, kw, reason, actions):
+    robot = ScriptedRobot(script)
+    p, keep = phase(robot, max_actions=4, **kw)
+    result = p.run(robot.reset(rng=None))
+    assert (result.stop_reason, result.actions, len(keep.recs)) == (reason, actions, actions)
+    assert result.done == (reason == "done")
+
+
+def test_a_lost_link_ends_the_phase_with_the_error_and_keeps_what_was_done():
+    robot = ScriptedRobot([reading(found=(1,), collided=True)] * 5, fail_at=2)
+    p, keep = phase(robot, max_actions=5, first_step=100)
+    result = p.run(robot.reset(rng=None))
+    assert result.stop_reason == "error" and isinstance(result.error, CnnavError)
+    assert result.actions == 2 and len(keep.recs) == 2
+    assert result.found_at == [100, 101] and result.targets_found == [1, 1]
+    assert result.collisions == 2 and result.last_reading is keep.recs[-1].after
+
+
+def test_progress_sees_every_record_with_the_result_so_far():
+    seen = []
+    robot = ScriptedRobot([reading(found=(2,))] * 3)
+    p, _ = phase(robot, max_actions=3,
+                 progress=lambda rec, res: seen.append((rec.step, len(res.targets_found))))
+    p.run(robot.reset(rng=None))
+    assert seen == [(0, 1), (1, 2), (2, 3)]
+
+
+def test_learning_stop_reads_the_decisions_sigma():
+    cfg = CFG.learning.model_copy(update={"stop_window": 2, "stop_sigma": 0.05})
+    stop = LearningStop(cfg)
+    robot = ScriptedRobot([reading()])
+    ctl = Controller(CFG, np.random.default_rng(0), make_policy("random", CFG))
+    ctl.start(reading())
+    rec = loop_step(robot, ctl, reading(), 0, "learn")
+    low = dataclasses.replace(rec, decision=dataclasses.replace(rec.decision, sigma=0.01))
+    res = PhaseResult()
+    assert stop(rec, res) is None and stop(rec, res) is None  # sigma0 = 0.1: above
+    assert stop(low, res) is None and stop(low, res) == "sigma"
+    assert stop.mean_sigma == pytest.approx(0.01 * cfg.lam)
