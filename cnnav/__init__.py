@@ -28,7 +28,10 @@ _EXPORTS = {
     "Settler": "cnnav.model.rdcnn",
     "settle": "cnnav.model.rdcnn",
     "load_model": "cnnav.modelfile",
+    "Phase": "cnnav.phases",
     "run_phase": "cnnav.phases",
+    "make_policy": "cnnav.model.policies",
+    "Action": "cnnav.robot.interface",
 }
 
 __all__ = ["__version__", *_EXPORTS]

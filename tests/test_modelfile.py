@@ -123,8 +123,9 @@ def test_learning_writes_the_digest_of_its_config():
     import numpy as np
 
     from cnnav.model.controller import Controller
+    from cnnav.model.policies import LearnedPolicy
 
     config = ExperimentConfig(seed=3)
-    model = Controller(config, np.random.default_rng(0), "learned", learning=True).model()
+    model = Controller(config, np.random.default_rng(0), LearnedPolicy(), learning=True).model()
     assert model.config_digest == ExperimentConfig().model_digest()
     assert set(model.config_digest) == {"rdcnn", "sensing", "learning", "behaviours"}

@@ -29,15 +29,18 @@ def test_every_exported_name_is_the_defining_modules_object():
     from cnnav.arena import load_arena
     from cnnav.config import ExperimentConfig, load_config
     from cnnav.model.controller import Controller
+    from cnnav.model.policies import make_policy
     from cnnav.model.rdcnn import Settler, settle
     from cnnav.modelfile import load_model
-    from cnnav.phases import run_phase
+    from cnnav.phases import Phase, run_phase
+    from cnnav.robot.interface import Action
     from cnnav.robot.sim import SimRobot
 
     expected = {"ExperimentConfig": ExperimentConfig, "load_config": load_config,
                 "load_arena": load_arena, "SimRobot": SimRobot, "Controller": Controller,
                 "Settler": Settler, "settle": settle, "load_model": load_model,
-                "run_phase": run_phase}
+                "Phase": Phase, "run_phase": run_phase, "make_policy": make_policy,
+                "Action": Action}
     assert set(cnnav.__all__) == {"__version__", *expected}
     for name, obj in expected.items():
         assert getattr(cnnav, name) is obj
