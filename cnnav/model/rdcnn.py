@@ -62,6 +62,7 @@ _BITS = (1 << np.arange(N_CELLS - 1, -1, -1)).astype(np.uint32)
 
 #: the ETD factors the ``euler`` integrator passes to the kernels: none (it never reads them)
 _NO_ETD = np.empty((0, N_SIDE, N_SIDE, 2, 2))
+_NO_COEF = np.empty((0, 12))
 
 
 @dataclass(frozen=True)
@@ -276,103 +277,365 @@ def _from_modes(xh, out):
         out[0, j], out[1, j], out[2, j], out[3, j] = _idct4(out[0, j], out[1, j], out[2, j], out[3, j])
 
 
+def etd_coefficients(mats: np.ndarray) -> np.ndarray:
+    """The kernels' layout of :func:`etd_matrices`: (16, 12) C-contiguous, one row per mode
+    (k, l) in row-major order, [E00, E01, E10, E11, Q00, Q01, Q10, Q11, P00, P01, P10, P11].
+
+    The ETD2RK corrector's ``I`` block is the identity: the kernels multiply by it implicitly
+    (1.0 * k is k exactly; the 0.0 * k terms are kept, so even signed zeros match).
+    """
+    mats = np.asarray(mats, dtype=np.float64)
+    if not np.array_equal(mats[2], np.broadcast_to(np.eye(2), mats[2].shape)):
+        raise ValueError("the kernels assume the ETD2RK corrector's I block is the identity")
+    blocks = mats[[0, 1, 3]].reshape(3, N_CELLS, 4)  # (block, mode, 2x2 row-major)
+    return np.ascontiguousarray(blocks.transpose(1, 0, 2).reshape(N_CELLS, 12))
+
+
 @nb.njit(cache=True, inline="always")
-def _remainder(x1, x2, a, s, c, n1, n2):
-    """Saturation remainder R = A (clip(x) - x): zero in the linear region |x| <= 1."""
+def _predict(cf, h1, h2, g1, g2, o1, o2):
+    """o = E h + Q g per mode (the ETD2RK predictor); flat (16,) arrays."""
+    for m in range(16):
+        a1 = h1[m]
+        a2 = h2[m]
+        b1 = g1[m]
+        b2 = g2[m]
+        o1[m] = cf[m, 0] * a1 + cf[m, 1] * a2 + cf[m, 4] * b1 + cf[m, 5] * b2
+        o2[m] = cf[m, 2] * a1 + cf[m, 3] * a2 + cf[m, 6] * b1 + cf[m, 7] * b2
+
+
+@nb.njit(cache=True, inline="always")
+def _correct(cf, k1, k2, r1, r2, o1, o2):
+    """o = I k + P r per mode (the ETD2RK corrector, I the identity); flat (16,) arrays."""
+    for m in range(16):
+        a1 = k1[m]
+        a2 = k2[m]
+        b1 = r1[m]
+        b2 = r2[m]
+        o1[m] = a1 + 0.0 * a2 + cf[m, 8] * b1 + cf[m, 9] * b2
+        o2[m] = 0.0 * a1 + a2 + cf[m, 10] * b1 + cf[m, 11] * b2
+
+
+@nb.njit(cache=True, inline="always")
+def _to_modes16(x, out):
+    """:func:`_to_modes` on flat (16,) row-major arrays (the same operations)."""
     for i in range(4):
-        for j in range(4):
-            u1 = _clip(x1[i, j]) - x1[i, j]
-            u2 = _clip(x2[i, j]) - x2[i, j]
-            n1[i, j] = a * u1 - s * u2
-            n2[i, j] = s * u1 + c * u2
+        r = 4 * i
+        out[r], out[r + 1], out[r + 2], out[r + 3] = _dct4(x[r], x[r + 1], x[r + 2], x[r + 3])
+    for j in range(4):
+        out[j], out[4 + j], out[8 + j], out[12 + j] = _dct4(out[j], out[4 + j], out[8 + j],
+                                                            out[12 + j])
 
 
 @nb.njit(cache=True, inline="always")
-def _modal_step(m, h1, h2, g1, g2, o1, o2):
-    """o = M h + N g per mode, with M = m[0], N = m[1] 2x2 blocks stored (4, 4, 2, 2)."""
-    for k in range(4):
-        for l in range(4):
-            a1 = h1[k, l]
-            a2 = h2[k, l]
-            b1 = g1[k, l]
-            b2 = g2[k, l]
-            o1[k, l] = m[0, k, l, 0, 0] * a1 + m[0, k, l, 0, 1] * a2 + m[1, k, l, 0, 0] * b1 + m[1, k, l, 0, 1] * b2
-            o2[k, l] = m[0, k, l, 1, 0] * a1 + m[0, k, l, 1, 1] * a2 + m[1, k, l, 1, 0] * b1 + m[1, k, l, 1, 1] * b2
+def _from_modes16(xh, out):
+    """:func:`_from_modes` on flat (16,) row-major arrays (the same operations)."""
+    for i in range(4):
+        r = 4 * i
+        out[r], out[r + 1], out[r + 2], out[r + 3] = _idct4(xh[r], xh[r + 1], xh[r + 2], xh[r + 3])
+    for j in range(4):
+        out[j], out[4 + j], out[8 + j], out[12 + j] = _idct4(out[j], out[4 + j], out[8 + j],
+                                                             out[12 + j])
+
+
+@nb.njit(cache=True, inline="always")
+def _remainder16(x1, x2, a, s, c, n1, n2):
+    """:func:`_remainder` on flat (16,) arrays."""
+    for m in range(16):
+        u1 = _clip(x1[m]) - x1[m]
+        u2 = _clip(x2[m]) - x2[m]
+        n1[m] = a * u1 - s * u2
+        n2[m] = s * u1 + c * u2
+
+
+@nb.njit(cache=True, inline="always")
+def _lap16(x, i, j):
+    """:func:`_lap` on a flat (16,) row-major array."""
+    m = 4 * i + j
+    up = x[m - 4] if i > 0 else x[m]
+    dn = x[m + 4] if i < 3 else x[m]
+    lf = x[m - 1] if j > 0 else x[m]
+    rt = x[m + 1] if j < 3 else x[m]
+    return up + dn + lf + rt - 4.0 * x[m]
 
 
 @nb.njit(cache=True)
-def _etd2_one(x1, x2, a, s, c, d1, d2, mats, nmax, check_every, tol):
+def _converged16(x1, x2, a, s, c, d1, d2, tol):
+    """:func:`_converged` on flat (16,) arrays (the same test, the same operations)."""
+    for m in range(16):
+        if abs(x1[m]) <= 1.0:
+            return False
+    for i in range(4):
+        for j in range(4):
+            m = 4 * i + j
+            y1 = _clip(x1[m])
+            y2 = _clip(x2[m])
+            f1 = -x1[m] + a * y1 - s * y2 + d1 * _lap16(x1, i, j)
+            f2 = -x2[m] + s * y1 + c * y2 + d2 * _lap16(x2, i, j)
+            if abs(f1) >= tol or abs(f2) >= tol:
+                return False
+    return True
+
+
+@nb.njit(cache=True)
+def _etd2_one(x1, x2, a, s, c, d1, d2, cf, nmax, check_every, tol, w):
     """ETD2RK in the DCT basis with the linear-region dynamics exact, in place.
 
+    x1, x2 : flat (16,) row-major states; cf : :func:`etd_coefficients`; w : (10, 16) scratch.
     Per mode, u' = M u + R(x) with M the 2x2 linear operator (decay, diffusion, and the
     reaction's slope in the linear region) and R the saturation remainder. With
-    E = exp(hM), Q = h phi1(hM), P = h phi2(hM) (``mats`` = [E, Q, I, P], (4, 4, 4, 2, 2)):
+    E = exp(hM), Q = h phi1(hM), P = h phi2(hM):
     a = E u + Q R(u);  u(t + h) = a + P (R(a) - R(u)).  Returns (steps, settled).
     """
-    h1 = np.empty((4, 4))
-    h2 = np.empty((4, 4))
-    n1 = np.empty((4, 4))
-    n2 = np.empty((4, 4))
-    g1 = np.empty((4, 4))
-    g2 = np.empty((4, 4))
-    k1 = np.empty((4, 4))
-    k2 = np.empty((4, 4))
-    r1 = np.empty((4, 4))
-    r2 = np.empty((4, 4))
-    eq = mats[0:2]
-    ip = mats[2:4]
-    _to_modes(x1, h1)
-    _to_modes(x2, h2)
+    h1 = w[0]
+    h2 = w[1]
+    n1 = w[2]
+    n2 = w[3]
+    g1 = w[4]
+    g2 = w[5]
+    k1 = w[6]
+    k2 = w[7]
+    r1 = w[8]
+    r2 = w[9]
+    _to_modes16(x1, h1)
+    _to_modes16(x2, h2)
     for n in range(1, nmax + 1):
-        _remainder(x1, x2, a, s, c, n1, n2)
-        _to_modes(n1, g1)
-        _to_modes(n2, g2)
-        _modal_step(eq, h1, h2, g1, g2, k1, k2)
-        _from_modes(k1, x1)
-        _from_modes(k2, x2)
-        _remainder(x1, x2, a, s, c, n1, n2)
-        _to_modes(n1, r1)
-        _to_modes(n2, r2)
-        for k in range(4):
-            for l in range(4):
-                r1[k, l] -= g1[k, l]
-                r2[k, l] -= g2[k, l]
-        _modal_step(ip, k1, k2, r1, r2, h1, h2)
-        _from_modes(h1, x1)
-        _from_modes(h2, x2)
-        if n % check_every == 0 and _converged(x1, x2, a, s, c, d1, d2, tol):
+        _remainder16(x1, x2, a, s, c, n1, n2)
+        _to_modes16(n1, g1)
+        _to_modes16(n2, g2)
+        _predict(cf, h1, h2, g1, g2, k1, k2)
+        _from_modes16(k1, x1)
+        _from_modes16(k2, x2)
+        _remainder16(x1, x2, a, s, c, n1, n2)
+        _to_modes16(n1, r1)
+        _to_modes16(n2, r2)
+        for m in range(16):
+            r1[m] -= g1[m]
+            r2[m] -= g2[m]
+        _correct(cf, k1, k2, r1, r2, h1, h2)
+        _from_modes16(h1, x1)
+        _from_modes16(h2, x2)
+        if n % check_every == 0 and _converged16(x1, x2, a, s, c, d1, d2, tol):
             return n, True
     return nmax, False
 
 
+@nb.njit(cache=True)
+def _settle_code(x1, x2, pf, cf):
+    """One lattice, the controller's hot path: settle copies of x1, x2 (4, 4) with ETD2RK.
+
+    pf = [a, s, c, d1, d2, deriv_tol, nmax, check_every] (see :meth:`Settler.code`).
+    Returns (pattern code of sign(x1), steps, settled); steps = -1 if a start is not finite.
+    """
+    w = np.empty((12, 16))
+    y1 = w[10]
+    y2 = w[11]
+    for i in range(4):
+        for j in range(4):
+            y1[4 * i + j] = x1[i, j]
+            y2[4 * i + j] = x2[i, j]
+    for m in range(16):
+        if not (np.isfinite(y1[m]) and np.isfinite(y2[m])):
+            return 0, -1, False
+    n, done = _etd2_one(y1, y2, pf[0], pf[1], pf[2], pf[3], pf[4], cf, int(pf[6]),
+                        int(pf[7]), pf[5], w)
+    code = 0
+    for m in range(16):
+        code = 2 * code + (1 if y1[m] > 0 else 0)
+    return code, n, done
+
+
+# ETD2RK over a batch, lanes of lattices side by side: the state is (16, LANES), a cell's values
+# for LANES lattices contiguous, so every operation of one step runs as SIMD over lattices (the
+# same scalar operations per lattice, so the same results as :func:`_etd2_one`). A lane whose
+# lattice settles (or reaches t_max) takes the next lattice of its range at once.
+LANES = 16
+
+
 @nb.njit(cache=True, inline="always")
-def _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
-                    mats, steps, ok):
-    """Settle lattice ``b`` of the batch in place with the chosen integrator."""
-    if method == 0:
-        n, done = _etd2_one(x1[b], x2[b], a, s, c, d1, d2, mats, nmax, check_every, tol)
-    else:
-        n, done = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every, tol)
-    steps[b] = n
-    ok[b] = done
+def _cols_l(f, r0, r1, r2, r3, out, v):
+    """The column pass of a 2-D transform, the rows' results r0..r3 given (4-tuples)."""
+    out[0, v], out[4, v], out[8, v], out[12, v] = f(r0[0], r1[0], r2[0], r3[0])
+    out[1, v], out[5, v], out[9, v], out[13, v] = f(r0[1], r1[1], r2[1], r3[1])
+    out[2, v], out[6, v], out[10, v], out[14, v] = f(r0[2], r1[2], r2[2], r3[2])
+    out[3, v], out[7, v], out[11, v], out[15, v] = f(r0[3], r1[3], r2[3], r3[3])
 
 
-@nb.njit(cache=True, parallel=True)
-def _settle_batch(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
-                  mats, steps, ok):
-    """Settle every lattice of the (B, 4, 4) batch in place, in parallel over lattices."""
-    for b in nb.prange(x1.shape[0]):
-        _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
-                        mats, steps, ok)
+@nb.njit(cache=True, inline="always")
+def _to_modes_l(x, out):
+    """:func:`_to_modes16` of every lane (rows, then columns: the same operations)."""
+    for v in range(LANES):
+        r0 = _dct4(x[0, v], x[1, v], x[2, v], x[3, v])
+        r1 = _dct4(x[4, v], x[5, v], x[6, v], x[7, v])
+        r2 = _dct4(x[8, v], x[9, v], x[10, v], x[11, v])
+        r3 = _dct4(x[12, v], x[13, v], x[14, v], x[15, v])
+        _cols_l(_dct4, r0, r1, r2, r3, out, v)
+
+
+@nb.njit(cache=True, inline="always")
+def _from_modes_l(xh, out):
+    """:func:`_from_modes16` of every lane."""
+    for v in range(LANES):
+        r0 = _idct4(xh[0, v], xh[1, v], xh[2, v], xh[3, v])
+        r1 = _idct4(xh[4, v], xh[5, v], xh[6, v], xh[7, v])
+        r2 = _idct4(xh[8, v], xh[9, v], xh[10, v], xh[11, v])
+        r3 = _idct4(xh[12, v], xh[13, v], xh[14, v], xh[15, v])
+        _cols_l(_idct4, r0, r1, r2, r3, out, v)
+
+
+@nb.njit(cache=True, inline="always")
+def _remainder_l(x1, x2, a, s, c, n1, n2):
+    for v in range(LANES):
+        for m in range(16):
+            u1 = _clip(x1[m, v]) - x1[m, v]
+            u2 = _clip(x2[m, v]) - x2[m, v]
+            n1[m, v] = a * u1 - s * u2
+            n2[m, v] = s * u1 + c * u2
+
+
+@nb.njit(cache=True, inline="always")
+def _predict_l(cf, h1, h2, g1, g2, o1, o2):
+    for v in range(LANES):
+        for m in range(16):
+            a1 = h1[m, v]
+            a2 = h2[m, v]
+            b1 = g1[m, v]
+            b2 = g2[m, v]
+            o1[m, v] = cf[m, 0] * a1 + cf[m, 1] * a2 + cf[m, 4] * b1 + cf[m, 5] * b2
+            o2[m, v] = cf[m, 2] * a1 + cf[m, 3] * a2 + cf[m, 6] * b1 + cf[m, 7] * b2
+
+
+@nb.njit(cache=True, inline="always")
+def _correct_l(cf, k1, k2, r1, r2, g1, g2, o1, o2):
+    """o = I k + P (r - g) per mode, r - g formed first (as :func:`_etd2_one` does)."""
+    for v in range(LANES):
+        for m in range(16):
+            a1 = k1[m, v]
+            a2 = k2[m, v]
+            b1 = r1[m, v] - g1[m, v]
+            b2 = r2[m, v] - g2[m, v]
+            o1[m, v] = a1 + 0.0 * a2 + cf[m, 8] * b1 + cf[m, 9] * b2
+            o2[m, v] = 0.0 * a1 + a2 + cf[m, 10] * b1 + cf[m, 11] * b2
+
+
+@nb.njit(cache=True)
+def _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, cf, nmax, check_every, tol, steps, ok):
+    """Settle lattices lo..hi-1 of the (B, 4, 4) batch in place, LANES at a time."""
+    w = np.zeros((12, 16, LANES))
+    s1, s2, h1, h2, n1, n2 = w[0], w[1], w[2], w[3], w[4], w[5]
+    g1, g2, k1, k2, r1, r2 = w[6], w[7], w[8], w[9], w[10], w[11]
+    t = np.empty((4, 16))
+    idx = np.full(LANES, -1, dtype=np.int64)
+    nst = np.zeros(LANES, dtype=np.int64)
+    nxt = lo
+    active = 0
+    for v in range(LANES):
+        if nxt < hi:
+            _load_lane(x1, x2, nxt, v, s1, s2, h1, h2, t)
+            idx[v] = nxt
+            nxt += 1
+            active += 1
+    while active > 0:
+        _remainder_l(s1, s2, a, s, c, n1, n2)
+        _to_modes_l(n1, g1)
+        _to_modes_l(n2, g2)
+        _predict_l(cf, h1, h2, g1, g2, k1, k2)
+        _from_modes_l(k1, s1)
+        _from_modes_l(k2, s2)
+        _remainder_l(s1, s2, a, s, c, n1, n2)
+        _to_modes_l(n1, r1)
+        _to_modes_l(n2, r2)
+        _correct_l(cf, k1, k2, r1, r2, g1, g2, h1, h2)
+        _from_modes_l(h1, s1)
+        _from_modes_l(h2, s2)
+        for v in range(LANES):
+            b = idx[v]
+            if b < 0:
+                continue
+            nst[v] += 1
+            n = nst[v]
+            done = False
+            if n % check_every == 0:
+                for m in range(16):
+                    t[0, m] = s1[m, v]
+                    t[1, m] = s2[m, v]
+                done = _converged16(t[0], t[1], a, s, c, d1, d2, tol)
+            if done or n >= nmax:
+                for m in range(16):
+                    x1[b, m // 4, m % 4] = s1[m, v]
+                    x2[b, m // 4, m % 4] = s2[m, v]
+                steps[b] = n
+                ok[b] = done
+                nst[v] = 0
+                if nxt < hi:
+                    _load_lane(x1, x2, nxt, v, s1, s2, h1, h2, t)
+                    idx[v] = nxt
+                    nxt += 1
+                else:
+                    idx[v] = -1
+                    active -= 1
+
+
+@nb.njit(cache=True, inline="always")
+def _load_lane(x1, x2, b, v, s1, s2, h1, h2, t):
+    """Put lattice b into lane v: its states and their modes (as :func:`_etd2_one` starts)."""
+    for m in range(16):
+        t[0, m] = x1[b, m // 4, m % 4]
+        t[1, m] = x2[b, m // 4, m % 4]
+    _to_modes16(t[0], t[2])
+    _to_modes16(t[1], t[3])
+    for m in range(16):
+        s1[m, v] = t[0, m]
+        s2[m, v] = t[1, m]
+        h1[m, v] = t[2, m]
+        h2[m, v] = t[3, m]
 
 
 @nb.njit(cache=True)
 def _settle_serial(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
                    mats, steps, ok):
-    """As :func:`_settle_batch`, on one thread (for small batches: no thread start-up)."""
-    for b in range(x1.shape[0]):
-        _settle_lattice(x1, x2, b, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
-                        mats, steps, ok)
+    """Settle every lattice of the (B, 4, 4) batch in place on one thread (``mats``: the
+    :func:`etd_coefficients` for ETD2RK, unused by Euler)."""
+    if method == 0 and x1.shape[0] >= LANES:
+        _etd2_lanes(x1, x2, 0, x1.shape[0], a, s, c, d1, d2, mats, nmax, check_every, tol,
+                    steps, ok)
+    elif method == 0:  # fewer lattices than lanes: one at a time
+        w = np.empty((12, 16))
+        for b in range(x1.shape[0]):
+            for m in range(16):
+                w[10, m] = x1[b, m // 4, m % 4]
+                w[11, m] = x2[b, m // 4, m % 4]
+            steps[b], ok[b] = _etd2_one(w[10], w[11], a, s, c, d1, d2, mats, nmax,
+                                        check_every, tol, w)
+            for m in range(16):
+                x1[b, m // 4, m % 4] = w[10, m]
+                x2[b, m // 4, m % 4] = w[11, m]
+    else:
+        for b in range(x1.shape[0]):
+            steps[b], ok[b] = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every,
+                                         tol)
+
+
+#: lattices per parallel work item of :func:`_settle_batch`
+CHUNK = 256
+
+
+@nb.njit(cache=True, parallel=True)
+def _settle_batch(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
+                  mats, steps, ok):
+    """As :func:`_settle_serial`, in parallel over chunks of CHUNK lattices (many chunks per
+    thread, so the threads' loads even out)."""
+    b = x1.shape[0]
+    nchunks = (b + CHUNK - 1) // CHUNK
+    for k in nb.prange(nchunks):
+        lo = k * CHUNK
+        hi = min(b, lo + CHUNK)
+        if method == 0:
+            _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, mats, nmax, check_every, tol,
+                        steps, ok)
+        else:
+            for i in range(lo, hi):
+                steps[i], ok[i] = _euler_one(x1[i], x2[i], a, s, c, d1, d2, dt, nmax,
+                                             check_every, tol)
 
 
 # --------------------------------------------------------------------------- public API
@@ -382,8 +645,8 @@ class Settler:
     ``Settler(params)(x1, x2)`` is :func:`settle` (which keeps one per parameter set).
     """
 
-    #: below this many lattices the batch runs on one thread
-    PARALLEL_MIN = 64
+    #: below this many lattices the batch runs on one thread (one or two chunks)
+    PARALLEL_MIN = 2 * CHUNK
 
     def __init__(self, params: RDCNNConfig | None = None):
         p = params or RDCNNConfig()
@@ -393,6 +656,9 @@ class Settler:
         self._method = 0 if p.integrator == "etd2" else 1
         self._nmax = max(1, int(math.ceil(p.t_max / p.dt - 1e-9)))
         self._mats = etd_matrices(p) if p.integrator == "etd2" else _NO_ETD
+        self._cf = etd_coefficients(self._mats) if p.integrator == "etd2" else _NO_COEF
+        self._pf = np.array([self._a, p.s, self._c, p.d1, p.d2, p.deriv_tol, self._nmax,
+                             p.check_every], dtype=np.float64)
 
     def __call__(self, x1, x2, parallel: bool | None = None) -> SettleResult:
         x1 = np.asarray(x1, dtype=np.float64)
@@ -402,21 +668,36 @@ class Settler:
         if not (np.isfinite(x1).all() and np.isfinite(x2).all()):
             raise ValueError("initial conditions must be finite")
         single = x1.ndim == 2
-        s1 = np.ascontiguousarray(x1.reshape(-1, N_SIDE, N_SIDE)).copy()
-        s2 = np.ascontiguousarray(x2.reshape(-1, N_SIDE, N_SIDE)).copy()
+        s1 = np.array(x1.reshape(-1, N_SIDE, N_SIDE), order="C")
+        s2 = np.array(x2.reshape(-1, N_SIDE, N_SIDE), order="C")
         b = s1.shape[0]
         steps = np.zeros(b, dtype=np.int64)
         ok = np.zeros(b, dtype=np.bool_)
         p = self.params
         kernel = _settle_batch if (parallel if parallel is not None else b >= self.PARALLEL_MIN) else _settle_serial
         kernel(s1, s2, self._method, self._a, p.s, self._c, p.d1, p.d2, p.dt, self._nmax,
-               p.check_every, p.deriv_tol, self._mats, steps, ok)
+               p.check_every, p.deriv_tol, self._cf, steps, ok)
         y1 = np.where(s1 > 0, 1, -1).astype(np.int8)
         codes = pattern_code(y1)
         time = steps * p.dt
         if single:
             return SettleResult(codes[0], y1[0], time[0], ok[0])
         return SettleResult(codes, y1, time, ok)
+
+    def code(self, x1: np.ndarray, x2: np.ndarray) -> tuple[int, bool, float]:
+        """One lattice, only what the controller reads: (code, settled, time).
+
+        The same result as ``int(r.codes), bool(r.settled), float(r.time)`` of
+        ``r = self(x1, x2)`` for (4, 4) float64 starts, without the batch machinery (no y1,
+        no result object). x1, x2 are not modified.
+        """
+        if self._method != 0 or x1.shape != (N_SIDE, N_SIDE) or x2.shape != (N_SIDE, N_SIDE):
+            r = self(x1, x2)
+            return int(r.codes), bool(r.settled), float(r.time)
+        code, n, done = _settle_code(x1, x2, self._pf, self._cf)
+        if n < 0:
+            raise ValueError("initial conditions must be finite")
+        return code, done, n * self.params.dt
 
 
 @functools.lru_cache(maxsize=16)
