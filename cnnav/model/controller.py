@@ -129,7 +129,7 @@ class Controller:
         st = stimuli(reading, self.prev_rotation, cfg)
         sn = sn_outputs(np.asarray(st), self.theta)
         x1, x2 = initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
-        res = self.settle(x1, x2)
+        res = self.settle.code(x1, x2)
         code = int(res.codes)
         entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng)
         k = self.policy.weights(entry)

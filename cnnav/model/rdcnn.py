@@ -45,6 +45,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -79,6 +80,15 @@ class SettleResult:
     y1: np.ndarray
     time: np.ndarray
     settled: np.ndarray
+
+
+class SettleCode(NamedTuple):
+    """What :meth:`Settler.code` returns for one lattice: the :class:`SettleResult` fields the
+    controller reads, as Python scalars (``codes`` keeps the field's name: one code here)."""
+
+    codes: int
+    settled: bool
+    time: float
 
 
 # --------------------------------------------------------------------------- pure helpers
@@ -684,20 +694,23 @@ class Settler:
             return SettleResult(codes[0], y1[0], time[0], ok[0])
         return SettleResult(codes, y1, time, ok)
 
-    def code(self, x1: np.ndarray, x2: np.ndarray) -> tuple[int, bool, float]:
+    def code(self, x1: np.ndarray, x2: np.ndarray) -> SettleCode:
         """One lattice, only what the controller reads: (code, settled, time).
 
-        The same result as ``int(r.codes), bool(r.settled), float(r.time)`` of
-        ``r = self(x1, x2)`` for (4, 4) float64 starts, without the batch machinery (no y1,
-        no result object). x1, x2 are not modified.
+        The same values as ``int(r.codes), bool(r.settled), float(r.time)`` of
+        ``r = self(x1, x2)``, without the batch machinery (no y1, no result arrays) for
+        (4, 4) float64 starts under ETD2RK (anything else goes through ``self(x1, x2)``).
+        x1, x2 are not modified.
         """
-        if self._method != 0 or x1.shape != (N_SIDE, N_SIDE) or x2.shape != (N_SIDE, N_SIDE):
+        if (self._method != 0 or not isinstance(x1, np.ndarray) or not isinstance(x2, np.ndarray)
+                or x1.shape != (N_SIDE, N_SIDE) or x2.shape != (N_SIDE, N_SIDE)
+                or x1.dtype != np.float64 or x2.dtype != np.float64):
             r = self(x1, x2)
-            return int(r.codes), bool(r.settled), float(r.time)
+            return SettleCode(int(r.codes), bool(r.settled), float(r.time))
         code, n, done = _settle_code(x1, x2, self._pf, self._cf)
         if n < 0:
             raise ValueError("initial conditions must be finite")
-        return code, done, n * self.params.dt
+        return SettleCode(code, done, n * self.params.dt)
 
 
 @functools.lru_cache(maxsize=16)
