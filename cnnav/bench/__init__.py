@@ -37,20 +37,30 @@ def _stimuli(rng, n):
     return rng.uniform(-1.0, 1.0, size=(n, 6))
 
 
-def bench_settle_single(config: ExperimentConfig, n: int = 2000) -> BenchRow:
+def _median_us(call, x1, x2) -> float:
+    for k in range(20):
+        call(x1[k], x2[k])
+    times = np.empty(len(x1))
+    for k in range(len(x1)):
+        t0 = time.perf_counter()
+        call(x1[k], x2[k])
+        times[k] = time.perf_counter() - t0
+    return float(np.median(times) * 1e6)
+
+
+def bench_settle_single(config: ExperimentConfig, n: int = 2000) -> list[BenchRow]:
+    """One lattice: ``Settler.code`` (the controller's call) and ``Settler.__call__``."""
     rng = np.random.default_rng(config.seed)
     settle = Settler(config.rdcnn)
     x1, x2 = initial_conditions(_stimuli(rng, n), rng, config.rdcnn.x2_init)
-    for k in range(20):
-        settle(x1[k], x2[k])
-    times = np.empty(n)
-    for k in range(n):
-        t0 = time.perf_counter()
-        settle(x1[k], x2[k])
-        times[k] = time.perf_counter() - t0
-    us = float(np.median(times) * 1e6)
-    return BenchRow("settle_single_us", "RD-CNN settle, one lattice (median)", us, "us",
-                    "<= 100", us <= 100)
+    us = _median_us(settle.code, x1, x2)
+    full = _median_us(settle, x1, x2)
+    return [
+        BenchRow("settle_single_us", "RD-CNN settle, one lattice (median, Settler.code)", us,
+                 "us", "<= 100", us <= 100),
+        BenchRow("settle_single_full_us", "RD-CNN settle, one lattice (median, SettleResult)",
+                 full, "us", "", None),
+    ]
 
 
 def bench_settle_batch(config: ExperimentConfig, n: int = 10_000) -> BenchRow:
