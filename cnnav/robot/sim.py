@@ -62,18 +62,25 @@ class SimRobot(Robot):
         never does.
 
     Parameters:
-        config: the experiment config (``robot``, ``sim``); arena: the validated arena.
+        config: the experiment config (``robot``, ``sim``); arena: the validated arena;
+        fast: the fast path of the physics steps and the sonar ring (Chipmunk called
+        directly, :class:`~cnnav.robot.sonar.RingCaster`); False runs the plain pymunk
+        version, which gives the same readings bit for bit (the tests compare them).
     """
 
     reset_tolerance_m = 0.02
     """reset() refuses a pose where the body overlaps a wall by this much [m]; less is allowed,
     so that a run can resume from a pose it reached touching a wall."""
 
-    def __init__(self, config: ExperimentConfig, arena: Arena):
+    def __init__(self, config: ExperimentConfig, arena: Arena, fast: bool = True):
         self.config = config
         self.arena = arena
+        self.fast = fast
         self._origins, self._angles = sonar.beam_layout(config.robot.sonar)
         self._filter = world.wall_filter()
+        s = config.robot.sonar
+        self._ring = sonar.RingCaster(self._origins, self._angles, s.rays, s.min_m, s.max_m,
+                                      self._filter)
         self._world: world.World | None = None
         self._targets: TargetQueue | None = None
         self._rng: np.random.Generator | None = None
@@ -97,7 +104,7 @@ class SimRobot(Robot):
         if self._closed:
             raise RobotClosedError("the robot is closed")
         pose = pose if pose is not None else self.arena.start_pose()
-        w = world.build_world(self.arena, self.config.robot.body, self.config.sim)
+        w = world.build_world(self.arena, self.config.robot.body, self.config.sim, self.fast)
         body = self.config.robot.body
         if hits := world.body_overlaps(w.space, w.labels, body, pose, self.reset_tolerance_m):
             raise ValueError(f"reset(pose={pose}): the robot's body overlaps {', '.join(hits)}")
@@ -114,14 +121,17 @@ class SimRobot(Robot):
         w = self._require_world()
         cfg = self.config.robot
         x, y = w.body.position
-        pose = Pose(x, y, wrap_deg(math.degrees(w.body.angle)))
-        _, _, fractions = self._cast(x, y, w.body.angle)
-        ranges, echo = sonar.sonar_ranges(
-            fractions, cfg.sonar.rays, cfg.sonar.min_m, cfg.sonar.max_m
-        )
-        ranges = sonar.add_noise(ranges, echo, cfg.sonar, self._rng)
+        angle = w.body.angle
+        pose = Pose(x, y, wrap_deg(math.degrees(angle)))
+        if self.fast:
+            ranges, echo = self._ring.ranges(w.space, x, y, angle)
+            ranges = self._ring.add_noise(ranges, echo, cfg.sonar, self._rng)
+        else:
+            _, _, fractions = self._cast(x, y, angle)
+            r, e = sonar.sonar_ranges(fractions, cfg.sonar.rays, cfg.sonar.min_m, cfg.sonar.max_m)
+            ranges = sonar.add_noise(r, e, cfg.sonar, self._rng).tolist()
         return assemble_reading(
-            ranges=ranges.tolist(), robot=cfg, pose=pose, sensor_pose=pose,
+            ranges=ranges, robot=cfg, pose=pose, sensor_pose=pose,
             targets=self._targets, last=self._last, time_s=self._time,
             line_clear=lambda a, b: w.space.segment_query_first(a, b, 0.0, self._filter) is None,
         )
@@ -191,30 +201,46 @@ class SimRobot(Robot):
             and world.clearance(space, b, m.clearance_m) >= m.clearance_m
         )
 
+    # The loops below run at every physics step (~25 per action): they read the body through
+    # ``world.readers`` (Chipmunk's getters, no Vec2d), keep the clock in a local, inline
+    # rate_command and test the target's radius before calling TargetQueue.check; the same
+    # arithmetic in the same order as the plain version, so the same trajectories bit for bit.
     def _rotate(self, goal: float) -> None:
         """Turn on the spot until the body angle is ``goal`` [rad] (see the class docstring)."""
         w, sim = self._world, self.config.sim
-        body = w.body
+        rd = w.readers
+        h, get_angle, get_rate, get_pos = rd.handle, rd.angle, rd.angular_velocity, rd.position
+        drive = w.drive
         dt, max_rate = sim.substep_s, math.radians(sim.turn_deg_s)
         tol, stall = math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg)
-        check = self._targets.check
+        stall_substeps = sim.stall_substeps
+        tq = self._targets
+        txy, r2 = tq.xy, tq.radius2
+        t = self._time
         stalled = 0
-        angle = body.angle
+        angle = get_angle(h)
         for _ in range(sim.max_substeps):
-            rate = body.angular_velocity
+            rate = get_rate(h)
             remaining = goal - angle
             if abs(remaining) <= tol and abs(rate) * dt <= tol:
                 break
-            w.drive(0.0, rate_command(remaining, rate, max_rate, dt), dt)
-            self._time += dt
-            previous, angle = angle, body.angle
-            check(*body.position)
+            # rate_command(remaining, rate, max_rate, dt)
+            drive(0.0, min(max((remaining - rate * dt) / dt, -max_rate), max_rate), dt)
+            t += dt
+            previous, angle = angle, get_angle(h)
+            if txy is not None:
+                p = get_pos(h)
+                dx, dy = p.x - txy[0], p.y - txy[1]
+                if dx * dx + dy * dy <= r2:
+                    tq.check(p.x, p.y)
+                    txy, r2 = tq.xy, tq.radius2
             if abs(angle - previous) < stall and abs(remaining) > tol:
                 stalled += 1
-                if stalled >= sim.stall_substeps:
+                if stalled >= stall_substeps:
                     break
             else:
                 stalled = 0
+        self._time = t
 
     def _settle(self) -> None:
         """Step at rest until the body overlaps walls by less than ``sim.settle_m``: the last step
@@ -231,36 +257,51 @@ class SimRobot(Robot):
     def _drive(self, distance: float) -> float:
         """Drive along the heading for ``distance`` [m] of path; returns the path length [m]."""
         w, sim = self._world, self.config.sim
-        body = w.body
-        dt, tol = sim.substep_s, sim.distance_tol_m
-        check = self._targets.check
+        rd = w.readers
+        h, get_pos, get_vel = rd.handle, rd.position, rd.velocity
+        drive = w.drive
+        dt, tol, speed_max = sim.substep_s, sim.distance_tol_m, sim.speed_m_s
+        stall_m, stall_substeps = sim.stall_m, sim.stall_substeps
+        hypot = math.hypot
+        tq = self._targets
+        txy, r2 = tq.xy, tq.radius2
+        t = self._time
         travelled = 0.0
         stalled = 0
-        px, py = body.position
+        p = get_pos(h)
+        px, py = p.x, p.y
         for _ in range(sim.max_substeps):
-            vx, vy = body.velocity
-            speed = math.hypot(vx, vy)
+            v = get_vel(h)
+            speed = hypot(v.x, v.y)
             remaining = distance - travelled
             if remaining <= tol and speed * dt <= tol:
                 break
-            cmd = rate_command(remaining, speed, sim.speed_m_s, dt)
-            w.drive(max(cmd, 0.0), 0.0, dt)  # forward only
-            self._time += dt
-            x, y = body.position
-            moved = math.hypot(x - px, y - py)
+            cmd = min(max((remaining - speed * dt) / dt, -speed_max), speed_max)  # rate_command
+            drive(max(cmd, 0.0), 0.0, dt)  # forward only
+            t += dt
+            p = get_pos(h)
+            x, y = p.x, p.y
+            moved = hypot(x - px, y - py)
             travelled += moved
             px, py = x, y
-            check(x, y)
-            if moved < sim.stall_m and remaining > tol:
+            if txy is not None:
+                dx, dy = x - txy[0], y - txy[1]
+                if dx * dx + dy * dy <= r2:
+                    tq.check(x, y)
+                    txy, r2 = tq.xy, tq.radius2
+            if moved < stall_m and remaining > tol:
                 stalled += 1
-                if stalled >= sim.stall_substeps:
+                if stalled >= stall_substeps:
                     break
             else:
                 stalled = 0
-        if body.velocity.length * dt > tol:  # stopped early: brake so the next action starts at rest
-            w.drive(0.0, 0.0, dt)
-            self._time += dt
-            x, y = body.position
-            travelled += math.hypot(x - px, y - py)
-            check(x, y)
+        v = get_vel(h)
+        if math.sqrt(v.x**2 + v.y**2) * dt > tol:  # stopped early: brake so the next action starts at rest
+            drive(0.0, 0.0, dt)
+            t += dt
+            p = get_pos(h)
+            x, y = p.x, p.y
+            travelled += hypot(x - px, y - py)
+            tq.check(x, y)
+        self._time = t
         return travelled

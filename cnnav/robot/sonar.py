@@ -104,3 +104,78 @@ def cast_rays(
         hit = query(a, b, 0.0, shape_filter)
         out.append(1.0 if hit is None else hit.alpha)
     return np.asarray(out)
+
+
+class RingCaster:
+    """The ring's ranges at a pose, the fast way: the same numbers as :func:`ray_segments`,
+    :func:`cast_rays` and :func:`sonar_ranges` (bit for bit; tests/robot/test_sonar.py checks
+    it on random poses in every bundled arena), with the beam geometry cached, plain floats
+    instead of arrays of a few elements, and Chipmunk's ``cpSpaceSegmentQueryFirst`` called
+    directly (the call pymunk's ``Space.segment_query_first`` makes, without building its
+    result objects). Without pymunk's cffi binding it falls back to those functions.
+
+    ``origins``, ``angles``: :func:`beam_layout`; ``rays`` per sonar; ``max_m`` ray length and
+    ``min_m`` [m]; ``shape_filter``: what the rays see.
+    """
+
+    def __init__(self, origins: np.ndarray, angles: np.ndarray, rays: int, min_m: float,
+                 max_m: float, shape_filter: pymunk.ShapeFilter):
+        self.origins, self.angles = origins, angles
+        self.rays, self.min_m, self.max_m = rays, min_m, max_m
+        self.shape_filter = shape_filter
+        self._ox = origins[:, 0].tolist()
+        self._oy = origins[:, 1].tolist()
+        try:
+            from pymunk._chipmunk import ffi, lib
+        except ImportError:  # pragma: no cover - another pymunk layout
+            self._lib = None
+            return
+        self._lib = lib
+        self._flt = ffi.new("cpShapeFilter *", tuple(shape_filter))
+        self._info = ffi.new("cpSegmentQueryInfo *")
+
+    def nearest(self, space: pymunk.Space, x: float, y: float, theta_rad: float) -> list[float]:
+        """Per sonar, the smallest hit fraction of its rays (1.0: no echo within max_m)."""
+        lib = self._lib
+        if lib is None or not hasattr(space, "_space"):  # pragma: no cover
+            starts, ends = ray_segments(x, y, theta_rad, self.origins, self.angles, self.max_m)
+            f = cast_rays(space, starts, ends, self.shape_filter)
+            return f.reshape(-1, self.rays).min(axis=1).tolist()
+        c, s = math.cos(theta_rad), math.sin(theta_rad)
+        a = self.angles + theta_rad
+        length = self.max_m
+        dx = (length * np.cos(a)).tolist()
+        dy = (length * np.sin(a)).tolist()
+        query, cp_space, flt, info = lib.cpSpaceSegmentQueryFirst, space._space, self._flt[0], \
+            self._info
+        rays = self.rays
+        out = []
+        best = 1.0
+        for i, (ox, oy, ex, ey) in enumerate(zip(self._ox, self._oy, dx, dy, strict=True)):
+            sx = x + c * ox - s * oy
+            sy = y + s * ox + c * oy
+            hit = query(cp_space, (sx, sy), (sx + ex, sy + ey), 0.0, flt, info)
+            if hit and info.alpha < best:  # a NULL shape pointer is false: no hit
+                best = info.alpha
+            if i % rays == rays - 1:
+                out.append(best)
+                best = 1.0
+        return out
+
+    def ranges(self, space: pymunk.Space, x: float, y: float,
+               theta_rad: float) -> tuple[list[float], list[bool]]:
+        """:func:`sonar_ranges` at the pose: ranges [m] clipped to [min_m, max_m] and echoes."""
+        near = self.nearest(space, x, y, theta_rad)
+        lo, hi = self.min_m, self.max_m
+        return [min(max(f * hi, lo), hi) for f in near], [f < 1.0 for f in near]
+
+    @staticmethod
+    def add_noise(ranges: list[float], echo: list[bool], sonar: SonarConfig,
+                  rng: np.random.Generator) -> list[float]:
+        """:func:`add_noise` on plain lists: the same draws and the same numbers."""
+        if sonar.noise_m <= 0:
+            return ranges
+        noise = rng.normal(0.0, sonar.noise_m, (len(ranges),)).tolist()
+        lo, hi = sonar.min_m, sonar.max_m
+        return [min(max(r + (n if e else 0.0), lo), hi)
+                for r, n, e in zip(ranges, noise, echo, strict=True)]

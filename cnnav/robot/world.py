@@ -16,11 +16,17 @@ bounded ``max_force``, so a wall, whose contact force is unbounded, always wins.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from operator import attrgetter
+from typing import TYPE_CHECKING, NamedTuple
 
 import pymunk
+
+try:  # pymunk's own cffi binding of Chipmunk: the fast path of the per-step calls
+    from pymunk._chipmunk import lib as _cp
+except ImportError:  # pragma: no cover - another pymunk layout: the public API only
+    _cp = None
 
 from cnnav.config import SimConfig
 from cnnav.robot.interface import Pose, wrap_deg
@@ -121,6 +127,23 @@ def penetration(space: pymunk.Space, shape: pymunk.Shape) -> float:
 
 
 # --------------------------------------------------------------------------- the robot
+class BodyReaders(NamedTuple):
+    """Fast reads of the robot body's state in the simulator's inner loops: ``position(handle)``
+    and ``velocity(handle)`` give an object with ``.x, .y`` [m, m/s], ``angle(handle)`` [rad],
+    ``angular_velocity(handle)`` [rad/s]; the values of the pymunk properties of those names."""
+
+    handle: object
+    position: Callable
+    velocity: Callable
+    angle: Callable
+    angular_velocity: Callable
+
+
+#: the Space attributes that pymunk 7's Space.step reads around Chipmunk's step
+_SPACE_STEP_STATE = ("_bodies_to_check", "_add_later", "_remove_later", "_post_step_callbacks",
+                     "_removed_shapes", "_locked", "_remove")
+
+
 @dataclass(eq=False)
 class World:
     """A pymunk space with the arena, the robot body and its control body.
@@ -135,6 +158,29 @@ class World:
     control: pymunk.Body
     labels: dict[int, str]
     touched: bool = False
+    #: use the Chipmunk fast path of drive() and readers (False: pymunk's public API only;
+    #: the same numbers, for the tests that check so)
+    fast: bool = True
+
+    def __post_init__(self) -> None:
+        # Chipmunk handles behind the pymunk objects, for the per-step fast path: the same C
+        # calls pymunk's properties and Space.step make, without building a Vec2d or going
+        # through Space.step's Python bookkeeping each time (see _step)
+        self._cp_ok = self.fast and _cp is not None and all(
+            hasattr(o, a) for o, a in (
+                (self.space, "_space"), (self.body, "_body"), (self.control, "_body"),
+                *((self.space, a) for a in _SPACE_STEP_STATE)))
+        if self._cp_ok:
+            self.cp_space = self.space._space
+            self.cp_body = self.body._body
+            self.cp_control = self.control._body
+            self.readers = BodyReaders(self.cp_body, _cp.cpBodyGetPosition,
+                                       _cp.cpBodyGetVelocity, _cp.cpBodyGetAngle,
+                                       _cp.cpBodyGetAngularVelocity)
+        else:
+            self.readers = BodyReaders(self.body, attrgetter("position"),
+                                       attrgetter("velocity"), attrgetter("angle"),
+                                       attrgetter("angular_velocity"))
 
     def place(self, pose: Pose) -> None:
         """Put the robot at rest at ``pose``."""
@@ -155,26 +201,74 @@ class World:
         along the body's current heading and ``omega_rad_s`` [rad/s] (CCW); the one drive of
         the simulator and the emulator. Returns True if the body touched a wall or an obstacle
         during the step; ``touched`` collects that too (until the caller clears it)."""
-        hx, hy = self.body.rotation_vector
-        self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
-        self.control.angular_velocity = omega_rad_s
-        before, self.touched = self.touched, False
-        self.space.step(dt_s)
+        if not self._cp_ok:
+            hx, hy = self.body.rotation_vector
+            self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
+            self.control.angular_velocity = omega_rad_s
+            before, self.touched = self.touched, False
+            self.space.step(dt_s)
+        else:  # the same calls, straight to Chipmunk
+            control = self.cp_control
+            if v_m_s:
+                h = _cp.cpBodyGetRotation(self.cp_body)
+                _cp.cpBodySetVelocity(control, (h.x * v_m_s, h.y * v_m_s))
+            else:
+                _cp.cpBodySetVelocity(control, (0.0, 0.0))
+            _cp.cpBodySetAngularVelocity(control, omega_rad_s)
+            before, self.touched = self.touched, False
+            self._step(dt_s)
         contact = self.touched
         self.touched = before or contact
         return contact
+
+
+    def _step(self, dt_s: float) -> None:
+        """``space.step(dt_s)``: when nothing waits for Space.step's bookkeeping (bodies to
+        check, additions or removals deferred by a callback, post-step callbacks), just
+        Chipmunk's step under pymunk's lock, as Space.step does; else Space.step itself."""
+        space = self.space
+        if (space._bodies_to_check or space._add_later or space._remove_later
+                or space._post_step_callbacks):
+            space.step(dt_s)
+            return
+        space._locked = True
+        try:
+            _cp.cpSpaceStep(self.cp_space, dt_s)
+        finally:
+            space._locked = False
+        if space._removed_shapes:
+            space._removed_shapes.clear()
+        if space._add_later or space._remove_later or space._post_step_callbacks:
+            self._finish_deferred()  # a callback deferred work: Space.step's tail
+
+    def _finish_deferred(self) -> None:
+        """What Space.step does after Chipmunk's step with work deferred during it."""
+        space = self.space
+        space.add(*space._add_later)
+        space._add_later.clear()
+        removed = set()
+        while space._remove_later:
+            to_remove, _ = space._remove_later.popitem()
+            if to_remove not in removed:
+                removed.add(to_remove)
+                space._remove(to_remove)
+        for key in space._post_step_callbacks:
+            space._post_step_callbacks[key](space)
+        space._post_step_callbacks.clear()
 
 
 def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.touched = True
 
 
-def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig) -> World:
+def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig,
+                fast: bool = True) -> World:
     """A fresh space with the arena's static shapes and the robot at the origin, at rest.
 
     The robot is a dynamic body of mass ``sim.mass_kg`` with the polygon ``body_polygon``
     [m, about the rotation centre]; the control body drives it through a PivotJoint and a
     GearJoint limited to ``sim.drive_force_n`` [N] and ``sim.drive_torque_nm`` [N m].
+    ``fast``: see :attr:`World.fast`.
     """
     space = pymunk.Space()
     space.iterations = sim.iterations
@@ -198,6 +292,7 @@ def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimC
     gear.max_force = sim.drive_torque_nm
     space.add(body, shape, control, pivot, gear)
 
-    world = World(space=space, body=body, shape=shape, control=control, labels=labels)
+    world = World(space=space, body=body, shape=shape, control=control, labels=labels,
+                  fast=fast)
     space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
     return world

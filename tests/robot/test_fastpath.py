@@ -1,0 +1,99 @@
+"""The simulator's fast path (Chipmunk called directly, the cached sonar ring) gives the same
+numbers, bit for bit, as the plain pymunk version (``SimRobot(fast=False)``)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cnnav.config import ExperimentConfig
+from cnnav.robot import sonar, world
+from cnnav.robot.interface import Action, Pose
+from cnnav.robot.placement import load_placed_arena
+from cnnav.robot.sim import SimRobot
+from cnnav.robot.targets import random_target_order
+
+ARENAS = ("three_rooms", "second_arena", "moving_target")
+
+
+def _free_poses(arena, body, rng, n):
+    space, labels = world.static_space(arena)
+    b = arena.bounds
+    poses = []
+    while len(poses) < n:
+        pose = Pose(float(rng.uniform(b.xmin, b.xmax)), float(rng.uniform(b.ymin, b.ymax)),
+                    float(rng.uniform(-180, 180)))
+        if not world.body_overlaps(space, labels, body, pose):
+            poses.append(pose)
+    return space, poses
+
+
+@pytest.mark.parametrize("name", ARENAS)
+@pytest.mark.parametrize("max_m", [5.0, 1.0])  # 1 m: some sonars without an echo
+def test_ring_caster_equals_the_straightforward_casts(name, max_m):
+    cfg = ExperimentConfig()
+    s = cfg.robot.sonar.model_copy(update={"max_m": max_m})
+    arena = load_placed_arena(name, cfg.robot.body)
+    rng = np.random.default_rng(7)
+    space, poses = _free_poses(arena, cfg.robot.body, rng, 300)
+    origins, angles = sonar.beam_layout(s)
+    flt = world.wall_filter()
+    ring = sonar.RingCaster(origins, angles, s.rays, s.min_m, s.max_m, flt)
+    echoes = 0
+    for p in poses:
+        th = math.radians(p.theta_deg)
+        starts, ends = sonar.ray_segments(p.x, p.y, th, origins, angles, s.max_m)
+        fractions = sonar.cast_rays(space, starts, ends, flt)
+        want_r, want_e = sonar.sonar_ranges(fractions, s.rays, s.min_m, s.max_m)
+        got_r, got_e = ring.ranges(space, p.x, p.y, th)
+        assert got_r == want_r.tolist() and got_e == want_e.tolist(), p  # exact equality
+        echoes += sum(got_e)
+        a, b = np.random.default_rng(1), np.random.default_rng(1)
+        assert ring.add_noise(got_r, got_e, s, a) == sonar.add_noise(want_r, want_e, s, b).tolist()
+        assert a.bit_generator.state == b.bit_generator.state
+    if max_m < 2:
+        assert 0 < echoes < len(poses) * len(s.ring)  # both hits and misses were compared
+    else:
+        assert echoes > 0
+
+
+def _readings(name, fast, n, seed=3):
+    cfg = ExperimentConfig().model_copy(update={"arena": name})
+    rng = np.random.default_rng(seed)
+    robot = SimRobot(cfg, load_placed_arena(name, cfg.robot.body), fast=fast)
+    assert robot.fast is fast
+    ids = tuple(t.id for t in robot.arena.targets)
+    seq = None if robot.arena.moving else random_target_order(ids, rng)
+    out = [robot.reset(rng=rng, targets=seq)]
+    for turn in rng.uniform(-90, 90, n).tolist():
+        robot.act(Action(turn, 0.25))
+        out.append(robot.sense())
+        if out[-1].done:
+            break
+    out.append(rng.bit_generator.state)
+    return robot, out
+
+
+@pytest.mark.parametrize("name", ARENAS)
+def test_fast_simulator_equals_the_plain_pymunk_one(name):
+    fast, got = _readings(name, True, 400)
+    plain, want = _readings(name, False, 400)
+    assert fast.world._cp_ok and not plain.world._cp_ok
+    assert got == want  # every reading (pose, sonar, collisions, targets, time) and the rng
+    assert any(r.collided for r in got[1:-1])  # contacts were part of it
+
+
+def test_fast_step_runs_work_a_callback_defers():
+    """A callback that adds a body during the step: the fast step hands over to Space.step's
+    bookkeeping, as pymunk does."""
+    cfg = ExperimentConfig()
+    w = world.build_world(load_placed_arena("three_rooms", cfg.robot.body), cfg.robot.body,
+                          cfg.sim)
+    import pymunk
+
+    extra = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+    w.space.add_post_step_callback(lambda space, key: space.add(extra), "add")
+    w.drive(0.0, 0.0, cfg.sim.substep_s)
+    assert extra in w.space.bodies
