@@ -8,6 +8,8 @@ condition of its RD-CNN cell, is ``SN(u) = u + theta_i(u)`` with step amplitudes
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cnnav.config import SensingConfig
@@ -40,6 +42,15 @@ def sn_outputs(stimuli, theta: np.ndarray) -> np.ndarray:
     return st + np.take_along_axis(
         np.broadcast_to(theta, st.shape[:-1] + theta.shape), idx[..., None], axis=-1
     )[..., 0]
+
+
+def sn_outputs_list(stimuli, theta: np.ndarray) -> list[float]:
+    """:func:`sn_outputs` of one set of six stimuli in plain floats (the loop's fast path):
+    the same bins and the same sums, bit for bit."""
+    bins = theta.shape[-1]
+    scale, last, item = bins / 2.0, bins - 1, theta.item
+    return [u + item(k, min(math.floor((min(max(u, -1.0), 1.0) + 1.0) * scale + _EDGE), last))
+            for k, u in enumerate(stimuli)]
 
 
 def initial_theta(cfg: SensingConfig) -> np.ndarray:
