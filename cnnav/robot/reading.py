@@ -42,7 +42,7 @@ def assemble_reading(
         d_front=d_front,
         d_left=d_left,
         d_right=d_right,
-        sonar=tuple(float(r) for r in ranges),
+        sonar=tuple(map(float, ranges)),
         target_detected=detected,
         target_phase_deg=phase if detected else None,
         target_distance_m=distance if detected else None,

@@ -87,9 +87,9 @@ def pair_ranges(
     """(d_left, d_front, d_right) [m]: the minimum of each configured sonar pair."""
     r = ranges
     return (
-        float(min(r[i] for i in sonar.left)),
-        float(min(r[i] for i in sonar.front)),
-        float(min(r[i] for i in sonar.right)),
+        float(min([r[i] for i in sonar.left])),
+        float(min([r[i] for i in sonar.front])),
+        float(min([r[i] for i in sonar.right])),
     )
 
 
@@ -123,8 +123,15 @@ class RingCaster:
         self.origins, self.angles = origins, angles
         self.rays, self.min_m, self.max_m = rays, min_m, max_m
         self.shape_filter = shape_filter
-        self._ox = origins[:, 0].tolist()
-        self._oy = origins[:, 1].tolist()
+        # (x, y, rays) of each sonar: its rays share the transducer's origin
+        ox, oy = origins[:, 0].tolist(), origins[:, 1].tolist()
+        self._sonars = []
+        for i in range(0, len(ox), rays):
+            same = all(ox[j] == ox[i] and oy[j] == oy[i] for j in range(i, i + rays))
+            if same:
+                self._sonars.append((ox[i], oy[i], rays))
+            else:  # pragma: no cover - a layout whose rays start apart: one ray at a time
+                self._sonars.extend((ox[j], oy[j], 1) for j in range(i, i + rays))
         try:
             from pymunk._chipmunk import ffi, lib
         except ImportError:  # pragma: no cover - another pymunk layout
@@ -148,18 +155,19 @@ class RingCaster:
         dy = (length * np.sin(a)).tolist()
         query, cp_space, flt, info = lib.cpSpaceSegmentQueryFirst, space._space, self._flt[0], \
             self._info
-        rays = self.rays
         out = []
-        best = 1.0
-        for i, (ox, oy, ex, ey) in enumerate(zip(self._ox, self._oy, dx, dy, strict=True)):
+        first = 0
+        for ox, oy, n in self._sonars:
             sx = x + c * ox - s * oy
             sy = y + s * ox + c * oy
-            hit = query(cp_space, (sx, sy), (sx + ex, sy + ey), 0.0, flt, info)
-            if hit and info.alpha < best:  # a NULL shape pointer is false: no hit
-                best = info.alpha
-            if i % rays == rays - 1:
-                out.append(best)
-                best = 1.0
+            best = 1.0
+            for k in range(first, first + n):
+                # a NULL shape pointer is false: no hit
+                if query(cp_space, (sx, sy), (sx + dx[k], sy + dy[k]), 0.0, flt, info) \
+                        and info.alpha < best:
+                    best = info.alpha
+            first += n
+            out.append(best)
         return out
 
     def ranges(self, space: pymunk.Space, x: float, y: float,
