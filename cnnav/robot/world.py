@@ -161,6 +161,10 @@ class World:
     #: use the Chipmunk fast path of drive() and readers (False: pymunk's public API only;
     #: the same numbers, for the tests that check so)
     fast: bool = True
+    #: robot-wall pairs in contact after the last step (fast path: counted by the begin and
+    #: separate callbacks, called only when a contact starts or ends, instead of a pre_solve
+    #: call at every step in contact)
+    contacts: int = 0
 
     def __post_init__(self) -> None:
         # Chipmunk handles behind the pymunk objects, for the per-step fast path: the same C
@@ -215,8 +219,9 @@ class World:
             else:
                 _cp.cpBodySetVelocity(control, (0.0, 0.0))
             _cp.cpBodySetAngularVelocity(control, omega_rad_s)
-            before, self.touched = self.touched, False
+            before = self.touched
             self._step(dt_s)
+            self.touched = self.contacts > 0  # pre_solve ran in this step iff a pair touches
         contact = self.touched
         self.touched = before or contact
         return contact
@@ -261,6 +266,15 @@ def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> Non
     world.touched = True
 
 
+def _on_begin(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.contacts += 1
+    world.touched = True
+
+
+def _on_separate(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.contacts -= 1
+
+
 def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig,
                 fast: bool = True) -> World:
     """A fresh space with the arena's static shapes and the robot at the origin, at rest.
@@ -294,5 +308,9 @@ def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimC
 
     world = World(space=space, body=body, shape=shape, control=control, labels=labels,
                   fast=fast)
-    space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
+    if world._cp_ok:  # a pair touches from its begin to its separate: pre_solve not needed
+        space.on_collision(ROBOT_TYPE, WALL_TYPE, begin=_on_begin, separate=_on_separate,
+                           data=world)
+    else:
+        space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
     return world
