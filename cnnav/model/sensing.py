@@ -44,6 +44,11 @@ def sn_outputs(stimuli, theta: np.ndarray) -> np.ndarray:
     )[..., 0]
 
 
+def _bin(u: float, bins: int) -> int:
+    """:func:`sn_bin` of one float, without arrays (the same index)."""
+    return min(math.floor((min(max(u, -1.0), 1.0) + 1.0) * (bins / 2.0) + _EDGE), bins - 1)
+
+
 def sn_outputs_list(stimuli, theta: np.ndarray) -> list[float]:
     """:func:`sn_outputs` of one set of six stimuli in plain floats (the loop's fast path):
     the same bins and the same sums, bit for bit."""
@@ -69,7 +74,7 @@ def afferent_update(
     outcome.
     """
     out = np.array(theta, dtype=np.float64, copy=True)
-    i = int(sn_bin(u, out.shape[-1]))
+    i = _bin(u, out.shape[-1])
     new = out[sn, i] + rng.uniform(-m, m)
     if cfg.theta_min <= new <= cfg.theta_max:
         out[sn, i] = new

@@ -7,7 +7,7 @@ import numpy as np
 
 from cnnav.model.controller import _initial_conditions
 from cnnav.model.rdcnn import initial_conditions
-from cnnav.model.sensing import sn_outputs, sn_outputs_list
+from cnnav.model.sensing import _bin, sn_bin, sn_outputs, sn_outputs_list
 
 
 def test_sn_outputs_list_equals_sn_outputs():
@@ -32,3 +32,12 @@ def test_controller_initial_conditions_equal_rdcnn_ones():
         assert np.array_equal(x1, y1) and np.array_equal(x2, y2)
         assert x1.shape == y1.shape == x2.shape == (4, 4)
         assert a.bit_generator.state == b.bit_generator.state
+
+
+def test_scalar_bin_equals_sn_bin():
+    rng = np.random.default_rng(9)
+    edges = np.linspace(-1, 1, 11)
+    us = np.concatenate([rng.uniform(-1.5, 1.5, 5000), edges, edges + 1e-12, edges - 1e-12,
+                         edges + 1e-10, edges - 1e-10])
+    for bins in (10, 7):
+        assert [_bin(u, bins) for u in us.tolist()] == sn_bin(us, bins).tolist()
