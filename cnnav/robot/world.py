@@ -178,6 +178,7 @@ class World:
             self.cp_space = self.space._space
             self.cp_body = self.body._body
             self.cp_control = self.control._body
+            self.drive = self._drive_cp
             self.readers = BodyReaders(self.cp_body, _cp.cpBodyGetPosition,
                                        _cp.cpBodyGetVelocity, _cp.cpBodyGetAngle,
                                        _cp.cpBodyGetAngularVelocity)
@@ -204,47 +205,48 @@ class World:
         """One physics step of ``dt_s`` [s] with the control body commanded to ``v_m_s`` [m/s]
         along the body's current heading and ``omega_rad_s`` [rad/s] (CCW); the one drive of
         the simulator and the emulator. Returns True if the body touched a wall or an obstacle
-        during the step; ``touched`` collects that too (until the caller clears it)."""
-        if not self._cp_ok:
-            hx, hy = self.body.rotation_vector
-            self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
-            self.control.angular_velocity = omega_rad_s
-            before, self.touched = self.touched, False
-            self.space.step(dt_s)
-        else:  # the same calls, straight to Chipmunk
-            control = self.cp_control
-            if v_m_s:
-                h = _cp.cpBodyGetRotation(self.cp_body)
-                _cp.cpBodySetVelocity(control, (h.x * v_m_s, h.y * v_m_s))
-            else:
-                _cp.cpBodySetVelocity(control, (0.0, 0.0))
-            _cp.cpBodySetAngularVelocity(control, omega_rad_s)
-            before = self.touched
-            self._step(dt_s)
-            self.touched = self.contacts > 0  # pre_solve ran in this step iff a pair touches
+        during the step; ``touched`` collects that too (until the caller clears it).
+
+        With ``fast`` this method is replaced, on the instance, by :meth:`_drive_cp`."""
+        hx, hy = self.body.rotation_vector
+        self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
+        self.control.angular_velocity = omega_rad_s
+        before, self.touched = self.touched, False
+        self.space.step(dt_s)
         contact = self.touched
         self.touched = before or contact
         return contact
 
-
-    def _step(self, dt_s: float) -> None:
-        """``space.step(dt_s)``: when nothing waits for Space.step's bookkeeping (bodies to
-        check, additions or removals deferred by a callback, post-step callbacks), just
-        Chipmunk's step under pymunk's lock, as Space.step does; else Space.step itself."""
+    def _drive_cp(self, v_m_s: float, omega_rad_s: float, dt_s: float) -> bool:
+        """:meth:`drive` straight to Chipmunk: the same calls pymunk's properties make, and
+        Chipmunk's step under pymunk's lock as Space.step does when nothing waits for its
+        bookkeeping (bodies to check, additions or removals deferred by a callback, post-step
+        callbacks; else Space.step itself). The contact of the step is ``contacts > 0``."""
+        control = self.cp_control
+        if v_m_s:
+            h = _cp.cpBodyGetRotation(self.cp_body)
+            _cp.cpBodySetVelocity(control, (h.x * v_m_s, h.y * v_m_s))
+        else:
+            _cp.cpBodySetVelocity(control, (0.0, 0.0))
+        _cp.cpBodySetAngularVelocity(control, omega_rad_s)
         space = self.space
         if (space._bodies_to_check or space._add_later or space._remove_later
                 or space._post_step_callbacks):
             space.step(dt_s)
-            return
-        space._locked = True
-        try:
-            _cp.cpSpaceStep(self.cp_space, dt_s)
-        finally:
-            space._locked = False
-        if space._removed_shapes:
-            space._removed_shapes.clear()
-        if space._add_later or space._remove_later or space._post_step_callbacks:
-            self._finish_deferred()  # a callback deferred work: Space.step's tail
+        else:
+            space._locked = True
+            try:
+                _cp.cpSpaceStep(self.cp_space, dt_s)
+            finally:
+                space._locked = False
+            if space._removed_shapes:
+                space._removed_shapes.clear()
+            if space._add_later or space._remove_later or space._post_step_callbacks:
+                self._finish_deferred()  # a callback deferred work: Space.step's tail
+        if self.contacts > 0:  # pre_solve would have run in this step iff a pair touches
+            self.touched = True
+            return True
+        return False
 
     def _finish_deferred(self) -> None:
         """What Space.step does after Chipmunk's step with work deferred during it."""
