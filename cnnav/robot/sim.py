@@ -224,8 +224,10 @@ class SimRobot(Robot):
             remaining = goal - angle
             if abs(remaining) <= tol and abs(rate) * dt <= tol:
                 break
-            # rate_command(remaining, rate, max_rate, dt)
-            drive(0.0, min(max((remaining - rate * dt) / dt, -max_rate), max_rate), dt)
+            # rate_command(remaining, rate, max_rate, dt), the clip written out (min(max())
+            # returns the same float)
+            cmd = (remaining - rate * dt) / dt
+            drive(0.0, -max_rate if cmd < -max_rate else max_rate if cmd > max_rate else cmd, dt)
             t += dt
             previous, angle = angle, get_angle(h)
             if txy is not None:
@@ -276,8 +278,9 @@ class SimRobot(Robot):
             remaining = distance - travelled
             if remaining <= tol and speed * dt <= tol:
                 break
-            cmd = min(max((remaining - speed * dt) / dt, -speed_max), speed_max)  # rate_command
-            drive(max(cmd, 0.0), 0.0, dt)  # forward only
+            cmd = (remaining - speed * dt) / dt  # rate_command, clipped below
+            cmd = -speed_max if cmd < -speed_max else speed_max if cmd > speed_max else cmd
+            drive(0.0 if 0.0 > cmd else cmd, 0.0, dt)  # forward only: max(cmd, 0.0)
             t += dt
             p = get_pos(h)
             x, y = p.x, p.y
