@@ -12,7 +12,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.robot import sonar, world
 from cnnav.robot.interface import Action, Pose
 from cnnav.robot.placement import load_placed_arena
-from cnnav.robot.sim import SimRobot
+from cnnav.robot.sim import SimRobot, rate_command
 from cnnav.robot.targets import random_target_order
 
 ARENAS = ("three_rooms", "second_arena", "moving_target")
@@ -59,10 +59,81 @@ def test_ring_caster_equals_the_straightforward_casts(name, max_m):
         assert echoes > 0
 
 
-def _readings(name, fast, n, seed=3):
+class StraightSim(SimRobot):
+    """The simulator's motion loops as they were written before the fast path (pymunk
+    properties, rate_command, a target check at every step), on the plain pymunk world."""
+
+    def __init__(self, config, arena):
+        super().__init__(config, arena, fast=False)
+
+    def _rotate(self, goal: float) -> None:
+        """Turn on the spot until the body angle is ``goal`` [rad] (see the class docstring)."""
+        w, sim = self._world, self.config.sim
+        body = w.body
+        dt, max_rate = sim.substep_s, math.radians(sim.turn_deg_s)
+        tol, stall = math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg)
+        check = self._targets.check
+        stalled = 0
+        angle = body.angle
+        for _ in range(sim.max_substeps):
+            rate = body.angular_velocity
+            remaining = goal - angle
+            if abs(remaining) <= tol and abs(rate) * dt <= tol:
+                break
+            w.drive(0.0, rate_command(remaining, rate, max_rate, dt), dt)
+            self._time += dt
+            previous, angle = angle, body.angle
+            check(*body.position)
+            if abs(angle - previous) < stall and abs(remaining) > tol:
+                stalled += 1
+                if stalled >= sim.stall_substeps:
+                    break
+            else:
+                stalled = 0
+
+    def _drive(self, distance: float) -> float:
+        """Drive along the heading for ``distance`` [m] of path; returns the path length [m]."""
+        w, sim = self._world, self.config.sim
+        body = w.body
+        dt, tol = sim.substep_s, sim.distance_tol_m
+        check = self._targets.check
+        travelled = 0.0
+        stalled = 0
+        px, py = body.position
+        for _ in range(sim.max_substeps):
+            vx, vy = body.velocity
+            speed = math.hypot(vx, vy)
+            remaining = distance - travelled
+            if remaining <= tol and speed * dt <= tol:
+                break
+            cmd = rate_command(remaining, speed, sim.speed_m_s, dt)
+            w.drive(max(cmd, 0.0), 0.0, dt)  # forward only
+            self._time += dt
+            x, y = body.position
+            moved = math.hypot(x - px, y - py)
+            travelled += moved
+            px, py = x, y
+            check(x, y)
+            if moved < sim.stall_m and remaining > tol:
+                stalled += 1
+                if stalled >= sim.stall_substeps:
+                    break
+            else:
+                stalled = 0
+        if body.velocity.length * dt > tol:  # stopped early: brake so the next action starts at rest
+            w.drive(0.0, 0.0, dt)
+            self._time += dt
+            x, y = body.position
+            travelled += math.hypot(x - px, y - py)
+            check(x, y)
+        return travelled
+
+
+def _readings(name, fast, n, seed=3, cls=SimRobot):
     cfg = ExperimentConfig().model_copy(update={"arena": name})
     rng = np.random.default_rng(seed)
-    robot = SimRobot(cfg, load_placed_arena(name, cfg.robot.body), fast=fast)
+    arena = load_placed_arena(name, cfg.robot.body)
+    robot = SimRobot(cfg, arena, fast=fast) if cls is SimRobot else cls(cfg, arena)
     assert robot.fast is fast
     ids = tuple(t.id for t in robot.arena.targets)
     seq = None if robot.arena.moving else random_target_order(ids, rng)
@@ -83,6 +154,16 @@ def test_fast_simulator_equals_the_plain_pymunk_one(name):
     assert fast.world._cp_ok and not plain.world._cp_ok
     assert got == want  # every reading (pose, sonar, collisions, targets, time) and the rng
     assert any(r.collided for r in got[1:-1])  # contacts were part of it
+
+
+@pytest.mark.parametrize("name", ARENAS)
+def test_fast_simulator_equals_the_straightforward_loops(name):
+    _, got = _readings(name, True, 400, seed=11)
+    _, want = _readings(name, False, 400, seed=11, cls=StraightSim)
+    assert got == want
+    assert any(r.collided for r in got[1:-1])
+    if name != "second_arena":  # targets found along the way (none in 400 there)
+        assert any(r.targets_found for r in got[1:-1])
 
 
 def test_fast_step_runs_work_a_callback_defers():
