@@ -87,9 +87,9 @@ def pair_ranges(
     """(d_left, d_front, d_right) [m]: the minimum of each configured sonar pair."""
     r = ranges
     return (
-        float(min(r[i] for i in sonar.left)),
-        float(min(r[i] for i in sonar.front)),
-        float(min(r[i] for i in sonar.right)),
+        float(min([r[i] for i in sonar.left])),
+        float(min([r[i] for i in sonar.front])),
+        float(min([r[i] for i in sonar.right])),
     )
 
 
@@ -104,3 +104,86 @@ def cast_rays(
         hit = query(a, b, 0.0, shape_filter)
         out.append(1.0 if hit is None else hit.alpha)
     return np.asarray(out)
+
+
+class RingCaster:
+    """The ring's ranges at a pose, the fast way: the same numbers as :func:`ray_segments`,
+    :func:`cast_rays` and :func:`sonar_ranges` (bit for bit; tests/robot/test_sonar.py checks
+    it on random poses in every bundled arena), with the beam geometry cached, plain floats
+    instead of arrays of a few elements, and Chipmunk's ``cpSpaceSegmentQueryFirst`` called
+    directly (the call pymunk's ``Space.segment_query_first`` makes, without building its
+    result objects). Without pymunk's cffi binding it falls back to those functions.
+
+    ``origins``, ``angles``: :func:`beam_layout`; ``rays`` per sonar; ``max_m`` ray length and
+    ``min_m`` [m]; ``shape_filter``: what the rays see.
+    """
+
+    def __init__(self, origins: np.ndarray, angles: np.ndarray, rays: int, min_m: float,
+                 max_m: float, shape_filter: pymunk.ShapeFilter):
+        self.origins, self.angles = origins, angles
+        self.rays, self.min_m, self.max_m = rays, min_m, max_m
+        self.shape_filter = shape_filter
+        # (x, y, rays) of each sonar: its rays share the transducer's origin
+        ox, oy = origins[:, 0].tolist(), origins[:, 1].tolist()
+        self._sonars = []
+        for i in range(0, len(ox), rays):
+            same = all(ox[j] == ox[i] and oy[j] == oy[i] for j in range(i, i + rays))
+            if same:
+                self._sonars.append((ox[i], oy[i], rays))
+            else:  # pragma: no cover - a layout whose rays start apart: one ray at a time
+                self._sonars.extend((ox[j], oy[j], 1) for j in range(i, i + rays))
+        try:
+            from pymunk._chipmunk import ffi, lib
+        except ImportError:  # pragma: no cover - another pymunk layout
+            self._lib = None
+            return
+        self._lib = lib
+        self._flt = ffi.new("cpShapeFilter *", tuple(shape_filter))
+        self._info = ffi.new("cpSegmentQueryInfo *")
+
+    def nearest(self, space: pymunk.Space, x: float, y: float, theta_rad: float) -> list[float]:
+        """Per sonar, the smallest hit fraction of its rays (1.0: no echo within max_m)."""
+        lib = self._lib
+        if lib is None or not hasattr(space, "_space"):  # pragma: no cover
+            starts, ends = ray_segments(x, y, theta_rad, self.origins, self.angles, self.max_m)
+            f = cast_rays(space, starts, ends, self.shape_filter)
+            return f.reshape(-1, self.rays).min(axis=1).tolist()
+        c, s = math.cos(theta_rad), math.sin(theta_rad)
+        a = self.angles + theta_rad
+        length = self.max_m
+        dx = (length * np.cos(a)).tolist()
+        dy = (length * np.sin(a)).tolist()
+        query, cp_space, flt, info = lib.cpSpaceSegmentQueryFirst, space._space, self._flt[0], \
+            self._info
+        out = []
+        first = 0
+        for ox, oy, n in self._sonars:
+            sx = x + c * ox - s * oy
+            sy = y + s * ox + c * oy
+            best = 1.0
+            for k in range(first, first + n):
+                # a NULL shape pointer is false: no hit
+                if query(cp_space, (sx, sy), (sx + dx[k], sy + dy[k]), 0.0, flt, info) \
+                        and info.alpha < best:
+                    best = info.alpha
+            first += n
+            out.append(best)
+        return out
+
+    def ranges(self, space: pymunk.Space, x: float, y: float,
+               theta_rad: float) -> tuple[list[float], list[bool]]:
+        """:func:`sonar_ranges` at the pose: ranges [m] clipped to [min_m, max_m] and echoes."""
+        near = self.nearest(space, x, y, theta_rad)
+        lo, hi = self.min_m, self.max_m
+        return [min(max(f * hi, lo), hi) for f in near], [f < 1.0 for f in near]
+
+    @staticmethod
+    def add_noise(ranges: list[float], echo: list[bool], sonar: SonarConfig,
+                  rng: np.random.Generator) -> list[float]:
+        """:func:`add_noise` on plain lists: the same draws and the same numbers."""
+        if sonar.noise_m <= 0:
+            return ranges
+        noise = rng.normal(0.0, sonar.noise_m, (len(ranges),)).tolist()
+        lo, hi = sonar.min_m, sonar.max_m
+        return [min(max(r + (n if e else 0.0), lo), hi)
+                for r, n, e in zip(ranges, noise, echo, strict=True)]

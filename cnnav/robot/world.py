@@ -16,11 +16,17 @@ bounded ``max_force``, so a wall, whose contact force is unbounded, always wins.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from operator import attrgetter
+from typing import TYPE_CHECKING, NamedTuple
 
 import pymunk
+
+try:  # pymunk's own cffi binding of Chipmunk: the fast path of the per-step calls
+    from pymunk._chipmunk import lib as _cp
+except ImportError:  # pragma: no cover - another pymunk layout: the public API only
+    _cp = None
 
 from cnnav.config import SimConfig
 from cnnav.robot.interface import Pose, wrap_deg
@@ -121,6 +127,23 @@ def penetration(space: pymunk.Space, shape: pymunk.Shape) -> float:
 
 
 # --------------------------------------------------------------------------- the robot
+class BodyReaders(NamedTuple):
+    """Fast reads of the robot body's state in the simulator's inner loops: ``position(handle)``
+    and ``velocity(handle)`` give an object with ``.x, .y`` [m, m/s], ``angle(handle)`` [rad],
+    ``angular_velocity(handle)`` [rad/s]; the values of the pymunk properties of those names."""
+
+    handle: object
+    position: Callable
+    velocity: Callable
+    angle: Callable
+    angular_velocity: Callable
+
+
+#: the Space attributes that pymunk 7's Space.step reads around Chipmunk's step
+_SPACE_STEP_STATE = ("_bodies_to_check", "_add_later", "_remove_later", "_post_step_callbacks",
+                     "_removed_shapes", "_locked", "_remove")
+
+
 @dataclass(eq=False)
 class World:
     """A pymunk space with the arena, the robot body and its control body.
@@ -135,6 +158,34 @@ class World:
     control: pymunk.Body
     labels: dict[int, str]
     touched: bool = False
+    #: use the Chipmunk fast path of drive() and readers (False: pymunk's public API only;
+    #: the same numbers, for the tests that check so)
+    fast: bool = True
+    #: robot-wall pairs in contact after the last step (fast path: counted by the begin and
+    #: separate callbacks, called only when a contact starts or ends, instead of a pre_solve
+    #: call at every step in contact)
+    contacts: int = 0
+
+    def __post_init__(self) -> None:
+        # Chipmunk handles behind the pymunk objects, for the per-step fast path: the same C
+        # calls pymunk's properties and Space.step make, without building a Vec2d or going
+        # through Space.step's Python bookkeeping each time (see _step)
+        self._cp_ok = self.fast and _cp is not None and all(
+            hasattr(o, a) for o, a in (
+                (self.space, "_space"), (self.body, "_body"), (self.control, "_body"),
+                *((self.space, a) for a in _SPACE_STEP_STATE)))
+        if self._cp_ok:
+            self.cp_space = self.space._space
+            self.cp_body = self.body._body
+            self.cp_control = self.control._body
+            self.drive = self._drive_cp
+            self.readers = BodyReaders(self.cp_body, _cp.cpBodyGetPosition,
+                                       _cp.cpBodyGetVelocity, _cp.cpBodyGetAngle,
+                                       _cp.cpBodyGetAngularVelocity)
+        else:
+            self.readers = BodyReaders(self.body, attrgetter("position"),
+                                       attrgetter("velocity"), attrgetter("angle"),
+                                       attrgetter("angular_velocity"))
 
     def place(self, pose: Pose) -> None:
         """Put the robot at rest at ``pose``."""
@@ -154,7 +205,9 @@ class World:
         """One physics step of ``dt_s`` [s] with the control body commanded to ``v_m_s`` [m/s]
         along the body's current heading and ``omega_rad_s`` [rad/s] (CCW); the one drive of
         the simulator and the emulator. Returns True if the body touched a wall or an obstacle
-        during the step; ``touched`` collects that too (until the caller clears it)."""
+        during the step; ``touched`` collects that too (until the caller clears it).
+
+        With ``fast`` this method is replaced, on the instance, by :meth:`_drive_cp`."""
         hx, hy = self.body.rotation_vector
         self.control.velocity = (hx * v_m_s, hy * v_m_s) if v_m_s else (0.0, 0.0)
         self.control.angular_velocity = omega_rad_s
@@ -164,17 +217,74 @@ class World:
         self.touched = before or contact
         return contact
 
+    def _drive_cp(self, v_m_s: float, omega_rad_s: float, dt_s: float) -> bool:
+        """:meth:`drive` straight to Chipmunk: the same calls pymunk's properties make, and
+        Chipmunk's step under pymunk's lock as Space.step does when nothing waits for its
+        bookkeeping (bodies to check, additions or removals deferred by a callback, post-step
+        callbacks; else Space.step itself). The contact of the step is ``contacts > 0``."""
+        control = self.cp_control
+        if v_m_s:
+            h = _cp.cpBodyGetRotation(self.cp_body)
+            _cp.cpBodySetVelocity(control, (h.x * v_m_s, h.y * v_m_s))
+        else:
+            _cp.cpBodySetVelocity(control, (0.0, 0.0))
+        _cp.cpBodySetAngularVelocity(control, omega_rad_s)
+        space = self.space
+        if (space._bodies_to_check or space._add_later or space._remove_later
+                or space._post_step_callbacks):
+            space.step(dt_s)
+        else:
+            space._locked = True
+            try:
+                _cp.cpSpaceStep(self.cp_space, dt_s)
+            finally:
+                space._locked = False
+            if space._removed_shapes:
+                space._removed_shapes.clear()
+            if space._add_later or space._remove_later or space._post_step_callbacks:
+                self._finish_deferred()  # a callback deferred work: Space.step's tail
+        if self.contacts > 0:  # pre_solve would have run in this step iff a pair touches
+            self.touched = True
+            return True
+        return False
+
+    def _finish_deferred(self) -> None:
+        """What Space.step does after Chipmunk's step with work deferred during it."""
+        space = self.space
+        space.add(*space._add_later)
+        space._add_later.clear()
+        removed = set()
+        while space._remove_later:
+            to_remove, _ = space._remove_later.popitem()
+            if to_remove not in removed:
+                removed.add(to_remove)
+                space._remove(to_remove)
+        for key in space._post_step_callbacks:
+            space._post_step_callbacks[key](space)
+        space._post_step_callbacks.clear()
+
 
 def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.touched = True
 
 
-def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig) -> World:
+def _on_begin(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.contacts += 1
+    world.touched = True
+
+
+def _on_separate(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.contacts -= 1
+
+
+def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig,
+                fast: bool = True) -> World:
     """A fresh space with the arena's static shapes and the robot at the origin, at rest.
 
     The robot is a dynamic body of mass ``sim.mass_kg`` with the polygon ``body_polygon``
     [m, about the rotation centre]; the control body drives it through a PivotJoint and a
     GearJoint limited to ``sim.drive_force_n`` [N] and ``sim.drive_torque_nm`` [N m].
+    ``fast``: see :attr:`World.fast`.
     """
     space = pymunk.Space()
     space.iterations = sim.iterations
@@ -198,6 +308,11 @@ def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimC
     gear.max_force = sim.drive_torque_nm
     space.add(body, shape, control, pivot, gear)
 
-    world = World(space=space, body=body, shape=shape, control=control, labels=labels)
-    space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
+    world = World(space=space, body=body, shape=shape, control=control, labels=labels,
+                  fast=fast)
+    if world._cp_ok:  # a pair touches from its begin to its separate: pre_solve not needed
+        space.on_collision(ROBOT_TYPE, WALL_TYPE, begin=_on_begin, separate=_on_separate,
+                           data=world)
+    else:
+        space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
     return world
