@@ -22,7 +22,7 @@ import numpy as np
 from cnnav.config import ExperimentConfig
 from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, final_action
 from cnnav.model.policies import Policy
-from cnnav.model.rdcnn import N_SIDE, STIMULUS_CELLS, STIMULUS_NAMES, Settler
+from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions
 from cnnav.model.reward import COMPONENT_SN, Reward, reward, worst_component
 from cnnav.model.selection import (
     PatternState,
@@ -32,7 +32,7 @@ from cnnav.model.selection import (
     exploration_noise,
     update_baseline,
 )
-from cnnav.model.sensing import afferent_update, initial_theta, sn_outputs_list
+from cnnav.model.sensing import afferent_update, initial_theta, sn_outputs
 from cnnav.model.stimuli import scale_distance, stimuli
 from cnnav.modelfile import ModelFile, SensingState
 from cnnav.quantities import quantity, unlogged
@@ -75,16 +75,6 @@ class Outcome:
     efferent: bool = quantity("the motor map moved k (DRF > b_q)")
     afferent: str | None = quantity("reward component (o, F, L, R, p) whose SN was perturbed; "
                                     "absent if none")
-
-
-def _initial_conditions(sn: list[float], rng: np.random.Generator,
-                        x2_init: float) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`cnnav.model.rdcnn.initial_conditions` of one lattice, without its batch
-    handling: the same x1 and the same 16 draws of x2 (a test checks it)."""
-    x1 = np.zeros((N_SIDE, N_SIDE))
-    for (i, j), v in zip(STIMULUS_CELLS, sn, strict=True):
-        x1[i, j] = v
-    return x1, rng.uniform(-x2_init, x2_init, size=(N_SIDE, N_SIDE))
 
 
 class Controller:
@@ -137,8 +127,8 @@ class Controller:
         """Perceive (stimuli -> SN -> RD-CNN pattern), select weights, combine behaviours."""
         cfg = self.config
         st = stimuli(reading, self.prev_rotation, cfg)
-        sn = sn_outputs_list(st, self.theta)
-        x1, x2 = _initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
+        sn = sn_outputs(st, self.theta)
+        x1, x2 = initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
         res = self.settle.code(x1, x2)
         code = int(res.codes)
         entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng)

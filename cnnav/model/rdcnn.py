@@ -170,10 +170,18 @@ def initial_conditions(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Initial conditions of both layers from the six stimuli (SPEC §4 cell table).
 
-    stimuli : (6,) or (B, 6) -- SN outputs for F, L, R, T, O, P [state units]
+    stimuli : (6,) or (B, 6) -- SN outputs for F, L, R, T, O, P [state units]; a list of
+              six floats is the fast path of one lattice
     rng     : the run's generator; draws x2 ~ U(-x2_init, x2_init) for every cell
     returns : x1, x2 of shape (4, 4) or (B, 4, 4); x1 is 0 except the six stimulus cells
     """
+    if isinstance(stimuli, list) and len(stimuli) == len(STIMULUS_CELLS):
+        # one lattice from plain floats (the controller's call, once per action): the same
+        # x1 and the same 16 draws as the array path below, without its batch handling
+        x1 = np.zeros((N_SIDE, N_SIDE))
+        for (i, j), v in zip(STIMULUS_CELLS, stimuli, strict=True):
+            x1[i, j] = v
+        return x1, rng.uniform(-x2_init, x2_init, size=(N_SIDE, N_SIDE))
     st = np.asarray(stimuli, dtype=np.float64)
     single = st.ndim == 1
     st = np.atleast_2d(st)

@@ -34,24 +34,15 @@ def sn_output(u, theta: np.ndarray):
     return np.asarray(u, dtype=np.float64) + theta[sn_bin(u, theta.shape[-1])]
 
 
-def sn_outputs(stimuli, theta: np.ndarray) -> np.ndarray:
-    """All six SN outputs: ``stimuli`` (..., 6), ``theta`` (6, bins) -> (..., 6) [state]."""
-    st = np.asarray(stimuli, dtype=np.float64)
-    theta = np.asarray(theta, dtype=np.float64)
-    idx = sn_bin(st, theta.shape[-1])
-    return st + np.take_along_axis(
-        np.broadcast_to(theta, st.shape[:-1] + theta.shape), idx[..., None], axis=-1
-    )[..., 0]
-
-
 def _bin(u: float, bins: int) -> int:
     """:func:`sn_bin` of one float, without arrays (the same index)."""
     return min(math.floor((min(max(u, -1.0), 1.0) + 1.0) * (bins / 2.0) + _EDGE), bins - 1)
 
 
-def sn_outputs_list(stimuli, theta: np.ndarray) -> list[float]:
-    """:func:`sn_outputs` of one set of six stimuli in plain floats (the loop's fast path):
-    the same bins and the same sums, bit for bit."""
+def sn_outputs(stimuli, theta: np.ndarray) -> list[float]:
+    """All six SN outputs of one set of stimuli, in plain floats (once per action):
+    ``stimuli`` six values in [-1, 1], ``theta`` (6, bins) -> six outputs [state];
+    ``sn_output(stimuli[k], theta[k])`` for each, bit for bit."""
     bins = theta.shape[-1]
     scale, last, item = bins / 2.0, bins - 1, theta.item
     return [u + item(k, min(math.floor((min(max(u, -1.0), 1.0) + 1.0) * scale + _EDGE), last))

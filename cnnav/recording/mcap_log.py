@@ -114,44 +114,11 @@ def _metrics_plan(record: type) -> tuple[tuple[Callable, str | tuple[str, ...]],
     return tuple(plan)
 
 
-@functools.cache
-def _metrics_builder(record: type) -> Callable[[StepRecord, int], dict]:
-    """:func:`metrics_message` for records of type ``record`` as one generated function: the
-    same getters, keys and order as :func:`_metrics_plan`, read as plain attribute chains
-    (a test checks that both give the same messages)."""
-    env: dict = {}
-    lines = ["def build(rec, found_total):", "    msg = {}"]
-    groups: list[tuple[tuple[str, ...], list[str], bool]] = []
-    for q in flat_quantities(record):
-        if q.index is None or q.index == 0:
-            groups.append((q.path, [q.key], q.index is not None))
-        else:
-            groups[-1][1].append(q.key)
-    for n, (path, keys, multi) in enumerate(groups):
-        assert all(p.isidentifier() for p in path)
-        lines.append(f"    v = rec.{'.'.join(path)}")
-        env[f"K{n}"] = tuple(keys) if multi else keys[0]
-        if multi:
-            lines.append(f"    if v is not None: msg.update(zip(K{n}, v, strict=True))")
-        else:
-            lines.append(f"    if v is not None: msg[K{n}] = v")
-    lines += ["    msg['n_found'] = len(rec.after.targets_found)",
-              "    msg['found_total'] = found_total", "    return msg"]
-    exec("\n".join(lines), env)  # noqa: S102 - generated from the record's own field names
-    return env["build"]
-
-
 def metrics_message(rec: StepRecord, found_total: int) -> dict:
     """The ``/metrics`` message of one action: the keys of ``schemas.metric_quantities``.
 
     Optional values that are None are left out: Foxglove's JSON Schema support has no null.
     """
-    return _metrics_builder(type(rec))(rec, found_total)
-
-
-def metrics_message_plain(rec: StepRecord, found_total: int) -> dict:
-    """:func:`metrics_message` read through :func:`_metrics_plan` (the reference the
-    generated builder is tested against)."""
     msg: dict = {}
     for get, key in _metrics_plan(type(rec)):
         value = get(rec)

@@ -25,7 +25,7 @@ def test_sn_output_adds_the_step_of_the_bin():
     assert np.isclose(sn_output(0.35, theta), 0.35 + 0.6)
     th6 = np.zeros((6, 10))
     th6[2, 9] = -2.5
-    out = sn_outputs(np.array([0.0, 0.0, 0.99, 0.0, 0.0, 0.0]), th6)
+    out = sn_outputs([0.0, 0.0, 0.99, 0.0, 0.0, 0.0], th6)
     np.testing.assert_allclose(out, [0, 0, 0.99 - 2.5, 0, 0, 0])
 
 
