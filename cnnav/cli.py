@@ -158,13 +158,13 @@ def learn_cmd(
     with _LearnProgress(total, quiet) as bar:
         path, summary = run_learn(cfg, out, resume=resume, resume_overrides=sets, progress=bar,
                                   log=not no_log, robot=bot)
-    status = "interrupted, saved" if summary["stop_reason"] == "interrupted" else "done"
+    status = "interrupted, saved" if summary.stop_reason == "interrupted" else "done"
     typer.echo(
-        f"learn {status}: {summary['actions']} actions ({summary['stop_reason']}), "
-        f"{summary['targets_found']} targets, {summary['collisions']} collisions, "
-        f"{summary['patterns']} patterns, {summary['actions_per_s']:.0f} actions/s -> {path}"
+        f"learn {status}: {summary.actions} actions ({summary.stop_reason}), "
+        f"{summary.targets_found} targets, {summary.collisions} collisions, "
+        f"{summary.patterns} patterns, {summary.actions_per_s:.0f} actions/s -> {path}"
     )
-    if summary["stop_reason"] == "interrupted":
+    if summary.stop_reason == "interrupted":
         raise typer.Exit(130)
 
 
@@ -271,10 +271,10 @@ def test_cmd(
                      heading=heading, scenario=scenario)
     bot = _robot(robot, port, baud, host)
     path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
-    status = "finished" if r["finished"] else f"UNFINISHED ({r['stop_reason']})"
-    seq = ",".join(str(i) for i in r["sequence"])
-    typer.echo(f"test {r['policy']} {r['sequence_name']} ({seq}): {r['actions']} actions, "
-               f"{r['collisions']} collisions, {status} -> {path}")
+    status = "finished" if r.finished else f"UNFINISHED ({r.stop_reason})"
+    seq = ",".join(str(i) for i in r.spec.sequence)
+    typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): {r.actions} actions, "
+               f"{r.collisions} collisions, {status} -> {path}")
 
 
 # compare -----------------------------------------------------------------------------------------
@@ -309,15 +309,16 @@ def compare_cmd(
     with _progress("compare", quiet=quiet) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
                                     progress=bar, robot=bot)
-    _print_tables(summary["tables"], len(summary["seeds"]))
-    state = "interrupted, partial results" if summary.get("interrupted") else "done"
-    typer.echo(f"compare {state}: {summary['episodes']} episodes over seeds "
-               f"{summary['seeds']} -> {path}")
-    if summary.get("interrupted"):
+    _print_tables(summary.tables, len(summary.seeds))
+    state = "interrupted, partial results" if summary.interrupted else "done"
+    typer.echo(f"compare {state}: {summary.episodes} episodes over seeds "
+               f"{summary.seeds} -> {path}")
+    if summary.interrupted:
         raise typer.Exit(130)
 
 
-def _print_tables(tables: dict, n_seeds: int) -> None:
+def _print_tables(tables, n_seeds: int) -> None:
+    """``tables``: :class:`~cnnav.jobs.report.Tables`."""
     from rich.console import Console
     from rich.table import Table
 
@@ -331,32 +332,31 @@ def _print_tables(tables: dict, n_seeds: int) -> None:
             t.add_column(p, justify="right")
             t.add_column("impr. %", justify="right")
             t.add_column("paper", justify="right", style="dim")
-        for seq, row in tables[key].items():
+        for seq, row in getattr(tables, key).items():
             cells = [seq]
             for p in ("random", "fixed", "learned"):
-                c = row["ours"].get(p)
+                c = row.ours.get(p)
                 if c is None:
                     cells += ["–", "–", "–"]
                     continue
-                unf = f" [{c['unfinished']} unf.]" if c["unfinished"] else ""
-                cells.append(f"{c['mean']:.1f} ± {c['ci95']:.1f}{unf}")
-                cells.append(f"{c['improvement']:.1f}")
-                ref = row["paper"]
-                cells.append(f"{ref[p]} ({row['paper_improvement'][p]:.1f}%)" if ref else "–")
+                unf = f" [{c.unfinished} unf.]" if c.unfinished else ""
+                cells.append(f"{c.mean:.1f} ± {c.ci95:.1f}{unf}")
+                cells.append(f"{c.improvement:.1f}")
+                ref = row.paper
+                cells.append(f"{ref[p]} ({row.paper_improvement[p]:.1f}%)" if ref else "–")
             t.add_row(*cells)
         console.print(t)
-    t4 = tables["table4"]
+    t4 = tables.table4
     t = Table(title="Table 4: second arena, initial headings (mean ± std)")
     for col in ("", "fixed", "learned", "paper fixed", "paper learned"):
         t.add_column(col, justify="right")
     for key, row in t4.items():
         cells = [f"number of {key}"]
         for p in ("fixed", "learned"):
-            c = row["ours"].get(p)
-            cells.append("–" if c is None else f"{c['mean']:.1f} ± {c['std']:.1f}"
-                         + (f" [{c['unfinished']} unf.]" if c["unfinished"] else ""))
-        cells += [f"{row['paper'][p]['mean']:g} ± {row['paper'][p]['std']:g}"
-                  for p in ("fixed", "learned")]
+            c = row.ours.get(p)
+            cells.append("–" if c is None else f"{c.mean:.1f} ± {c.std:.1f}"
+                         + (f" [{c.unfinished} unf.]" if c.unfinished else ""))
+        cells += [f"{row.paper[p][0]:g} ± {row.paper[p][1]:g}" for p in ("fixed", "learned")]
         t.add_row(*cells)
     console.print(t)
 

@@ -108,9 +108,9 @@ def _learn_run(config: ExperimentConfig):
 def bench_learn(config: ExperimentConfig) -> list[BenchRow]:
     """A full default learning run (``learning.max_actions``), logging included."""
     summary, wall = _learn_run(config)
-    n = summary["actions"]
+    n = summary.actions
     return [
-        BenchRow("learn_actions_per_s", "learning loop, MCAP log included", summary["actions_per_s"],
+        BenchRow("learn_actions_per_s", "learning loop, MCAP log included", summary.actions_per_s,
                  "actions/s", "", None),
         BenchRow("learn_run_s", f"learning run of {n:,} actions (wall, all outputs)", wall, "s",
                  "<= 30", wall <= 30 if n >= 15_000 else None),

@@ -13,23 +13,23 @@ from cnnav.evaluation import POLICY_ORDER
 
 
 def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
-    """Grouped bars (mean, 95 % CI over seeds, dots = single seeds) and the paper's values."""
+    """``rows``: Table 2 or 3 (:class:`~cnnav.jobs.report.SequenceRow` by sequence). Grouped bars (mean, 95 % CI over seeds, dots = single seeds) and the paper's values."""
     seqs = list(rows)
     fig = Figure(figsize=(1.9 * len(seqs) + 2, 3.8))
     ax = fig.subplots()
     width = 0.26
     for j, pol in enumerate(POLICY_ORDER):
         x = np.arange(len(seqs)) + (j - 1) * width
-        cells = [rows[s]["ours"].get(pol) for s in seqs]
-        means = [c["mean"] if c else np.nan for c in cells]
-        cis = [c["ci95"] if c else 0 for c in cells]
+        cells = [rows[s].ours.get(pol) for s in seqs]
+        means = [c.mean if c else np.nan for c in cells]
+        cis = [c.ci95 if c else 0 for c in cells]
         lower = [min(ci, m) if np.isfinite(m) else 0 for ci, m in zip(cis, means, strict=True)]
         ax.bar(x, means, width * 0.92, yerr=[lower, cis], capsize=3, color=POLICY_COLOURS[pol],
                alpha=0.85, label=pol)
         for xi, c in zip(x, cells, strict=True):
             if c:
-                ax.plot(np.full(len(c["values"]), xi), c["values"], ".", color="black", ms=3)
-        paper = [rows[s]["paper"][pol] if rows[s]["paper"] else np.nan for s in seqs]
+                ax.plot(np.full(len(c.values), xi), c.values, ".", color="black", ms=3)
+        paper = [rows[s].paper[pol] if rows[s].paper else np.nan for s in seqs]
         ax.plot(x, paper, "D", color="white", mec="black", ms=6,
                 label="paper" if j == 0 else None, zorder=5)
     ax.set_xticks(np.arange(len(seqs)), seqs)
@@ -41,14 +41,15 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
     return save_png(fig, path)
 
 
-def plot_table4(episodes: list[dict], path: Path) -> Path:
+def plot_table4(episodes: list, path: Path) -> Path:
+    """``episodes``: :class:`~cnnav.jobs.test.EpisodeResult` (those of Table 4 are drawn)."""
     fig = Figure(figsize=(8, 3.4))
     axes = fig.subplots(1, 2)
     for ax, metric in zip(axes, ("actions", "collisions"), strict=True):
         data, labels = [], []
         for pol in ("fixed", "learned"):
-            vals = [e[metric] for e in episodes if e["sequence_name"] == "table4"
-                    and e["policy"] == pol]
+            vals = [getattr(e, metric) for e in episodes if e.spec.sequence_name == "table4"
+                    and e.spec.policy == pol]
             if vals:
                 data.append(vals)
                 labels.append(pol)

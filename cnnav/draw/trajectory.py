@@ -16,24 +16,24 @@ POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab
 
 
 def draw_path(ax, arena, traj, result, colour=None) -> None:
-    """Arena, the robot's path, collisions (red x), where targets were found, the target's path
+    """``result``: an :class:`~cnnav.jobs.test.EpisodeResult`. Arena, the robot's path, collisions (red x), where targets were found, the target's path
     when it moved."""
     draw_arena(ax, arena)
     path = np.array(traj.path)
-    c = colour or POLICY_COLOURS.get(result["policy"], "tab:blue")
+    c = colour or POLICY_COLOURS.get(result.spec.policy, "tab:blue")
     ax.plot(path[:, 0], path[:, 1], "-", color=c, lw=1.2, zorder=5, label="robot")
     ax.plot(path[-1, 0], path[-1, 1], "o", color=c, ms=5, zorder=6)
     if traj.collisions:
         col = np.array(traj.collisions)
         ax.plot(col[:, 0], col[:, 1], "x", color="red", ms=5, mew=1.2, zorder=6,
                 label=f"collisions ({len(col)})")
-    if result.get("scenario") == "moving-target":
+    if result.moving:
         tp = np.array([p for p in traj.target_path if p is not None])
         if len(tp):
             ax.plot(tp[:, 0], tp[:, 1], "^-", color="tab:red", ms=3, lw=0.8, zorder=5,
                     label="target")
-    status = "finished" if result["finished"] else f"UNFINISHED ({result['stop_reason']})"
-    ax.set_title(f"{result['policy']}: {result['actions']} actions, {result['collisions']} "
+    status = "finished" if result.finished else f"UNFINISHED ({result.stop_reason})"
+    ax.set_title(f"{result.spec.policy}: {result.actions} actions, {result.collisions} "
                  f"collisions, {status}", fontsize=9)
 
 
@@ -43,8 +43,8 @@ def plot_trajectory(arena, traj, result, path: Path) -> Path:
     ax = fig.subplots()
     draw_path(ax, arena, traj, result)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    seq = " ".join(str(i) for i in result["sequence"])
-    fig.suptitle(f"{arena.name}, sequence {result['sequence_name']} ({seq})", fontsize=10)
+    seq = " ".join(str(i) for i in result.spec.sequence)
+    fig.suptitle(f"{arena.name}, sequence {result.spec.sequence_name} ({seq})", fontsize=10)
     return save_png(fig, path)
 
 
@@ -69,7 +69,7 @@ def plot_distance(traj, result, path: Path) -> Path:
     ax.plot(np.arange(len(d)), d, color="tab:red")
     ax.set_xlabel("action")
     ax.set_ylabel("robot-target distance [m]")
-    caught = (f"caught after {result['caught_at']} actions" if result.get("caught")
+    caught = (f"caught after {result.caught_at} actions" if result.caught
               else "not caught")
     ax.set_title(f"Moving target: {caught}")
     ax.grid(alpha=0.3)

@@ -18,19 +18,21 @@ import concurrent.futures as cf
 import multiprocessing as mp
 import os
 import signal
+from dataclasses import replace
 from pathlib import Path
 
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
-from cnnav.jobs.test import EpisodeSpec, run_episode
+from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed
+from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import load_model, resolve_model_path
+from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run
 
-TABLE4_POLICIES = ("fixed", "learned")
 #: the compared policies that test a learned model (they wait for their seed's learning run),
 #: and those that start fresh (they run at once)
 MODEL_POLICIES = tuple(p for p in POLICY_ORDER if POLICIES[p].uses_model)
@@ -43,22 +45,21 @@ def _worker_init() -> None:
     action), so a Ctrl-C never breaks a worker while it writes results; the parent stops."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-def _learn_task(config: ExperimentConfig, out: str, log: bool, robot: RobotSpec | None) -> dict:
+def _learn_task(config: ExperimentConfig, out: str, log: bool,
+                robot: RobotSpec | None) -> LearnedSeed:
     from cnnav.jobs.learn import run_learn
 
     path, summary = run_learn(config, Path(out), log=log, robot=robot)
-    return {"model": str(path / "model.json"), "summary": summary}
+    return LearnedSeed(model=str(path / "model.json"), summary=summary)
 
 
 def _episode_task(config: ExperimentConfig, spec: EpisodeSpec, keep_traj: bool,
-                  robot: RobotSpec | None) -> dict:
+                  robot: RobotSpec | None) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
+    """The episode's result, and its trajectory if ``keep_traj`` (for the figures)."""
     result, traj = run_episode(config, spec, robot=robot)
-    if result.pop("error") is not None:
+    if result.error is not None:
         raise CnnavError(f"{spec.policy} {spec.sequence_name}: the robot's link was lost")
-    if keep_traj:
-        result["trajectory"] = {"path": traj.path, "collisions": traj.collisions,
-                                "target_path": traj.target_path}
-    return result
+    return result, traj if keep_traj else None
 
 
 # --------------------------------------------------------------------------- the plan
@@ -100,7 +101,7 @@ class _Inline:
 
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
-                progress=None, robot: RobotSpec | None = None) -> tuple[Path, dict]:
+                progress=None, robot: RobotSpec | None = None) -> tuple[Path, CompareSummary]:
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
 
     On a real robot (``robot`` p3at or mobilesim) everything runs one after the other in
@@ -124,8 +125,9 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     inline = (robot is not None and not robot.simulated) or jobs == 1
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
                     robot=(robot or RobotSpec()).kind) as run:
-        episodes: list[dict] = []
-        learned: dict[int, dict] = {}
+        episodes: list[EpisodeResult] = []
+        trajectories: dict[tuple[str, str], TrajectoryRecorder] = {}
+        learned: dict[int, LearnedSeed] = {}
         failure: CnnavError | None = None
         pool_cm = _Inline() if inline else cf.ProcessPoolExecutor(
             max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
@@ -158,9 +160,12 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                         progress(done["units"], total, f"{kind} seed {seed}")
                     if kind == "learn":
                         learned[seed] = res
-                        submit_episodes(seed, MODEL_POLICIES, res["model"])
+                        submit_episodes(seed, MODEL_POLICIES, res.model)
                     else:
-                        episodes.append(res)
+                        result, traj = res
+                        episodes.append(result)
+                        if traj is not None:
+                            trajectories[(result.spec.policy, result.spec.sequence_name)] = traj
 
             if progress:
                 progress(0, total, "starting")
@@ -183,8 +188,9 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 for fut in pending:
                     fut.cancel()
                 run.status, failure = "failed", exc
-        summary = write_report(run.path, config, episodes, learned, seed_list, model_path)
-        summary["interrupted"] = run.status == "interrupted"
+        summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
+                               model_path)
+        summary = replace(summary, interrupted=run.status == "interrupted")
     if failure is not None:
         raise CnnavError(*failure.problems, f"partial results are saved in {run.path}")
     return run.path, summary

@@ -11,20 +11,23 @@ from __future__ import annotations
 
 import json
 import time
+from contextlib import nullcontext
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
+from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
-from cnnav.modelfile import check_model, load_model, save_model
+from cnnav.modelfile import ModelFile, check_model, load_model, save_model
 from cnnav.phases import LearningStop, Phase, PhaseResult
 from cnnav.recording.curves import CurveRecorder, Curves
-from cnnav.robot.interface import Pose
+from cnnav.robot.interface import Pose, Robot
 from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
@@ -41,7 +44,91 @@ def _curves_csv(c: Curves) -> str:
     return "\n".join(lines) + "\n"
 
 
-def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, object, dict]:
+@dataclass(frozen=True)
+class LearnState:
+    """Where a learn run stopped (state.json), to ``--resume`` it: the step to go on from,
+    the totals so far, the robot's pose, the active target and the generator's state."""
+
+    step: int
+    targets_found: int
+    collisions: int
+    pose: Pose
+    active_target: int | None
+    rng: dict
+
+    def to_json(self) -> dict:
+        return {"format": STATE_FORMAT, "version": 1, "step": self.step,
+                "targets_found": self.targets_found, "collisions": self.collisions,
+                "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
+                "active_target": self.active_target, "rng": self.rng}
+
+    @classmethod
+    def from_json(cls, d: dict) -> LearnState:
+        return cls(step=int(d["step"]), targets_found=int(d["targets_found"]),
+                   collisions=int(d["collisions"]), pose=Pose(**d["pose"]),
+                   active_target=d.get("active_target"), rng=d["rng"])
+
+
+@dataclass(frozen=True)
+class LearnWindow:
+    """One window of 1,000 actions of a learn run (the last may be short)."""
+
+    start: int
+    actions: int
+    targets: int
+    collisions: int
+    mean_rf: float
+    new_patterns: int
+
+
+@dataclass(frozen=True)
+class LearnSummary:
+    """summary.json of a learn run. ``targets_found``, ``collisions``: this run's;
+    ``total_*``: with the run it resumes. ``mean_sigma_last_window``: what the sigma stop
+    rule saw (None before any action). ``figures``: the PNGs written (empty until then)."""
+
+    seed: int
+    actions: int
+    total_actions: int
+    targets_found: int
+    total_targets_found: int
+    collisions: int
+    patterns: int
+    stop_reason: str
+    mean_sigma_last_window: float | None
+    per_1000_actions: tuple[LearnWindow, ...]
+    wall_s: float
+    actions_per_s: float | None
+    figures: tuple[str, ...] = ()
+
+    def to_json(self) -> dict:
+        out = asdict(self)
+        out["per_1000_actions"] = [asdict(w) for w in self.per_1000_actions]
+        out["figures"] = list(self.figures)
+        return out
+
+    @classmethod
+    def from_json(cls, d: dict) -> LearnSummary:
+        fields = {k: d[k] for k in cls.__dataclass_fields__}
+        fields["per_1000_actions"] = tuple(LearnWindow(**w) for w in d["per_1000_actions"])
+        fields["figures"] = tuple(d["figures"])
+        return cls(**fields)
+
+
+@dataclass(frozen=True)
+class LearnOutcome:
+    """What :func:`learn` computed: the learned model, the curves, the phase's result, the
+    summary (without figures) and the state to resume from."""
+
+    model: ModelFile
+    curves: Curves
+    result: PhaseResult
+    summary: LearnSummary
+    state: LearnState
+
+
+def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, ModelFile,
+                                                               LearnState]:
     """Config, model and state of a learn run to continue."""
     run_dir = Path(run_dir)
     for name in ("config.yaml", "model.json", "state.json"):
@@ -58,50 +145,42 @@ def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, 
         raise ConfigError(located(run_dir / "state.json", None, f"not valid JSON: {exc.msg}")) from None
     if state.get("format") != STATE_FORMAT:
         raise ConfigError(located(run_dir / "state.json", "format", "not a cnnav learn state"))
-    return config, model, state
+    return config, model, LearnState.from_json(state)
 
 
-def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | None = None,
-              resume_overrides: list[str] | None = None, progress=None,
-              log: bool = True, robot: RobotSpec | None = None) -> tuple[Path, dict]:
-    """Run the learning phase (on the simulator unless ``robot`` says otherwise); returns the
-    run directory and the summary."""
-    model, state = None, None
-    if resume is not None:
-        config, model, state = load_resume(resume, resume_overrides or [])
-    arena = load_placed_arena(config.arena, config.robot.body)
+def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
+          state: LearnState | None = None, arena: Arena | None = None,
+          robot: RobotSpec | Robot | None = None, log_path: Path | None = None,
+          log_meta: dict | None = None, progress=None) -> LearnOutcome:
+    """Run the learning phase (continuing ``model`` from ``state`` if given); writes nothing
+    but the log at ``log_path``.
+
+    ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
+    :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
+    arena = arena or load_placed_arena(config.arena, config.robot.body)
     rng = np.random.default_rng(config.seed)
-    first_step, prev = 0, {"targets_found": 0, "collisions": 0}
-    pose = None
+    first_step, prev_targets, prev_collisions, pose = 0, 0, 0, None
     if state is not None:
-        rng.bit_generator.state = state["rng"]
-        first_step = int(state["step"])
-        prev = {"targets_found": int(state["targets_found"]), "collisions": int(state["collisions"])}
-        pose = Pose(**state["pose"])
+        rng.bit_generator.state = state.rng
+        first_step, pose = state.step, state.pose
+        prev_targets, prev_collisions = state.targets_found, state.collisions
     remaining = config.learning.max_actions - first_step
-    if remaining <= 0:
-        raise ConfigError(located(resume, "learning.max_actions",
-                                  f"the run already did {first_step} actions; raise it with "
-                                  "--set learning.max_actions=N to continue"))
-    extra = {"resumed_from": str(resume) if resume else None, "first_step": first_step,
-             "robot": (robot or RobotSpec()).kind}
-    # connect first: a robot that cannot be reached leaves no run directory behind
-    with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
+    opened = nullcontext(robot) if isinstance(robot, Robot) else make_robot(robot, config, arena)
+    with opened as bot:
         controller = Controller(config, rng, LearnedPolicy(model), learning=True)
         if state is not None:
             controller.step = first_step
         curves = CurveRecorder()
         recorders = [curves]
-        if log:
-            recorders.append(open_log(run.path / "log.mcap", config, arena,
-                                      {"phase": "learn", **extra}))
+        if log_path is not None:
+            recorders.append(open_log(log_path, config, arena, log_meta or {"phase": "learn"}))
         ids = tuple(t.id for t in arena.targets)
         targets = random_target_order(ids, rng)
-        if state is not None and state.get("active_target") is not None:
-            targets = _prepend(state["active_target"], targets)
+        if state is not None and state.active_target is not None:
+            targets = _prepend(state.active_target, targets)
         t0 = time.perf_counter()
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
-        stop = LearningStop(config.learning, prev["targets_found"])
+        stop = LearningStop(config.learning, prev_targets)
         try:
             result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
                            progress=progress, first_step=first_step).run(reading)
@@ -109,8 +188,75 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
             for r in recorders:
                 r.close()
         wall = time.perf_counter() - t0
-        summary = _write_results(run, config, controller, curves.curves(), result, rng, prev,
-                                 first_step, wall, stop.mean_sigma)
+    last = result.last_reading
+    new_state = LearnState(
+        step=first_step + result.actions,
+        targets_found=prev_targets + len(result.targets_found),
+        collisions=prev_collisions + result.collisions,
+        pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state)
+    c = curves.curves()
+    w = c.windows(1000)
+    mean_sigma = stop.mean_sigma
+    summary = LearnSummary(
+        seed=config.seed,
+        actions=result.actions,
+        total_actions=new_state.step,
+        targets_found=len(result.targets_found),
+        total_targets_found=new_state.targets_found,
+        collisions=result.collisions,
+        patterns=len(controller.patterns),
+        stop_reason=result.stop_reason,
+        # what the sigma stop rule saw: the used patterns' sigma after their decay
+        mean_sigma_last_window=mean_sigma if np.isfinite(mean_sigma) else None,
+        per_1000_actions=tuple(
+            LearnWindow(start=int(w["start"][i]), actions=int(w["actions"][i]),
+                        targets=int(w["targets"][i]), collisions=int(w["collisions"][i]),
+                        mean_rf=float(w["mean_rf"][i]), new_patterns=int(w["new_patterns"][i]))
+            for i in range(len(w["start"]))),
+        wall_s=wall,
+        actions_per_s=result.actions / wall if wall > 0 else None,
+    )
+    return LearnOutcome(model=controller.model(), curves=c, result=result, summary=summary,
+                        state=new_state)
+
+
+def write_learn(run_dir: Path, outcome: LearnOutcome) -> LearnSummary:
+    """A learn run's files: model.json, state.json, curves.csv, the figures, summary.json;
+    returns the summary with its figures."""
+    from cnnav.draw.learning import plot_learning
+
+    save_model(outcome.model, run_dir / "model.json")
+    atomic_write_json(run_dir / "state.json", outcome.state.to_json())
+    atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
+    figures = tuple(p.name for p in plot_learning(outcome.curves, run_dir))
+    summary = replace(outcome.summary, figures=figures)
+    atomic_write_json(run_dir / "summary.json", summary.to_json())
+    return summary
+
+
+def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | None = None,
+              resume_overrides: list[str] | None = None, progress=None,
+              log: bool = True, robot: RobotSpec | None = None) -> tuple[Path, LearnSummary]:
+    """Run the learning phase (on the simulator unless ``robot`` says otherwise) into a fresh
+    run directory; returns the directory and the summary."""
+    model, state = None, None
+    if resume is not None:
+        config, model, state = load_resume(resume, resume_overrides or [])
+    arena = load_placed_arena(config.arena, config.robot.body)
+    first_step = state.step if state is not None else 0
+    if config.learning.max_actions - first_step <= 0:
+        raise ConfigError(located(resume, "learning.max_actions",
+                                  f"the run already did {first_step} actions; raise it with "
+                                  "--set learning.max_actions=N to continue"))
+    extra = {"resumed_from": str(resume) if resume else None, "first_step": first_step,
+             "robot": (robot or RobotSpec()).kind}
+    # connect first: a robot that cannot be reached leaves no run directory behind
+    with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
+        outcome = learn(config, model=model, state=state, arena=arena, robot=bot,
+                        log_path=run.path / "log.mcap" if log else None,
+                        log_meta={"phase": "learn", **extra}, progress=progress)
+        summary = write_learn(run.path, outcome)
+        result = outcome.result
         if result.interrupted:
             run.status = "interrupted"
         if result.error is not None:
@@ -124,48 +270,3 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
 def _prepend(first, rest):
     yield first
     yield from rest
-
-
-def _write_results(run, config, controller, curves: Curves, result: PhaseResult, rng, prev,
-                   first_step, wall, mean_sigma: float) -> dict:
-    from cnnav.draw.learning import plot_learning
-
-    save_model(controller.model(), run.path / "model.json")
-    last = result.last_reading
-    state = {
-        "format": STATE_FORMAT,
-        "version": 1,
-        "step": first_step + result.actions,
-        "targets_found": prev["targets_found"] + len(result.targets_found),
-        "collisions": prev["collisions"] + result.collisions,
-        "pose": {"x": last.pose.x, "y": last.pose.y, "theta_deg": last.pose.theta_deg},
-        "active_target": last.active_target,
-        "rng": rng.bit_generator.state,
-    }
-    atomic_write_json(run.path / "state.json", state)
-    atomic_write_text(run.path / "curves.csv", _curves_csv(curves))
-    figures = [p.name for p in plot_learning(curves, run.path)]
-    w = curves.windows(1000)
-    summary = {
-        "seed": config.seed,
-        "actions": result.actions,
-        "total_actions": first_step + result.actions,
-        "targets_found": len(result.targets_found),
-        "total_targets_found": state["targets_found"],
-        "collisions": result.collisions,
-        "patterns": len(controller.patterns),
-        "stop_reason": result.stop_reason,
-        # what the sigma stop rule saw: the used patterns' sigma after their decay
-        "mean_sigma_last_window": mean_sigma if np.isfinite(mean_sigma) else None,
-        "per_1000_actions": [
-            {"start": int(w["start"][i]), "actions": int(w["actions"][i]),
-             "targets": int(w["targets"][i]), "collisions": int(w["collisions"][i]),
-             "mean_rf": float(w["mean_rf"][i]), "new_patterns": int(w["new_patterns"][i])}
-            for i in range(len(w["start"]))
-        ],
-        "wall_s": wall,
-        "actions_per_s": result.actions / wall if wall > 0 else None,
-        "figures": figures,
-    }
-    atomic_write_json(run.path / "summary.json", summary)
-    return summary

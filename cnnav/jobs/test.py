@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import time
 from contextlib import nullcontext
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +47,76 @@ class EpisodeSpec:
     model: str | None = None
     max_actions: int = 2000
     scenario: str = "sequence"
+
+    @classmethod
+    def from_json(cls, d: dict) -> EpisodeSpec:
+        return cls(policy=d["policy"], sequence_name=d["sequence_name"],
+                   sequence=tuple(d["sequence"]), arena=d["arena"], seed=d["seed"],
+                   heading_deg=d["heading_deg"], model=d["model"], max_actions=d["max_actions"],
+                   scenario=d["scenario"])
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """What one test episode did. ``error``: the error that ended it early (a lost robot
+    link; not written). ``caught`` / ``caught_at``: the moving-target scenario's (written
+    only for it). ``unseen_patterns``: patterns the model had not learned (None without a
+    model)."""
+
+    spec: EpisodeSpec
+    arena_name: str
+    actions: int
+    collisions: int
+    finished: bool
+    stop_reason: str
+    targets_found: tuple[int, ...]
+    found_at: tuple[int, ...]
+    patterns_used: int
+    unseen_patterns: int | None
+    path_length_m: float
+    wall_s: float
+    error: str | None = None
+    caught: bool | None = None
+    caught_at: int | None = None
+
+    @property
+    def moving(self) -> bool:
+        return self.spec.scenario == "moving-target"
+
+    def to_json(self) -> dict:
+        """The episode as result.json and episodes.json hold it (no ``error``)."""
+        out = {
+            **asdict(self.spec),
+            "arena_name": self.arena_name,
+            "actions": self.actions,
+            "collisions": self.collisions,
+            "finished": self.finished,
+            "stop_reason": self.stop_reason,
+            "targets_found": list(self.targets_found),
+            "found_at": list(self.found_at),
+            "patterns_used": self.patterns_used,
+            "unseen_patterns": self.unseen_patterns,
+            "path_length_m": self.path_length_m,
+            "wall_s": self.wall_s,
+        }
+        out["sequence"] = list(self.spec.sequence)
+        if self.moving:
+            out["caught"] = self.caught
+            out["caught_at"] = self.caught_at
+        return out
+
+    @classmethod
+    def from_json(cls, d: dict) -> EpisodeResult:
+        return cls(spec=EpisodeSpec.from_json(d), arena_name=d["arena_name"],
+                   actions=d["actions"], collisions=d["collisions"], finished=d["finished"],
+                   stop_reason=d["stop_reason"], targets_found=tuple(d["targets_found"]),
+                   found_at=tuple(d["found_at"]), patterns_used=d["patterns_used"],
+                   unseen_patterns=d["unseen_patterns"], path_length_m=d["path_length_m"],
+                   wall_s=d["wall_s"], caught=d.get("caught"), caught_at=d.get("caught_at"))
+
+    def without_timing(self) -> EpisodeResult:
+        """The same episode with ``wall_s`` zeroed: what a rerun must reproduce."""
+        return replace(self, wall_s=0.0)
 
 
 def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
@@ -100,8 +170,9 @@ def _complete_learn_run(run_dir: Path) -> bool:
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,
                 arena: Arena | None = None, log_path: Path | None = None,
                 robot: RobotSpec | Robot | None = None,
-                progress=None) -> tuple[dict, TrajectoryRecorder]:
-    """Drive one episode; returns its result (JSON-ready) and the trajectory.
+                progress=None) -> tuple[EpisodeResult, TrajectoryRecorder]:
+    """Drive one episode; returns its result and the trajectory (writes nothing but the log
+    at ``log_path``).
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
@@ -134,24 +205,24 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
             for r in recorders:
                 r.close()
     codes = traj.codes
-    out = {
-        **asdict(spec),
-        "arena_name": arena.name,
-        "actions": result.actions,
-        "collisions": result.collisions,
-        "finished": result.done,
-        "stop_reason": result.stop_reason,
-        "targets_found": result.targets_found,
-        "found_at": result.found_at,
-        "patterns_used": len(set(codes)),
-        "unseen_patterns": len(set(codes) - known) if policy.uses_model else None,
-        "path_length_m": float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
-        "wall_s": time.perf_counter() - t0,
-        "error": str(result.error) if result.error is not None else None,
-    }
-    if spec.scenario == "moving-target":
-        out["caught"] = result.done
-        out["caught_at"] = result.found_at[0] + 1 if result.found_at else None
+    moving = spec.scenario == "moving-target"
+    out = EpisodeResult(
+        spec=spec,
+        arena_name=arena.name,
+        actions=result.actions,
+        collisions=result.collisions,
+        finished=result.done,
+        stop_reason=result.stop_reason,
+        targets_found=tuple(result.targets_found),
+        found_at=tuple(result.found_at),
+        patterns_used=len(set(codes)),
+        unseen_patterns=len(set(codes) - known) if policy.uses_model else None,
+        path_length_m=float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
+        wall_s=time.perf_counter() - t0,
+        error=str(result.error) if result.error is not None else None,
+        caught=result.done if moving else None,
+        caught_at=(result.found_at[0] + 1 if result.found_at else None) if moving else None,
+    )
     return out, traj
 
 
@@ -183,12 +254,26 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
                        scenario=scenario)
 
 
-def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = None,
-             log: bool = True, robot: RobotSpec | None = None,
-             progress=None) -> tuple[Path, dict]:
-    """One test episode into a fresh run directory."""
+def write_test(run_dir: Path, arena: Arena, result: EpisodeResult,
+               traj: TrajectoryRecorder) -> dict:
+    """An episode's files: result.json (with the pattern runs), trajectory.png, patterns.png
+    (if any action), distance.png (moving target); returns what result.json holds."""
     from cnnav.draw.trajectory import plot_distance, plot_pattern_sequence, plot_trajectory
 
+    saved = {**result.to_json(), "pattern_runs": traj.pattern_runs()}
+    atomic_write_json(run_dir / "result.json", saved)
+    plot_trajectory(arena, traj, result, run_dir / "trajectory.png")
+    if traj.codes:
+        plot_pattern_sequence(traj.pattern_runs(), run_dir / "patterns.png")
+    if result.moving:
+        plot_distance(traj, result, run_dir / "distance.png")
+    return saved
+
+
+def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = None,
+             log: bool = True, robot: RobotSpec | None = None,
+             progress=None) -> tuple[Path, EpisodeResult]:
+    """One test episode into a fresh run directory."""
     arena = load_placed_arena(spec.arena, config.robot.body)
     # connect first: a robot that cannot be reached leaves no run directory behind
     with make_robot(robot, config, arena) as bot, Run.create(
@@ -197,19 +282,11 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
     ) as run:
         result, traj = run_episode(config, spec, arena=arena, robot=bot, progress=progress,
                                    log_path=run.path / "log.mcap" if log else None)
-        error = result.pop("error")
-        result["pattern_runs"] = traj.pattern_runs()
-        atomic_write_json(run.path / "result.json", result)
-        plot_trajectory(arena, traj, result, run.path / "trajectory.png")
-        if traj.codes:
-            plot_pattern_sequence(traj.pattern_runs(), run.path / "patterns.png")
-        if spec.scenario == "moving-target":
-            plot_distance(traj, result, run.path / "distance.png")
-        if result["stop_reason"] == "interrupted":
+        write_test(run.path, arena, result, traj)
+        if result.stop_reason == "interrupted":
             run.status = "interrupted"
-        if error is not None:
+        if result.error is not None:
             run.status = "failed"
-    if error is not None:
-        raise CnnavError(error, f"what was done is saved in {run.path}")
+    if result.error is not None:
+        raise CnnavError(result.error, f"what was done is saved in {run.path}")
     return run.path, result
-
