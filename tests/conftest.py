@@ -31,3 +31,15 @@ def config() -> ExperimentConfig:
 @pytest.fixture
 def three_rooms() -> Arena:
     return load_arena("three_rooms")
+
+
+@pytest.fixture
+def no_figures(monkeypatch):
+    """Jobs write no PNG (each kind of figure set is tested once, in the jobs' tests); the
+    learn summary then lists no figures."""
+    import cnnav.draw.learning as learning
+    import cnnav.draw.trajectory as trajectory
+
+    monkeypatch.setattr(learning, "plot_learning", lambda curves, out: [])
+    for name in ("plot_trajectory", "plot_pattern_sequence", "plot_distance"):
+        monkeypatch.setattr(trajectory, name, lambda *a, **k: None)

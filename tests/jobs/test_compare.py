@@ -5,63 +5,108 @@ from typer.testing import CliRunner
 
 from cnnav.cli import app
 from cnnav.config import load_config
-from cnnav.evaluation import improvement
-from cnnav.jobs.compare import run_compare
+from cnnav.evaluation import PAPER_TABLE2, PAPER_TABLE3, improvement
+from cnnav.jobs.compare import episode_specs, run_compare
+from cnnav.jobs.learn import learn
+from cnnav.jobs.report import compare_tables, sequence_table
+from cnnav.jobs.test import EpisodeResult, run_episode
 
-SHORT = ["learning.max_actions=3000", "test.max_actions=600", "test.headings_deg=[0,180]"]
+#: the end-to-end run: every file, on small budgets
+TINY = ["learning.max_actions=300", "test.max_actions=60", "test.headings_deg=[0,180]"]
+#: enough learning for the learned policy to beat the random one
+SHORT = ["learning.max_actions=3000", "test.max_actions=600"]
+COMPARE_FIGURES = ["actions.png", "collisions.png", "fig8_P0.png", "fig9_second_arena.png",
+                   "table4.png"]
 
 
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory, repo):
     tmp = tmp_path_factory.mktemp("compare")
-    c = load_config(repo / "configs" / "default.yaml", [f"output_dir={tmp}", *SHORT])
+    c = load_config(repo / "configs" / "default.yaml", [f"output_dir={tmp}", *TINY])
     path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
     return c, path, summary
 
 
 def test_compare_writes_every_table_and_figure(compared):
     c, path, summary = compared
-    assert summary["episodes"] == 2 * (3 * 4 + 2 * 2)
+    assert summary.episodes == 2 * (3 * 4 + 2 * 2) and not summary.interrupted
     for name in ("table2", "table3", "table4"):
         for ext in ("md", "csv", "json"):
             assert (path / f"{name}.{ext}").stat().st_size > 0
-    for png in ("actions.png", "collisions.png", "table4.png", "fig8_P0.png",
-                "fig9_second_arena.png"):
+    for png in COMPARE_FIGURES:
         assert (path / png).read_bytes()[:4] == b"\x89PNG"
-    assert sorted(summary["learning"]) == ["0", "1"]
+    assert summary.figures == COMPARE_FIGURES
+    assert summary.panels == ["fig8_P0.png", "fig9_second_arena.png"]
+    assert sorted(summary.learning) == [0, 1]
+    assert summary.learning[1].model == str(path / "learn" / "seed-1" / "model.json")
     assert (path / "learn" / "seed-1" / "model.json").exists()
     md = (path / "table2.md").read_text()
     assert "| P0 |" in md and "587 / 256 / 146" in md
+    assert (path / "tables.md").read_text() == "\n".join(
+        (path / f"{t}.md").read_text() for t in ("table2", "table3", "table4"))
+    assert json.loads((path / "summary.json").read_text()) == summary.to_json()
+    assert json.loads((path / "summary.json").read_text())["learning"]["0"]["actions"] == 300
+
+
+def test_written_tables_are_the_episodes_tables(compared):
+    c, path, summary = compared
+    saved = json.loads((path / "episodes.json").read_text())
+    episodes = [EpisodeResult.from_json(e) for e in saved]
+    assert [e.to_json() for e in episodes] == saved
+    assert {(e.spec.seed, e.spec.policy, e.spec.sequence_name, e.spec.heading_deg)
+            for e in episodes} == {
+        (s.seed, s.policy, s.sequence_name, s.heading_deg)
+        for seed in (0, 1) for s in episode_specs(c, seed, "m")}
+    tables = compare_tables(episodes, list(c.test.sequences))
+    assert tables == summary.tables
+    for name in ("table2", "table3", "table4"):
+        rows = getattr(tables, name)
+        assert json.loads((path / f"{name}.json").read_text()) == {
+            k: r.to_json() for k, r in rows.items()}
 
 
 def test_tables_agree_with_the_episodes(compared):
     _, path, summary = compared
     episodes = json.loads((path / "episodes.json").read_text())
-    t2 = summary["tables"]["table2"]
+    t2 = summary.tables.table2
     for seq, row in t2.items():
         means = {}
-        for pol, cell in row["ours"].items():
+        for pol, cell in row.ours.items():
             vals = [e["actions"] for e in episodes
                     if e["sequence_name"] == seq and e["policy"] == pol]
-            assert sorted(cell["values"]) == sorted(vals) and cell["n"] == 2
-            assert cell["mean"] == pytest.approx(sum(vals) / len(vals))
-            assert cell["unfinished"] == sum(
+            assert sorted(cell.values) == sorted(vals) and cell.n == 2
+            assert cell.mean == pytest.approx(sum(vals) / len(vals))
+            assert cell.unfinished == sum(
                 not e["finished"] for e in episodes
                 if e["sequence_name"] == seq and e["policy"] == pol)
-            means[pol] = cell["mean"]
+            means[pol] = cell.mean
         imp = improvement(means)
         for pol in means:
-            assert row["ours"][pol]["improvement"] == pytest.approx(imp[pol])
+            assert row.ours[pol].improvement == pytest.approx(imp[pol])
         assert max(means, key=means.get) in [p for p, v in imp.items() if v == 0.0]
 
 
-def test_learned_beats_random(compared):
-    _, _, summary = compared
-    for key in ("table2", "table3"):
-        rows = summary["tables"][key]
-        learned = sum(r["ours"]["learned"]["mean"] for r in rows.values())
-        rnd = sum(r["ours"]["random"]["mean"] for r in rows.values())
-        assert learned < rnd, (key, learned, rnd)
+@pytest.fixture(scope="module")
+def learned_and_random(repo):
+    """Two seeds: learn 3,000 actions, then the learned and the random policy on P0-P3."""
+    episodes = []
+    for seed in (0, 1):
+        c = load_config(repo / "configs" / "default.yaml", [*SHORT, f"seed={seed}"])
+        model = learn(c).model
+        for spec in episode_specs(c, seed, "in memory", ("random", "learned")):
+            if spec.sequence_name != "table4":
+                episodes.append(run_episode(c, spec, model=model)[0])
+    return c, episodes
+
+
+def test_learned_beats_random(learned_and_random):
+    c, episodes = learned_and_random
+    for metric, paper in (("actions", PAPER_TABLE2), ("collisions", PAPER_TABLE3)):
+        rows = sequence_table(episodes, list(c.test.sequences), metric, paper)
+        assert all(r.ours["learned"].n == 2 for r in rows.values())
+        learned = sum(r.ours["learned"].mean for r in rows.values())
+        rnd = sum(r.ours["random"].mean for r in rows.values())
+        assert learned < rnd, (metric, learned, rnd)
 
 
 def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_config_path):

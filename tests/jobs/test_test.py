@@ -6,7 +6,7 @@ from typer.testing import CliRunner
 from cnnav.cli import app
 from cnnav.config import load_config
 from cnnav.errors import CnnavError, ConfigError
-from cnnav.jobs.test import build_test_spec, latest_model, run_test
+from cnnav.jobs.test import EpisodeResult, build_test_spec, latest_model, run_episode, run_test
 from cnnav.modelfile import ModelFile, SensingState, save_model
 
 runner = CliRunner()
@@ -43,50 +43,62 @@ def test_learned_without_a_model_says_what_to_do(default_config_path, tmp_path):
         spec(c, policy="learned")
 
 
-def test_unfinished_run_is_reported_as_such(default_config_path, tmp_path):
+def test_unfinished_run_is_reported_as_such(default_config_path, tmp_path, no_figures):
     c = cfg(default_config_path, tmp_path, "test.max_actions=7")
-    path, r = run_test(c, spec(c), tmp_path / "run", log=False)
-    assert r["actions"] == 7 and not r["finished"] and r["stop_reason"] == "max_actions"
-    saved = json.loads((path / "result.json").read_text())
-    assert saved["finished"] is False and saved["actions"] == 7
-    assert (path / "trajectory.png").exists() and (path / "patterns.png").exists()
+    r, traj = run_episode(c, spec(c))
+    assert r.actions == 7 and not r.finished and r.stop_reason == "max_actions"
+    assert len(traj.codes) == 7 and len(traj.path) == 8
+    assert r.to_json()["finished"] is False and r.to_json()["actions"] == 7
     res = runner.invoke(app, ["test", "--policy", "fixed", "-c", str(default_config_path),
                               "--set", "test.max_actions=7", "--no-log",
                               "--out", str(tmp_path / "cli")])
     assert res.exit_code == 0 and "UNFINISHED (max_actions)" in res.stdout
+    saved = json.loads((tmp_path / "cli" / "result.json").read_text())
+    assert saved["finished"] is False and saved["actions"] == 7
+
+
+def test_a_test_run_writes_its_result_and_every_figure(default_config_path, tmp_path):
+    c = cfg(default_config_path, tmp_path, "test.moving_max_actions=12")
+    s = spec(c, scenario="moving-target")
+    path, r = run_test(c, s, tmp_path / "mv", log=False)
+    saved = json.loads((path / "result.json").read_text())
+    assert list(saved) == [*r.to_json(), "pattern_runs"]
+    assert EpisodeResult.from_json(saved) == r
+    assert sum(run["length"] for run in saved["pattern_runs"]) == r.actions == 12
+    assert saved["caught"] is False and saved["caught_at"] is None
+    for png in ("trajectory.png", "patterns.png", "distance.png"):
+        assert (path / png).read_bytes()[:4] == b"\x89PNG"
+    assert not (path / "log.mcap").exists()
 
 
 def test_same_seed_same_episode(default_config_path, tmp_path):
     c = cfg(default_config_path, tmp_path, "test.max_actions=150")
-    a = run_test(c, spec(c, policy="random"), tmp_path / "a", log=False)[1]
-    b = run_test(c, spec(c, policy="random"), tmp_path / "b", log=False)[1]
-    for r in (a, b):
-        r.pop("wall_s")
-    assert a == b
+    a, ta = run_episode(c, spec(c, policy="random"))
+    b, tb = run_episode(c, spec(c, policy="random"))
+    assert a.without_timing() == b.without_timing()
+    assert ta.pattern_runs() == tb.pattern_runs() and ta.path == tb.path
     c2 = cfg(default_config_path, tmp_path, "test.max_actions=150", "seed=1")
-    d = run_test(c2, spec(c2, policy="random"), tmp_path / "d", log=False)[1]
-    d.pop("wall_s")
-    assert d["pattern_runs"] != a["pattern_runs"]
+    _, td = run_episode(c2, spec(c2, policy="random"))
+    assert td.pattern_runs() != ta.pattern_runs()
 
 
 def test_heading_changes_the_start(default_config_path, tmp_path):
     c = cfg(default_config_path, tmp_path, "test.max_actions=3")
-    _, a = run_test(c, spec(c, heading=0.0), tmp_path / "a", log=False)
-    _, b = run_test(c, spec(c, heading=180.0), tmp_path / "b", log=False)
-    assert a["heading_deg"] == 0.0 and a["path_length_m"] > 0
-    assert a["pattern_runs"] != b["pattern_runs"] or a["path_length_m"] != b["path_length_m"]
+    a, ta = run_episode(c, spec(c, heading=0.0))
+    b, tb = run_episode(c, spec(c, heading=180.0))
+    assert a.spec.heading_deg == 0.0 and a.path_length_m > 0
+    assert ta.pattern_runs() != tb.pattern_runs() or a.path_length_m != b.path_length_m
 
 
 def test_moving_target_scenario(default_config_path, tmp_path):
     c = cfg(default_config_path, tmp_path)
     s = spec(c, scenario="moving-target")
     assert s.max_actions == c.test.moving_max_actions
-    path, r = run_test(c, s, tmp_path / "mv", log=False)
-    assert r["scenario"] == "moving-target" and "caught" in r
-    assert r["caught"] == r["finished"]
-    if r["caught"]:
-        assert r["caught_at"] == r["actions"]
-    assert (path / "distance.png").exists()
+    r, _ = run_episode(c, s)
+    assert r.spec.scenario == "moving-target" and "caught" in r.to_json()
+    assert r.caught == r.finished
+    if r.caught:
+        assert r.caught_at == r.actions
     with pytest.raises(ConfigError, match="moving"):
         spec(c, scenario="moving-target", arena_path=c.arena)
 
@@ -117,7 +129,7 @@ def test_latest_model_is_the_newest_complete_learn_run(default_config_path, tmp_
         latest_model(c)
 
 
-def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path):
+def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path, no_figures):
     run = fake_learn_run(tmp_path / "learned", cfg(default_config_path, tmp_path))
     common = ["test", "--policy", "learned", "--model", str(run), "-c", str(default_config_path),
               "--no-log", "--set", f"output_dir={tmp_path}"]
@@ -138,7 +150,7 @@ def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path
 
 
 def test_arena_option_takes_a_bundled_name_from_any_directory(default_config_path, tmp_path,
-                                                              monkeypatch):
+                                                              monkeypatch, no_figures):
     monkeypatch.chdir(tmp_path)
     res = runner.invoke(app, ["test", "--policy", "fixed", "--arena", "second_arena",
                               "-c", str(default_config_path), "--set", "test.max_actions=7",

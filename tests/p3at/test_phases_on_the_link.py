@@ -16,7 +16,8 @@ from cnnav.recording.inspect import log_info
 runner = CliRunner()
 
 
-def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, default_config_path):
+def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, default_config_path,
+                                             no_figures):
     cfg = load_config(default_config_path)
     emu = emulators(cfg, three_rooms, speed=5.0)
     port = emu.serve_tcp(0)
@@ -41,7 +42,7 @@ def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, d
 
 
 def test_learning_over_mobilesim_and_a_lost_link_saves_what_was_done(
-    emulators, three_rooms, tmp_path, default_config_path
+    emulators, three_rooms, tmp_path, default_config_path, no_figures
 ):
     cfg = load_config(default_config_path, [f"output_dir={tmp_path}",
                                             "learning.max_actions=1000"])
