@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import os
+import signal
 
 import numpy as np
 import pytest
@@ -11,7 +13,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
 from cnnav.model.controller import Controller
 from cnnav.model.policies import make_policy
-from cnnav.phases import LearningStop, Phase, PhaseResult, loop_step
+from cnnav.phases import LearningStop, Phase, PhaseResult, loop_step, run_phase
 from cnnav.records import StepRecord
 from cnnav.robot.interface import Action, Pose, Reading, Robot
 
@@ -151,3 +153,141 @@ def test_learning_stop_reads_the_decisions_sigma():
     assert stop(rec, res) is None and stop(rec, res) is None  # sigma0 = 0.1: above
     assert stop(low, res) is None and stop(low, res) == "sigma"
     assert stop.mean_sigma == pytest.approx(0.01 * cfg.lam)
+
+
+# --------------------------------------------------------------------------- LearningStop
+_BASE: list[StepRecord] = []
+
+
+def with_sigma(sigma: float) -> StepRecord:
+    """A learn record whose decision used a pattern of this sigma (before its decay)."""
+    if not _BASE:
+        robot = ScriptedRobot([reading()])
+        ctl = Controller(CFG, np.random.default_rng(0), make_policy("random", CFG))
+        ctl.start(reading())
+        _BASE.append(loop_step(robot, ctl, reading(), 0, "learn"))
+    return dataclasses.replace(_BASE[0], decision=dataclasses.replace(_BASE[0].decision,
+                                                                      sigma=sigma))
+
+
+def learning(**kw):
+    return CFG.learning.model_copy(update=kw)
+
+
+def found(n: int) -> PhaseResult:
+    return PhaseResult(targets_found=list(range(n)))
+
+
+def test_learning_stop_waits_for_a_full_window_of_decayed_sigmas():
+    stop = LearningStop(learning(stop_window=3, stop_sigma=0.1, lam=0.5))
+    assert np.isnan(stop.mean_sigma)
+    res = found(0)
+    # after decay: 0.2, 0.1, 0.05 -> means 0.2, 0.15, 0.35 / 3 = 0.1167 (not below 0.1)
+    for sigma, mean in ((0.4, 0.2), (0.2, 0.15), (0.1, 0.35 / 3)):
+        assert stop(with_sigma(sigma), res) is None
+        assert stop.mean_sigma == pytest.approx(mean)
+    # 0.01 pushes 0.2 out of the window: (0.1 + 0.05 + 0.01) / 3 = 0.0533
+    assert stop(with_sigma(0.02), res) == "sigma"
+    assert stop.mean_sigma == pytest.approx(0.16 / 3)
+
+
+def test_learning_stop_sigma_rule_is_strict_and_slides():
+    stop = LearningStop(learning(stop_window=2, stop_sigma=0.25, lam=1.0))
+    res = found(0)
+    assert stop(with_sigma(0.25), res) is None
+    assert stop(with_sigma(0.25), res) is None  # mean 0.25 is not below 0.25
+    assert stop(with_sigma(0.125), res) == "sigma"  # (0.25 + 0.125) / 2
+    assert stop.mean_sigma == pytest.approx(0.1875)
+    # a window not yet full never stops, however low
+    early = LearningStop(learning(stop_window=3, stop_sigma=0.5, lam=1.0))
+    assert early(with_sigma(0.0), res) is None and early(with_sigma(0.0), res) is None
+    assert early.mean_sigma == 0.0 and early(with_sigma(0.0), res) == "sigma"
+
+
+def test_learning_stop_counts_the_targets_of_the_run_it_resumes():
+    stop = LearningStop(learning(stop_targets=5, stop_window=1, stop_sigma=0.0),
+                        targets_before=3)
+    assert stop(with_sigma(0.1), found(1)) is None  # 3 + 1 < 5
+    assert stop(with_sigma(0.1), found(2)) == "targets"  # 3 + 2
+    fresh = LearningStop(learning(stop_targets=5, stop_window=1, stop_sigma=0.0))
+    assert fresh(with_sigma(0.1), found(4)) is None and fresh(with_sigma(0.1), found(5))
+    # already enough before: the first action stops; the targets rule comes first
+    done = LearningStop(learning(stop_targets=2, stop_window=1, stop_sigma=1.0), 2)
+    assert done(with_sigma(0.1), found(0)) == "targets"
+    assert done.mean_sigma == pytest.approx(0.1 * CFG.learning.lam)
+
+
+# --------------------------------------------------------------------------- the phase loop
+def test_done_comes_before_the_stop_rule_and_the_stop_rule_sees_this_action():
+    seen = []
+
+    def stop(rec, res):
+        seen.append((rec.step, res.actions, res.collisions))
+        return "sigma"
+
+    robot = ScriptedRobot([reading(done=True, found=(3,))])
+    p, _ = phase(robot, max_actions=4, stop=stop)
+    result = p.run(robot.reset(rng=None))
+    assert (result.stop_reason, result.done, result.actions) == ("done", True, 1)
+    assert seen == [] and result.found_at == [0] and result.targets_found == [3]
+    robot = ScriptedRobot([reading(collided=True)] * 3)
+    p, _ = phase(robot, max_actions=4, stop=stop, first_step=7)
+    result = p.run(robot.reset(rng=None))
+    assert result.stop_reason == "sigma" and seen == [(7, 1, 1)]
+
+
+def test_counts_and_a_zero_cap():
+    robot = ScriptedRobot([reading(collided=True, found=(1, 2)), reading(), reading(found=(4,))])
+    p, _ = phase(robot, max_actions=3, first_step=10)
+    result = p.run(robot.reset(rng=None))
+    assert (result.actions, result.collisions) == (3, 1)
+    assert result.targets_found == [1, 2, 4] and result.found_at == [10, 10, 12]
+    assert result.last_reading is robot.script[2] and not result.interrupted
+    robot = ScriptedRobot([reading()])
+    start = robot.reset(rng=None)
+    result = run_phase(robot, Controller(CFG, np.random.default_rng(0),
+                                         make_policy("fixed", CFG)), start, max_actions=0)
+    assert (result.actions, result.stop_reason, result.last_reading) == (0, "max_actions", start)
+    assert robot.actions == []
+
+
+def _sigint_at(step: int, after: list):
+    def progress(rec, res):
+        if rec.step == step:
+            os.kill(os.getpid(), signal.SIGINT)
+            after.append(rec.step)  # reached only if the signal did not interrupt
+    return progress
+
+
+def test_the_first_ctrl_c_stops_after_the_action_the_second_at_once():
+    before = signal.getsignal(signal.SIGINT)
+    after: list[int] = []
+    robot = ScriptedRobot([reading()] * 5)
+    p, keep = phase(robot, max_actions=5, progress=_sigint_at(1, after))
+    result = p.run(robot.reset(rng=None))
+    assert (result.stop_reason, result.actions, len(keep.recs)) == ("interrupted", 2, 2)
+    assert result.interrupted and after == [1]
+    assert signal.getsignal(signal.SIGINT) is before  # the handler is put back
+
+    said: list[str] = []
+
+    def twice(rec, res):
+        os.kill(os.getpid(), signal.SIGINT)
+        said.append("first deferred")
+        os.kill(os.getpid(), signal.SIGINT)
+        said.append("second deferred")
+
+    robot = ScriptedRobot([reading()] * 5)
+    p, _ = phase(robot, max_actions=5, progress=twice)
+    result = p.run(robot.reset(rng=None))
+    assert (result.stop_reason, result.actions, said) == ("interrupted", 1, ["first deferred"])
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_real_robot_is_interrupted_at_once():
+    after: list[int] = []
+    robot = ScriptedRobot([reading()] * 5)
+    robot.defer_interrupts = False
+    p, _ = phase(robot, max_actions=5, progress=_sigint_at(1, after))
+    result = p.run(robot.reset(rng=None))
+    assert (result.stop_reason, result.actions, after) == ("interrupted", 2, [])

@@ -43,15 +43,17 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
 def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     out = tmp_path / "cmp"
     cmd = [sys.executable, "-m", "cnnav", "compare", "-c", str(default_config_path), "--quiet",
-           "--seeds", "1", "--jobs", "2", "--out", str(out),
+           "--seeds", "1", "--jobs", "2", "--out", str(out), "--logs",
            "--set", "learning.max_actions=200000", "--set", "test.headings_deg=[0]"]
     # a terminal's Ctrl-C signals the whole process group: the workers too
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
     deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not (out / "learn" / "seed-0" / "config.yaml").exists():
-        time.sleep(0.2)
-    time.sleep(3.0)
+    log = out / "learn" / "seed-0" / "log.mcap"
+    # wait until the learning run has started acting (its log grows past its header)
+    while time.monotonic() < deadline and not (log.exists() and log.stat().st_size > 20_000):
+        time.sleep(0.1)
+    time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
@@ -59,5 +61,11 @@ def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
     learn = out / "learn" / "seed-0"
     assert json.loads((learn / "manifest.json").read_text())["status"] == "interrupted"
-    assert load_model(learn / "model.json").patterns
+    model = load_model(learn / "model.json")
+    assert model.patterns
+    info = log_info(log)
+    actions = json.loads((learn / "summary.json").read_text())["actions"]
+    assert 0 < actions < 200000 and sum(p.count for p in model.patterns) == actions
+    assert info["complete"] and {c["topic"]: c["messages"] for c in info["channels"]}[
+        "/metrics"] == actions
     assert (out / "table2.md").exists() and (out / "episodes.json").exists()

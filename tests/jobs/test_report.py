@@ -1,0 +1,174 @@
+"""The report arithmetic on small hand-made episode lists, with hand-computed values."""
+
+import json
+
+import pytest
+
+from cnnav.evaluation import PAPER_TABLE2, PAPER_TABLE3
+from cnnav.jobs.report import (
+    SequenceCell,
+    compare_tables,
+    episode_order,
+    sequence_csv,
+    sequence_markdown,
+    sequence_table,
+    table4,
+    table4_csv,
+    table4_markdown,
+)
+from cnnav.jobs.test import EpisodeResult, EpisodeSpec
+
+T1 = 12.706204736174698  # t(0.975, 1)
+T2 = 4.302652729749464  # t(0.975, 2)
+
+
+def ep(policy, seq, seed, actions, collisions=0, finished=True, heading=None, **kw):
+    spec = EpisodeSpec(policy=policy, sequence_name=seq, sequence=(1, 2, 3), arena="a",
+                       seed=seed, heading_deg=heading, max_actions=300)
+    return EpisodeResult(spec=spec, arena_name="a", actions=actions, collisions=collisions,
+                         finished=finished, stop_reason="done" if finished else "max_actions",
+                         targets_found=(1, 2, 3) if finished else (1,),
+                         found_at=(4, 9, actions - 1) if finished else (4,), patterns_used=5,
+                         unseen_patterns=None, path_length_m=1.5, wall_s=0.25, **kw)
+
+
+EPISODES = [
+    ep("random", "P0", 0, 100, collisions=10), ep("random", "P0", 1, 300, 30, finished=False),
+    ep("fixed", "P0", 0, 200, 4), ep("fixed", "P0", 1, 200, 6),
+    ep("learned", "P0", 0, 50, 1), ep("learned", "P0", 1, 150, 3),
+    ep("learned", "X", 0, 80, 0),
+]
+
+
+def test_sequence_table_stats_unfinished_and_improvement():
+    rows = sequence_table(EPISODES, ["P0", "P1", "X"], "actions", PAPER_TABLE2)
+    assert list(rows) == ["P0", "X"]  # P1 has no episodes
+    p0 = rows["P0"]
+    assert list(p0.ours) == ["random", "fixed", "learned"]
+    assert p0.ours["random"] == SequenceCell(
+        mean=200.0, std=pytest.approx(141.42135624), ci95=pytest.approx(T1 * 100.0), n=2,
+        unfinished=1, values=(100, 300), improvement=0.0)
+    assert p0.ours["fixed"] == SequenceCell(200.0, 0.0, 0.0, 2, 0, (200, 200), 0.0)
+    learned = p0.ours["learned"]
+    assert (learned.mean, learned.n, learned.unfinished, learned.values) == (100.0, 2, 0, (50, 150))
+    assert learned.std == pytest.approx(70.710678) and learned.ci95 == pytest.approx(T1 * 50)
+    # worst is 200 (random and fixed): 100 (200 - 100) / 200
+    assert learned.improvement == 50.0
+    assert p0.paper == PAPER_TABLE2["P0"]
+    assert p0.paper_improvement == pytest.approx(
+        {"random": 0.0, "fixed": 100 * 331 / 587, "learned": 100 * 441 / 587})
+    x = rows["X"]  # one policy, one run; a sequence the paper has not
+    assert x.ours == {"learned": SequenceCell(80.0, 0.0, 0.0, 1, 0, (80,), 0.0)}
+    assert x.paper is None and x.paper_improvement is None
+
+
+def test_sequence_table_of_collisions_and_a_row_of_zeros():
+    rows = sequence_table(EPISODES, ["P0", "X"], "collisions", PAPER_TABLE3)
+    c = rows["P0"].ours
+    assert [c[p].mean for p in c] == [20.0, 5.0, 2.0]
+    assert [c[p].values for p in c] == [(10, 30), (4, 6), (1, 3)]
+    assert c["fixed"].improvement == pytest.approx(75.0)  # 100 (20 - 5) / 20
+    assert c["learned"].improvement == pytest.approx(90.0)
+    assert c["random"].unfinished == 1  # unfinished counts whatever the metric
+    assert rows["X"].ours["learned"].improvement == 0.0  # worst is 0: no improvement
+
+
+def test_table4_per_run_stats_and_per_seed_ci():
+    eps = [ep("fixed", "table4", 0, 10, 1, heading=0.0), ep("fixed", "table4", 0, 20, 2, heading=180.0),
+           ep("fixed", "table4", 1, 30, 3, heading=0.0), ep("fixed", "table4", 1, 40, 4, heading=180.0),
+           ep("learned", "table4", 0, 5), ep("learned", "table4", 0, 7),
+           ep("learned", "table4", 1, 9), ep("learned", "table4", 1, 11, finished=False),
+           ep("learned", "table4", 2, 13), ep("learned", "table4", 2, 15),
+           ep("random", "table4", 0, 999), ep("fixed", "P0", 0, 999)]
+    t4 = table4(eps)
+    assert list(t4) == ["steps", "collisions"]
+    f, lr = t4["steps"].ours["fixed"], t4["steps"].ours["learned"]
+    assert list(t4["steps"].ours) == ["fixed", "learned"]  # random is not in Table 4
+    assert (f.mean, f.n, f.unfinished, f.seeds) == (25.0, 4, 0, 2)
+    assert f.std == pytest.approx((500 / 3) ** 0.5)
+    # per-seed means 15 and 35: std 14.142, CI t(1) 14.142 / sqrt(2)
+    assert f.seed_means_ci95 == pytest.approx(T1 * 10.0)
+    assert (lr.mean, lr.n, lr.unfinished, lr.seeds) == (10.0, 6, 1, 3)
+    assert lr.std == pytest.approx(14**0.5)
+    # per-seed means 6, 10, 14: std 4, CI t(2) 4 / sqrt(3)
+    assert lr.seed_means_ci95 == pytest.approx(T2 * 4 / 3**0.5)
+    fc = t4["collisions"].ours["fixed"]
+    assert (fc.mean, fc.seed_means_ci95) == (2.5, pytest.approx(T1))
+    assert t4["collisions"].ours["learned"].seed_means_ci95 == 0.0
+    assert t4["steps"].paper == {"fixed": (170.0, 9.0), "learned": (62.3, 3.0)}
+    assert table4_markdown(t4).splitlines()[-2:] == [
+        "| number of steps | 25.0 ± 12.9 | 10.0 ± 3.7 (1/6 unfinished) | 170 ± 9 | 62.3 ± 3 |",
+        "| number of collisions | 2.5 ± 1.3 | 0.0 ± 0.0 (1/6 unfinished) | 15.7 ± 1.5 | 2.3 ± 1 |"]
+    assert table4_csv(t4).splitlines() == [
+        "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std",
+        "steps,fixed,25,12.91,4,0,127.1,170.0,9.0",
+        "steps,learned,10,3.742,6,1,9.937,62.3,3.0",
+        "collisions,fixed,2.5,1.291,4,0,12.71,15.7,1.5",
+        "collisions,learned,0,0,6,1,0,2.3,1.0"]
+    assert json.loads(json.dumps(t4["steps"].to_json())) == {
+        "ours": {"fixed": {"mean": 25.0, "std": f.std, "n": 4, "unfinished": 0,
+                           "seed_means_ci95": f.seed_means_ci95, "seeds": 2},
+                 "learned": {"mean": 10.0, "std": lr.std, "n": 6, "unfinished": 1,
+                             "seed_means_ci95": lr.seed_means_ci95, "seeds": 3}},
+        "paper": {"fixed": {"mean": 170.0, "std": 9.0}, "learned": {"mean": 62.3, "std": 3.0}}}
+
+
+def test_an_empty_table4_has_its_rows_and_dashes():
+    t4 = table4([ep("fixed", "P0", 0, 10)])
+    assert all(r.ours == {} for r in t4.values())
+    assert "| number of steps | – | – | 170 ± 9 | 62.3 ± 3 |" in table4_markdown(t4)
+    assert table4_csv(t4).splitlines() == [
+        "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std"]
+
+
+def test_a_cell_in_markdown_and_csv():
+    assert SequenceCell(200.0, 141.4, 1270.62, 2, 1, (100, 300), 0.0).text() == (
+        "200.0 ± 1270.6 (1/2 unfinished)")
+    assert SequenceCell(80.0, 0.0, 0.0, 1, 0, (80,), 0.0).text() == "80.0"  # n = 1: no CI
+    assert SequenceCell(80.0, 0.0, 0.0, 1, 1, (80,), 0.0).text() == "80.0 (1/1 unfinished)"
+    assert SequenceCell(7.25, 1.0, 0.04, 3, 0, (7, 7, 8), 12.345).text() == "7.2 ± 0.0"
+    rows = sequence_table(EPISODES, ["P0", "X"], "actions", PAPER_TABLE2)
+    md = sequence_markdown("Table 2", rows).splitlines()
+    assert md[0] == "### Table 2" and md[1] == "" and md[3] == "|" + "---|" * 9
+    assert md[4:] == [
+        "| P0 | 200.0 ± 1270.6 (1/2 unfinished) | 200.0 ± 0.0 | 100.0 ± 635.3 | 0.0 | 0.0 "
+        "| 50.0 | 587 / 256 / 146 | 0.0 / 56.4 / 75.1 |",
+        "| X | – | – | 80.0 | – | – | 0.0 | – | – |"]
+    assert sequence_csv(rows).split("\r\n") == [
+        "sequence,policy,mean,std,ci95,n,unfinished,improvement,paper,paper_improvement",
+        "P0,random,200,141.4,1271,2,1,0,587,0",
+        "P0,fixed,200,0,0,2,0,0,256,56.39",
+        "P0,learned,100,70.71,635.3,2,0,50,146,75.13",
+        "X,learned,80,0,0,1,0,0,,",
+        ""]
+
+
+def test_cells_as_json_keep_the_tables_keys():
+    cell = sequence_table(EPISODES, ["P0"], "actions", PAPER_TABLE2)["P0"].ours["random"]
+    assert list(cell.to_json()) == ["mean", "std", "ci95", "n", "unfinished", "values",
+                                    "improvement"]
+    assert cell.to_json()["values"] == [100, 300]
+    tables = compare_tables(EPISODES, ["P0", "X"])
+    assert list(tables.to_json()) == ["table2", "table3", "table4"]
+    assert tables.to_json()["table2"]["X"] == {
+        "ours": {"learned": {"mean": 80.0, "std": 0.0, "ci95": 0.0, "n": 1, "unfinished": 0,
+                             "values": [80], "improvement": 0.0}},
+        "paper": None, "paper_improvement": None}
+
+
+def test_episode_results_as_json_and_back():
+    e = ep("random", "P0", 1, 300, 30, finished=False, heading=90.0)
+    d = json.loads(json.dumps(e.to_json()))
+    assert list(d) == ["policy", "sequence_name", "sequence", "arena", "seed", "heading_deg",
+                       "model", "max_actions", "scenario", "arena_name", "actions",
+                       "collisions", "finished", "stop_reason", "targets_found", "found_at",
+                       "patterns_used", "unseen_patterns", "path_length_m", "wall_s"]
+    assert d["sequence"] == [1, 2, 3] and d["found_at"] == [4]
+    assert EpisodeResult.from_json(d) == e
+    lost = ep("fixed", "P0", 0, 3, error="link lost")
+    assert "error" not in lost.to_json()
+    moving = EpisodeResult.from_json(
+        {**d, "scenario": "moving-target", "caught": True, "caught_at": 12})
+    assert moving.moving and list(moving.to_json())[-2:] == ["caught", "caught_at"]
+    assert (moving.caught, moving.caught_at) == (True, 12)
+    assert sorted([e, lost], key=episode_order) == [lost, e]
