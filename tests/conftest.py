@@ -35,11 +35,14 @@ def three_rooms() -> Arena:
 
 @pytest.fixture
 def no_figures(monkeypatch):
-    """Jobs write no PNG (each kind of figure set is tested once, in the jobs' tests); the
-    learn summary then lists no figures."""
+    """Jobs write no PNG (each kind of figure set is tested once, in the jobs' tests): learn,
+    test and basins figures; the learn summary then lists no figures."""
+    import cnnav.draw.basins as basins
     import cnnav.draw.learning as learning
     import cnnav.draw.trajectory as trajectory
 
     monkeypatch.setattr(learning, "plot_learning", lambda curves, out: [])
+    for name in ("plot_basins", "plot_legend"):
+        monkeypatch.setattr(basins, name, lambda *a, **k: None)
     for name in ("plot_trajectory", "plot_pattern_sequence", "plot_distance"):
         monkeypatch.setattr(trajectory, name, lambda *a, **k: None)

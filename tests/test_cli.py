@@ -66,7 +66,7 @@ def test_basins_writes_its_run(tmp_path, default_config_path):
     assert (out / "config.yaml").exists()
 
 
-def test_basins_same_seed_same_codes_and_never_overwrites(tmp_path, default_config_path):
+def test_basins_same_seed_same_codes_and_never_overwrites(tmp_path, default_config_path, no_figures):
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):
         assert invoke("basins", "--grid", 9, "-c", default_config_path, "--out", d).exit_code == 0
@@ -77,7 +77,7 @@ def test_basins_same_seed_same_codes_and_never_overwrites(tmp_path, default_conf
     assert (a / "summary.json").read_text() == before
 
 
-def test_basins_with_learned_sensing_neurons(tmp_path, default_config_path):
+def test_basins_with_learned_sensing_neurons(tmp_path, default_config_path, no_figures):
     # SN_L shifted by -2.5 in its top bin only (u in [0.8, 1]); all other steps zero
     theta = [[0.0] * 10 for _ in range(6)]
     theta[1][9] = -2.5

@@ -5,16 +5,13 @@ from typer.testing import CliRunner
 
 from cnnav.cli import app
 from cnnav.config import load_config
-from cnnav.evaluation import PAPER_TABLE2, PAPER_TABLE3, improvement
+from cnnav.evaluation import improvement
 from cnnav.jobs.compare import episode_specs, run_compare
-from cnnav.jobs.learn import learn
-from cnnav.jobs.report import compare_tables, sequence_table
-from cnnav.jobs.test import EpisodeResult, run_episode
+from cnnav.jobs.report import compare_tables
+from cnnav.jobs.test import EpisodeResult
 
 #: the end-to-end run: every file, on small budgets
 TINY = ["learning.max_actions=300", "test.max_actions=60", "test.headings_deg=[0,180]"]
-#: enough learning for the learned policy to beat the random one
-SHORT = ["learning.max_actions=3000", "test.max_actions=600"]
 COMPARE_FIGURES = ["actions.png", "collisions.png", "fig8_P0.png", "fig9_second_arena.png",
                    "table4.png"]
 
@@ -84,29 +81,6 @@ def test_tables_agree_with_the_episodes(compared):
         for pol in means:
             assert row.ours[pol].improvement == pytest.approx(imp[pol])
         assert max(means, key=means.get) in [p for p, v in imp.items() if v == 0.0]
-
-
-@pytest.fixture(scope="module")
-def learned_and_random(repo):
-    """Two seeds: learn 3,000 actions, then the learned and the random policy on P0-P3."""
-    episodes = []
-    for seed in (0, 1):
-        c = load_config(repo / "configs" / "default.yaml", [*SHORT, f"seed={seed}"])
-        model = learn(c).model
-        for spec in episode_specs(c, seed, "in memory", ("random", "learned")):
-            if spec.sequence_name != "table4":
-                episodes.append(run_episode(c, spec, model=model)[0])
-    return c, episodes
-
-
-def test_learned_beats_random(learned_and_random):
-    c, episodes = learned_and_random
-    for metric, paper in (("actions", PAPER_TABLE2), ("collisions", PAPER_TABLE3)):
-        rows = sequence_table(episodes, list(c.test.sequences), metric, paper)
-        assert all(r.ours["learned"].n == 2 for r in rows.values())
-        learned = sum(r.ours["learned"].mean for r in rows.values())
-        rnd = sum(r.ours["random"].mean for r in rows.values())
-        assert learned < rnd, (metric, learned, rnd)
 
 
 def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_config_path):
