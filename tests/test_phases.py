@@ -285,9 +285,14 @@ def test_the_first_ctrl_c_stops_after_the_action_the_second_at_once():
 
 
 def test_a_real_robot_is_interrupted_at_once():
-    after: list[int] = []
-    robot = ScriptedRobot([reading()] * 5)
-    robot.defer_interrupts = False
-    p, _ = phase(robot, max_actions=5, progress=_sigint_at(1, after))
-    result = p.run(robot.reset(rng=None))
+    # Python's own Ctrl-C handler, whatever this process inherited
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        after: list[int] = []
+        robot = ScriptedRobot([reading()] * 5)
+        robot.defer_interrupts = False
+        p, _ = phase(robot, max_actions=5, progress=_sigint_at(1, after))
+        result = p.run(robot.reset(rng=None))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert (result.stop_reason, result.actions, after) == ("interrupted", 2, [])

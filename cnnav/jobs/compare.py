@@ -25,7 +25,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
-from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed
+from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed, write_report
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import load_model, resolve_model_path
@@ -106,8 +106,6 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
 
     On a real robot (``robot`` p3at or mobilesim) everything runs one after the other in
     this process, on the one robot."""
-    from cnnav.jobs.report import write_report
-
     if seeds < 1:
         raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
     jobs = jobs or os.cpu_count() or 1

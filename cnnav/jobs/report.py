@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from cnnav.config import ExperimentConfig
@@ -135,7 +135,7 @@ class CompareSummary:
     tables: Tables
     figures: list[str]
     panels: list[str]
-    interrupted: bool = field(default=False, compare=False)
+    interrupted: bool = False
 
     def to_json(self) -> dict:
         return {
