@@ -121,5 +121,5 @@ def test_bench_json_has_stable_keys(default_config_path):
     assert res.exit_code == 0, res.output
     data = json.loads(res.stdout)
     row = data["rows"]["settle_single_us"]
-    assert row["unit"] == "us" and row["value"] > 0 and row["target"] == "<= 100"
+    assert row["unit"] == "us" and row["value"] > 0 and row["target"] == "<= 20"
     assert set(data["machine"]) >= {"python", "cpus", "numba"}

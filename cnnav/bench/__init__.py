@@ -57,7 +57,7 @@ def bench_settle_single(config: ExperimentConfig, n: int = 2000) -> list[BenchRo
     full = _median_us(settle, x1, x2)
     return [
         BenchRow("settle_single_us", "RD-CNN settle, one lattice (median, Settler.code)", us,
-                 "us", "<= 100", us <= 100),
+                 "us", "<= 20", us <= 20),
         BenchRow("settle_single_full_us", "RD-CNN settle, one lattice (median, SettleResult)",
                  full, "us", "", None),
     ]
@@ -75,7 +75,7 @@ def bench_settle_batch(config: ExperimentConfig, n: int = 10_000) -> BenchRow:
         best = min(best, time.perf_counter() - t0)
     rate = n / best
     return BenchRow("settle_batch_lattices_per_s", f"RD-CNN settle, batch of {n:,}", rate,
-                    "lattices/s", ">= 20,000", rate >= 20_000)
+                    "lattices/s", ">= 100,000", rate >= 100_000)
 
 
 def bench_basins(config: ExperimentConfig, n: int = 201) -> BenchRow:
@@ -84,7 +84,7 @@ def bench_basins(config: ExperimentConfig, n: int = 201) -> BenchRow:
     t0 = time.perf_counter()
     basins_map(n, np.random.default_rng(config.seed), config.rdcnn, settler=settle)
     wall = time.perf_counter() - t0
-    return BenchRow("basins_201_s", f"basins map {n}x{n} (compute)", wall, "s", "<= 3", wall <= 3)
+    return BenchRow("basins_201_s", f"basins map {n}x{n} (compute)", wall, "s", "<= 0.5", wall <= 0.5)
 
 
 def bench_world(config: ExperimentConfig) -> BenchRow:
@@ -93,7 +93,7 @@ def bench_world(config: ExperimentConfig) -> BenchRow:
     world(config, 200, seed=config.seed)  # warm-up
     rate = world(config, 3000, seed=config.seed)["world_actions_per_s"]
     return BenchRow("world_actions_per_s", "simulated world alone, random actions", rate,
-                    "actions/s", ">= 2,000", rate >= 2000)
+                    "actions/s", ">= 10,000", rate >= 10_000)
 
 
 def bench_mcap(config: ExperimentConfig) -> BenchRow:
@@ -123,12 +123,13 @@ def bench_learn(config: ExperimentConfig) -> list[BenchRow]:
         BenchRow("learn_actions_per_s", "learning loop, MCAP log included", summary.actions_per_s,
                  "actions/s", "", None),
         BenchRow("learn_run_s", f"learning run of {n:,} actions (wall, all outputs)", wall, "s",
-                 "<= 30", wall <= 30 if n >= 15_000 else None),
+                 "<= 3", wall <= 3 if n >= 15_000 else None),
     ]
 
 
-def bench_compare(config: ExperimentConfig) -> BenchRow:
-    """``cnnav compare`` with its defaults (learning included); opt-in: ``--only compare``."""
+def bench_compare(config: ExperimentConfig, seeds: int = 10) -> BenchRow:
+    """``cnnav compare --seeds 10`` with its other defaults (learning included); opt-in:
+    ``--only compare``."""
     import tempfile
 
     from cnnav.jobs.compare import run_compare
@@ -136,10 +137,10 @@ def bench_compare(config: ExperimentConfig) -> BenchRow:
     with tempfile.TemporaryDirectory() as tmp:
         cfg = config.model_copy(update={"output_dir": tmp})
         t0 = time.perf_counter()
-        run_compare(cfg, out=Path(tmp) / "run")
+        run_compare(cfg, seeds=seeds, out=Path(tmp) / "run")
         wall = time.perf_counter() - t0
-    return BenchRow("compare_default_s", "cnnav compare, defaults (5 seeds, learning)", wall, "s",
-                    "<= 300", wall <= 300)
+    return BenchRow("compare_10_seeds_s", f"cnnav compare --seeds {seeds} (defaults, learning)",
+                    wall, "s", "<= 45", wall <= 45)
 
 
 #: the benchmarks, in table order
