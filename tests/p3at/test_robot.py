@@ -37,8 +37,9 @@ def test_odometry_pose_maps_the_controller_frame_onto_the_arena():
     assert p.theta_deg == pytest.approx(135.0)
 
 
-def test_conformance_over_tcp(mobilesim, config, three_rooms):
-    _, host = mobilesim
+def test_conformance_over_tcp(emulators, config, three_rooms):
+    # three times real time: the checks are about where the robot ends, not how fast
+    host = f"127.0.0.1:{emulators(config, three_rooms, speed=3.0).serve_tcp(0)}"
     passed = check_robot(
         lambda: open_robot("mobilesim", config, three_rooms, host=host),
         sonar=config.robot.sonar,
@@ -50,7 +51,7 @@ def test_conformance_over_tcp(mobilesim, config, three_rooms):
 
 def test_serial_path_over_a_pty(emulators, config, three_rooms):
     # XPOS / YPOS start 300 counts below the 15-bit wrap: the first move wraps
-    emu = emulators(config, three_rooms, start_pose=POSE, count_offset=0x7FFF - 300)
+    emu = emulators(config, three_rooms, start_pose=POSE, count_offset=0x7FFF - 300, speed=3.0)
     path = emu.serve_pty()
     with open_robot("p3at", config, three_rooms, port=path, baud=9600) as robot:
         info = robot.link.info
@@ -72,7 +73,7 @@ def test_serial_path_over_a_pty(emulators, config, three_rooms):
 
 
 def test_a_short_run_over_tcp(emulators, config, corridor):
-    emu = emulators(config, corridor, speed=2.0)  # twice real time
+    emu = emulators(config, corridor, speed=3.0)  # three times real time
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", config, corridor, host=f"127.0.0.1:{port}") as robot:
         r = robot.reset(rng=np.random.default_rng(0), targets=[1, 2])
