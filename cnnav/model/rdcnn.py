@@ -277,24 +277,6 @@ def _idct4(X0, X1, X2, X3):
     return e0 + o0, e1 + o1, e1 - o1, e0 - o0
 
 
-@nb.njit(cache=True, inline="always")
-def _to_modes(x, out):
-    """out = V^T x V: 2-D orthonormal DCT-II of a 4x4 array (rows, then columns)."""
-    for i in range(4):
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _dct4(x[i, 0], x[i, 1], x[i, 2], x[i, 3])
-    for j in range(4):
-        out[0, j], out[1, j], out[2, j], out[3, j] = _dct4(out[0, j], out[1, j], out[2, j], out[3, j])
-
-
-@nb.njit(cache=True, inline="always")
-def _from_modes(xh, out):
-    """out = V xh V^T: the inverse of :func:`_to_modes`."""
-    for i in range(4):
-        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = _idct4(xh[i, 0], xh[i, 1], xh[i, 2], xh[i, 3])
-    for j in range(4):
-        out[0, j], out[1, j], out[2, j], out[3, j] = _idct4(out[0, j], out[1, j], out[2, j], out[3, j])
-
-
 def etd_coefficients(mats: np.ndarray) -> np.ndarray:
     """The kernels' layout of :func:`etd_matrices`: (16, 12) C-contiguous, one row per mode
     (k, l) in row-major order, [E00, E01, E10, E11, Q00, Q01, Q10, Q11, P00, P01, P10, P11].
@@ -335,7 +317,8 @@ def _correct(cf, k1, k2, r1, r2, o1, o2):
 
 @nb.njit(cache=True, inline="always")
 def _to_modes16(x, out):
-    """:func:`_to_modes` on flat (16,) row-major arrays (the same operations)."""
+    """out = V^T x V: the 2-D orthonormal DCT-II of a 4x4 lattice (rows, then columns), on
+    flat (16,) row-major arrays."""
     for i in range(4):
         r = 4 * i
         out[r], out[r + 1], out[r + 2], out[r + 3] = _dct4(x[r], x[r + 1], x[r + 2], x[r + 3])
@@ -346,7 +329,7 @@ def _to_modes16(x, out):
 
 @nb.njit(cache=True, inline="always")
 def _from_modes16(xh, out):
-    """:func:`_from_modes` on flat (16,) row-major arrays (the same operations)."""
+    """out = V xh V^T: the inverse of :func:`_to_modes16`, on flat (16,) row-major arrays."""
     for i in range(4):
         r = 4 * i
         out[r], out[r + 1], out[r + 2], out[r + 3] = _idct4(xh[r], xh[r + 1], xh[r + 2], xh[r + 3])

@@ -6,8 +6,8 @@ from cnnav.model import rdcnn
 from cnnav.model.basins import basins_map
 from cnnav.model.rdcnn import (
     Settler,
-    _from_modes,
-    _to_modes,
+    _from_modes16,
+    _to_modes16,
     code_to_pattern,
     dct_basis,
     etd_matrices,
@@ -46,12 +46,12 @@ def test_dct_butterflies_match_the_eigenbasis():
     lap = neumann_laplacian_1d()
     np.testing.assert_allclose(lap @ v, v * eig, atol=1e-12)
     x = np.random.default_rng(0).normal(size=(4, 4))
-    out = np.empty((4, 4))
-    _to_modes(x, out)
-    np.testing.assert_allclose(out, v.T @ x @ v, atol=1e-12)
-    back = np.empty((4, 4))
-    _from_modes(out, back)
-    np.testing.assert_allclose(back, x, atol=1e-12)
+    out = np.empty(16)
+    _to_modes16(x.ravel(), out)
+    np.testing.assert_allclose(out.reshape(4, 4), v.T @ x @ v, atol=1e-12)
+    back = np.empty(16)
+    _from_modes16(out, back)
+    np.testing.assert_allclose(back.reshape(4, 4), x, atol=1e-12)
 
 
 def test_known_stable_pattern_stays_put():
