@@ -538,16 +538,16 @@ def validate_config(data: dict[str, Any], source: str | Path, overridden=()) -> 
 def load_config(path: str | Path | None = None, overrides: list[str] | None = None) -> ExperimentConfig:
     """Read, override and validate a config file.
 
-    ``path=None`` means ``configs/default.yaml`` of the working directory. Arena files
-    (:data:`PATH_KEYS`) are resolved against the config file's directory, so the returned config
-    is self-contained; bundled arenas' names are kept as they are.
+    ``path=None`` means ``configs/default.yaml`` of the working directory, or, where there is
+    none, the built-in defaults (``ExperimentConfig()``, the same values: a test checks it).
+    Arena files (:data:`PATH_KEYS`) are resolved against the config file's directory, so the
+    returned config is self-contained; bundled arenas' names are kept as they are.
     """
     p = Path(path) if path is not None else DEFAULT_CONFIG
     if path is None and not p.exists():
-        raise ConfigError(
-            located(p, None, "no --config given and the default config is not here; "
-                    "run from the cnnav checkout or pass --config FILE")
-        )
+        data, overridden = apply_overrides({}, list(overrides or []))
+        _resolve_paths(data, Path.cwd())
+        return validate_config(data, "the built-in default config", overridden)
     data = _read_yaml(p)
     data, overridden = apply_overrides(data, list(overrides or []))
     _resolve_paths(data, p.parent)

@@ -123,3 +123,22 @@ def test_bench_json_has_stable_keys(default_config_path):
     row = data["rows"]["settle_single_us"]
     assert row["unit"] == "us" and row["value"] > 0 and row["target"] == "<= 20"
     assert set(data["machine"]) >= {"python", "cpus", "numba"}
+
+
+def test_without_a_checkout_the_built_in_defaults_and_bundled_arenas_serve(
+        tmp_path, monkeypatch, default_config_path):
+    monkeypatch.chdir(tmp_path)  # no configs/default.yaml here
+    res = invoke("config", "show", "--set", "seed=3")
+    assert res.exit_code == 0, res.output
+    import yaml
+
+    from cnnav.config import ExperimentConfig, load_config
+
+    shown = yaml.safe_load(res.stdout)
+    assert shown == yaml.safe_load(load_config(default_config_path, ["seed=3"]).to_yaml())
+    assert ExperimentConfig.model_validate(shown) == ExperimentConfig(seed=3)
+    res = invoke("arena", "show", "second_arena", "--out", tmp_path / "a.png")
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
+    res = invoke("config", "show", "--set", "rdcnn.dt=-1")
+    assert_user_error(res, "--set: rdcnn.dt:")
