@@ -133,6 +133,48 @@ def metrics_message(rec: StepRecord, found_total: int) -> dict:
     return msg
 
 
+class JsonTemplate:
+    """The JSON of ``build(*values)`` for messages whose only varying parts are numbers: built
+    once with a marker in place of each value and cut at the markers; :meth:`encode` dumps the
+    numbers in one orjson call and splices them in. The bytes are those of
+    ``_dumps(build(*values))`` (orjson writes a number the same way wherever it stands).
+
+    ``values`` must be ints, floats or bools (no strings, no containers: their JSON could hold
+    the comma the numbers are split at); ``build`` must place each value once, unchanged.
+    """
+
+    def __init__(self, build: Callable[..., dict], n: int):
+        markers = [f"\x00cnnav-value-{i}\x00" for i in range(n)]
+        data = _dumps(build(*markers))
+        pieces, order, rest = [], [], data
+        while True:
+            found = [(rest.find(_dumps(m)), i) for i, m in enumerate(markers) if i not in order]
+            found = [(at, i) for at, i in found if at >= 0]
+            if not found:
+                break
+            at, i = min(found)
+            pieces.append(rest[:at])
+            order.append(i)
+            rest = rest[at + len(_dumps(markers[i])):]
+        if sorted(order) != list(range(n)):
+            raise ValueError(f"build placed {len(order)} of its {n} values")
+        pieces.append(rest)
+        self._pieces = tuple(pieces)
+        self._order = tuple(order)
+        self._in_order = self._order == tuple(range(n))
+
+    def encode(self, values) -> bytes:
+        nums = _dumps(values)[1:-1].split(b",")
+        if not self._in_order:
+            nums = [nums[i] for i in self._order]
+        if len(nums) != len(self._order):
+            raise ValueError(f"{len(nums)} values for a template of {len(self._order)}")
+        out = [b""] * (2 * len(nums) + 1)
+        out[0::2] = self._pieces
+        out[1::2] = nums
+        return b"".join(out)
+
+
 def encode_metrics(msg: dict) -> bytes:
     """``msg`` as JSON; non-finite numbers (which JSON cannot carry, orjson writes them as
     null) are left out, so the message still matches its schema."""
@@ -219,6 +261,7 @@ class McapRecorder:
         self._ch_metrics = channel("/metrics", "cnnav.Metrics", metrics_schema())
 
         self._sonar = scene.SonarBeams(config.robot)
+        self._sonar_json = JsonTemplate(self._sonar.message_from, self._sonar.n_values)
         self._positions = {t.id: (t.x, t.y) for t in arena.targets}
         self._found: dict[int, int] = {}
         self._found_total = 0
@@ -233,6 +276,14 @@ class McapRecorder:
     # ----------------------------------------------------------------------- writing
     def _write(self, channel: int, t_ns: int, msg: dict) -> None:
         self._w.add_message(channel, t_ns, _dumps(msg), t_ns)
+
+    def _write_tf_sonar(self, t_ns: int, reading: Reading) -> None:
+        """``/tf`` and ``/sonar`` of ``reading`` (``/sonar``: the bytes of
+        :meth:`scene.SonarBeams.update`, spliced from a template)."""
+        add = self._w.add_message
+        add(self._ch_tf, t_ns, _dumps(scene.frame_transform(t_ns, reading.pose)), t_ns)
+        add(self._ch_sonar, t_ns,
+            self._sonar_json.encode(self._sonar.values(t_ns, reading.sonar)), t_ns)
 
     def _flush(self) -> None:
         self._w.flush()
@@ -266,13 +317,11 @@ class McapRecorder:
             self._started = True
             b = rec.before
             t0 = min(time_ns(b.time_s), t)
-            self._write(self._ch_tf, t0, scene.frame_transform(t0, b.pose))
-            self._write(self._ch_sonar, t0, self._sonar.update(t0, b.sonar))
+            self._write_tf_sonar(t0, b)
             if self._targets_changed(b):
                 self._write(self._ch_targets, t0, self._targets_msg(t0))
         a = rec.after
-        self._write(self._ch_tf, t, scene.frame_transform(t, a.pose))
-        self._write(self._ch_sonar, t, self._sonar.update(t, a.sonar))
+        self._write_tf_sonar(t, a)
         if self._targets_changed(a):
             self._write(self._ch_targets, t, self._targets_msg(t))
         self._found_total += len(a.targets_found)

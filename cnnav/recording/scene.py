@@ -229,18 +229,37 @@ class SonarBeams:
         self._colors = [color(c) for c in cols for _ in (0, 1)]
         self._starts = [point(x, y, SONAR_Z_M) for x, y, _, _ in self._geom]
 
-    def update(self, t_ns: int, ranges: Sequence[float]) -> dict:
+    def values(self, t_ns: int, ranges: Sequence[float]) -> list:
+        """The numbers of the message, in :meth:`message_from`'s order: sec, nsec, then x, y
+        of each beam's end."""
         if len(ranges) != len(self._geom):
             raise ValueError(f"{len(ranges)} sonar ranges for a ring of {len(self._geom)}")
+        out = list(divmod(t_ns, 1_000_000_000))
+        for (x, y, c, s), r in zip(self._geom, ranges, strict=True):
+            out.append(x + c * r)
+            out.append(y + s * r)
+        return out
+
+    def message_from(self, sec, nsec, *ends) -> dict:
+        """The message from :meth:`values`."""
         pts = []
         z = SONAR_Z_M
-        for start, (x, y, c, s), r in zip(self._starts, self._geom, ranges, strict=True):
+        for i, start in enumerate(self._starts):
             pts.append(start)
-            pts.append({"x": x + c * r, "y": y + s * r, "z": z})
+            pts.append({"x": ends[2 * i], "y": ends[2 * i + 1], "z": z})
         beams = {"type": 2, "pose": IDENTITY, "thickness": 0.015, "scale_invariant": False,
                  "points": pts, "color": color(SONAR_UNUSED), "colors": self._colors,
                  "indices": []}  # fmt: skip
-        return scene_update([entity("sonar", BASE, t_ns, frame_locked=True, lines=[beams])])
+        ent = entity("sonar", BASE, 0, frame_locked=True, lines=[beams])
+        ent["timestamp"] = {"sec": sec, "nsec": nsec}
+        return scene_update([ent])
+
+    @property
+    def n_values(self) -> int:
+        return 2 + 2 * len(self._geom)
+
+    def update(self, t_ns: int, ranges: Sequence[float]) -> dict:
+        return self.message_from(*self.values(t_ns, ranges))
 
 
 def targets_scene(

@@ -486,3 +486,53 @@ def test_log_without_actions_is_valid(write_log):
     msgs, _, summary, _, _ = read_all(path)
     assert {t: len(v) for t, v in msgs.items()} == {"/arena": 1, "/robot": 1, "/targets": 1}
     assert summary.statistics.message_end_time == 0
+
+
+# --------------------------------------------------------------------------- /sonar template
+def _sonar_as_written(beams: scene.SonarBeams, t_ns, ranges) -> dict:
+    """SonarBeams.update as written before the template: one dict per message."""
+    pts = []
+    for start, (x, y, c, s), r in zip(beams._starts, beams._geom, ranges, strict=True):
+        pts.append(start)
+        pts.append({"x": x + c * r, "y": y + s * r, "z": scene.SONAR_Z_M})
+    line = {"type": 2, "pose": scene.IDENTITY, "thickness": 0.015, "scale_invariant": False,
+            "points": pts, "color": scene.color(scene.SONAR_UNUSED), "colors": beams._colors,
+            "indices": []}
+    return scene.scene_update([scene.entity("sonar", scene.BASE, t_ns, frame_locked=True,
+                                            lines=[line])])
+
+
+def test_sonar_template_gives_the_bytes_of_the_dict(config):
+    import numpy as np
+
+    from cnnav.recording.mcap_log import JsonTemplate, _dumps
+
+    beams = scene.SonarBeams(config.robot)
+    tmpl = JsonTemplate(beams.message_from, beams.n_values)
+    rng = np.random.default_rng(3)
+    n = len(config.robot.sonar.ring)
+    cases = [rng.uniform(0.0, 5.0, n).tolist() for _ in range(200)]
+    cases += [list(rng.uniform(0.0, 5.0, n)),  # numpy scalars
+              [0.0] * n, [1e-300] * n, [1e300] * n, [float("nan")] + [1.0] * (n - 1),
+              [float("inf")] + [2] * (n - 1)]
+    times = [0, 1, 999_999_999, 1_000_000_000, 12_345_678_901_234, 2**62]
+    for k, ranges in enumerate(cases):
+        t = times[k % len(times)]
+        want = _dumps(_sonar_as_written(beams, t, ranges))
+        assert tmpl.encode(beams.values(t, ranges)) == want
+        assert _dumps(beams.update(t, ranges)) == want
+    with pytest.raises(ValueError):
+        tmpl.encode([1.0] * 3)
+
+
+def test_template_handles_values_out_of_order_and_refuses_missing_ones():
+    from cnnav.recording.mcap_log import JsonTemplate, _dumps
+
+    def build(a, b, c):
+        return {"c": c, "nested": {"a": a}, "list": [b, 1.5, "x"]}
+
+    tmpl = JsonTemplate(build, 3)
+    for vals in ([1, 2.5, -3e-7], [True, 0, 1e20], [0.1, 0.2, 0.30000000000000004]):
+        assert tmpl.encode(vals) == _dumps(build(*vals))
+    with pytest.raises(ValueError, match="placed 2 of its 3"):
+        JsonTemplate(lambda a, b, c: {"a": a, "b": b}, 3)
