@@ -278,15 +278,28 @@ def test_cmd(
 
 
 # compare -----------------------------------------------------------------------------------------
+JobsOpt = Annotated[
+    int | None, typer.Option("--jobs", "-j", help="worker processes (default: the cores)")
+]
+ExecutorOpt = Annotated[
+    str, typer.Option("--executor", help="local (a process pool) | inline (this process) | "
+                      "ray (pip install 'cnnav[ray]')")
+]
+AddressOpt = Annotated[
+    str | None, typer.Option("--address", help="with --executor ray: an existing Ray cluster, "
+                             "e.g. ray://head:10001 or auto (default: a local Ray)")
+]
+
+
 @app.command("compare")
 def compare_cmd(
     model: Annotated[
         Path | None, typer.Option("--model", help="use this model for every seed (no learning)")
     ] = None,
     seeds: Annotated[int, typer.Option("--seeds", help="independent seeds (learning runs)")] = 5,
-    jobs: Annotated[
-        int | None, typer.Option("--jobs", "-j", help="worker processes (default: the cores)")
-    ] = None,
+    jobs: JobsOpt = None,
+    executor: ExecutorOpt = "local",
+    address: AddressOpt = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
     seed: SeedOpt = None,
@@ -308,13 +321,14 @@ def compare_cmd(
     bot = _robot(robot, port, baud, host)
     with _progress("compare", quiet=quiet) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
-                                    progress=bar, robot=bot)
+                                    progress=bar, robot=bot, executor=executor,
+                                    address=address)
     _print_tables(summary.tables, len(summary.seeds))
     state = "interrupted, partial results" if summary.interrupted else "done"
     typer.echo(f"compare {state}: {summary.episodes} episodes over seeds "
                f"{summary.seeds} -> {path}")
     if summary.interrupted:
-        raise typer.Exit(130)
+        raise typer.Exit(128 + summary.interrupted)
 
 
 def _print_tables(tables, n_seeds: int) -> None:

@@ -46,7 +46,8 @@ def atomic_write_json(path: Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
 
 
-def _now() -> str:
+def now() -> str:
+    """The local time, ISO 8601 to the second (the manifest's times)."""
     return _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds")
 
 
@@ -105,7 +106,7 @@ class Run:
     seed: int
     command: str
     argv: list[str] = field(default_factory=lambda: list(sys.argv))
-    started: str = field(default_factory=_now)
+    started: str = field(default_factory=now)
     extra: dict[str, Any] = field(default_factory=dict)
     #: set by a job that stopped early on its own terms (e.g. "interrupted" after Ctrl-C was
     #: caught and everything saved); otherwise the status follows how the block exited
@@ -146,4 +147,4 @@ class Run:
             status = "interrupted"
         else:
             status = "failed"
-        self.write_manifest(status=status, ended=_now())
+        self.write_manifest(status=status, ended=now())

@@ -2,8 +2,10 @@
 
 Per seed: a learning run (unless ``--model`` is given), then random, fixed and learned on the
 sequences P0-P3 in the learning arena (Tables 2-3) and fixed and learned from ten initial
-headings in the second arena (Table 4). Everything runs in parallel processes (``--jobs``);
-the learned tests of a seed start as soon as its learning ends.
+headings in the second arena (Table 4). Everything runs in parallel (``--jobs`` processes,
+or Ray: :mod:`cnnav.jobs.executor`); the learned tests of a seed start as soon as its learning
+ends. The tasks return their results and this process writes every file (but the learning
+logs of ``--logs``, which the workers stream into the run directory).
 
 Outputs in the run directory: ``table2.*``, ``table3.*``, ``table4.*`` (Markdown, CSV, JSON),
 ``episodes.json`` (every episode), ``summary.json``, figures (``actions.png``,
@@ -14,9 +16,6 @@ with each learning run.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import multiprocessing as mp
-import os
 import signal
 from dataclasses import replace
 from pathlib import Path
@@ -25,13 +24,15 @@ from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
+from cnnav.jobs.executor import Interrupted, make_executor, stop_signals
+from cnnav.jobs.learn import LearnOutcome, learn, write_learn
 from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed, write_report
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
 from cnnav.model.policies import POLICIES
-from cnnav.modelfile import load_model, resolve_model_path
+from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.placement import load_placed_arena
-from cnnav.runs import Run
+from cnnav.runs import Run, now
 
 #: the compared policies that test a learned model (they wait for their seed's learning run),
 #: and those that start fresh (they run at once)
@@ -40,23 +41,20 @@ FRESH_POLICIES = tuple(p for p in POLICY_ORDER if not POLICIES[p].uses_model)
 
 
 # --------------------------------------------------------------------------- worker tasks
-def _worker_init() -> None:
-    """Workers ignore Ctrl-C except inside a phase loop (which then stops after its current
-    action), so a Ctrl-C never breaks a worker while it writes results; the parent stops."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-def _learn_task(config: ExperimentConfig, out: str, log: bool,
-                robot: RobotSpec | None) -> LearnedSeed:
-    from cnnav.jobs.learn import run_learn
-
-    path, summary = run_learn(config, Path(out), log=log, robot=robot)
-    return LearnedSeed(model=str(path / "model.json"), summary=summary)
+def learn_task(config: ExperimentConfig, log_path: str | None,
+               robot: RobotSpec | None) -> LearnOutcome:
+    """A seed's learning run; returns what it learned (the parent writes its files; only the
+    log, with ``log_path``, is streamed by the worker)."""
+    return learn(config, robot=robot, log_path=Path(log_path) if log_path else None,
+                 log_meta={"phase": "learn", "robot": (robot or RobotSpec()).kind})
 
 
-def _episode_task(config: ExperimentConfig, spec: EpisodeSpec, keep_traj: bool,
-                  robot: RobotSpec | None) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
-    """The episode's result, and its trajectory if ``keep_traj`` (for the figures)."""
-    result, traj = run_episode(config, spec, robot=robot)
+def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile | None,
+                 keep_traj: bool, robot: RobotSpec | None
+                 ) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
+    """The episode's result (``model``: the learned policy's content), and its trajectory if
+    ``keep_traj`` (for the figures)."""
+    result, traj = run_episode(config, spec, model=model, robot=robot)
     if result.error is not None:
         raise CnnavError(f"{spec.policy} {spec.sequence_name}: the robot's link was lost")
     return result, traj if keep_traj else None
@@ -84,112 +82,120 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
     return specs
 
 
-class _Inline:
-    """An executor that runs each task at once, in this process (one real robot)."""
-
-    def submit(self, fn, *args):
-        fut: cf.Future = cf.Future()
-        fut.set_result(fn(*args))
-        return fut
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
+#: seconds an interrupted compare waits for the running tasks to stop after their current
+#: action (a learning run then saves its model so far)
+GRACE_S = 20.0
 
 
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
-                progress=None, robot: RobotSpec | None = None) -> tuple[Path, CompareSummary]:
+                progress=None, robot: RobotSpec | None = None, executor: str = "local",
+                address: str | None = None) -> tuple[Path, CompareSummary]:
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
 
-    On a real robot (``robot`` p3at or mobilesim) everything runs one after the other in
-    this process, on the one robot."""
+    ``executor``: local (``jobs`` processes), inline or ray (see
+    :mod:`cnnav.jobs.executor`); with ``jobs`` 1 or a real robot (p3at, mobilesim)
+    everything runs one after the other in this process. SIGINT and SIGTERM stop the workers,
+    keep what finished and write its tables; the summary's ``interrupted`` says which."""
     if seeds < 1:
         raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
-    jobs = jobs or os.cpu_count() or 1
-    if jobs < 1:
+    if jobs is not None and jobs < 1:
         raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
-    model_path = None
+    # a real robot is one: run everything in this process, one task after the other
+    if (robot is not None and not robot.simulated) or jobs == 1:
+        if executor == "ray":
+            raise CnnavError("--executor ray: not with --jobs 1 or a real robot")
+        executor = "inline"
+    if executor == "ray" and log:
+        raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
+                         "on their own disks)")
+    model_path, model_file = None, None
     if model is not None:
         model_path = str(resolve_model_path(model))
-        load_model(model_path, config)
+        model_file = load_model(model_path, config)
     seed_list = [config.seed + i for i in range(seeds)]
     # work estimate: a learning run ~ max_actions, an episode ~ its cap / 4
     learn_units = config.learning.max_actions
     ep_units = max(1, config.test.max_actions // 4)
-    # a real robot is one: run everything in this process, one task after the other
-    inline = (robot is not None and not robot.simulated) or jobs == 1
+    kind = (robot or RobotSpec()).kind
+    n_eps = len(episode_specs(config, seed_list[0], model_path))
+    total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
-                    robot=(robot or RobotSpec()).kind) as run:
+                    robot=kind) as run, stop_signals() as got:
         episodes: list[EpisodeResult] = []
         trajectories: dict[tuple[str, str], TrajectoryRecorder] = {}
         learned: dict[int, LearnedSeed] = {}
+        learn_runs: dict[int, Run] = {}
         failure: CnnavError | None = None
-        pool_cm = _Inline() if inline else cf.ProcessPoolExecutor(
-            max_workers=jobs, mp_context=mp.get_context("spawn"), initializer=_worker_init)
-        with pool_cm as pool:
-            pending: dict[cf.Future, tuple] = {}
-            done = {"units": 0}
-            n_eps = len(episode_specs(config, seed_list[0], model_path))
-            total = len(seed_list) * n_eps * ep_units + (
-                0 if model_path else len(seed_list) * learn_units)
+        done = {"units": 0, "stopped": False}
+        ex = make_executor(executor, jobs, address)
 
-            def submit(kind, seed, units, fn, *args):
-                pending[pool.submit(fn, *args)] = (kind, seed, units)
-                if inline:  # the task already ran: take its result now
-                    drain()
+        def submit_episodes(seed, policies, m_path, m):
+            for spec in episode_specs(config, seed, m_path, policies):
+                keep = seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
+                    spec.heading_deg in (None, config.test.headings_deg[0]))
+                ex.submit(("episode", seed, ep_units), episode_task,
+                          config.model_copy(update={"seed": seed}), spec,
+                          m if POLICIES[spec.policy].uses_model else None, keep, robot)
 
-            def submit_episodes(seed, policies, m):
-                for spec in episode_specs(config, seed, m, policies):
-                    keep = seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
-                        spec.heading_deg in (None, config.test.headings_deg[0]))
-                    submit("episode", seed, ep_units, _episode_task,
-                           config.model_copy(update={"seed": seed}), spec, keep, robot)
-
-            def drain():
-                finished, _ = cf.wait(list(pending), return_when=cf.FIRST_COMPLETED)
-                for fut in finished:
-                    kind, seed, units = pending.pop(fut)
-                    res = fut.result()
-                    done["units"] += units
-                    if progress:
-                        progress(done["units"], total, f"{kind} seed {seed}")
-                    if kind == "learn":
-                        learned[seed] = res
-                        submit_episodes(seed, MODEL_POLICIES, res.model)
-                    else:
-                        result, traj = res
-                        episodes.append(result)
-                        if traj is not None:
-                            trajectories[(result.spec.policy, result.spec.sequence_name)] = traj
-
+        def take(key, res, late=False):
+            """One finished task; returns False when it was interrupted."""
+            what, seed, units = key
+            done["units"] += units
             if progress:
-                progress(0, total, "starting")
-            try:
-                for seed in seed_list:
-                    if model_path is None:
-                        cfg = config.model_copy(update={"seed": seed})
-                        submit("learn", seed, learn_units, _learn_task, cfg,
-                               str(run.path / "learn" / f"seed-{seed}"), log, robot)
-                        submit_episodes(seed, FRESH_POLICIES, None)
-                    else:
-                        submit_episodes(seed, POLICY_ORDER, model_path)
-                while pending:
-                    drain()
-            except KeyboardInterrupt:
-                for fut in pending:
-                    fut.cancel()
-                run.status = "interrupted"
-            except CnnavError as exc:  # a lost robot link: keep what was done, then report
-                for fut in pending:
-                    fut.cancel()
-                run.status, failure = "failed", exc
+                progress(done["units"], total, f"{what} seed {seed}")
+            if what == "learn":
+                lrun = learn_runs.pop(seed)
+                summary = write_learn(lrun.path, res)
+                lrun.write_manifest("interrupted" if res.result.interrupted else "complete",
+                                    ended=now())
+                learned[seed] = LearnedSeed(model=str(lrun.path / "model.json"), summary=summary)
+                if res.result.interrupted:
+                    return False
+                if not late:
+                    submit_episodes(seed, MODEL_POLICIES, learned[seed].model, res.model)
+                return True
+            result, traj = res
+            if result.stop_reason == "interrupted":
+                return False
+            episodes.append(result)
+            if traj is not None:
+                trajectories[(result.spec.policy, result.spec.sequence_name)] = traj
+            return True
+
+        if progress:
+            progress(0, total, "starting")
+        try:
+            with ex:
+                try:
+                    for seed in seed_list:
+                        if model_path is None:
+                            cfg = config.model_copy(update={"seed": seed})
+                            lrun = Run.create(cfg, "learn", run.path / "learn" / f"seed-{seed}",
+                                              resumed_from=None, first_step=0, robot=kind)
+                            learn_runs[seed] = lrun
+                            ex.submit(("learn", seed, learn_units), learn_task, cfg,
+                                      str(lrun.path / "log.mcap") if log else None, robot)
+                            submit_episodes(seed, FRESH_POLICIES, None, None)
+                        else:
+                            submit_episodes(seed, POLICY_ORDER, model_path, model_file)
+                    for key, res in ex.as_completed():
+                        if not take(key, res):
+                            raise Interrupted(got["signal"] or signal.SIGINT)
+                except KeyboardInterrupt:
+                    run.status = "interrupted"
+                    for key, res in ex.interrupt(GRACE_S):
+                        take(key, res, late=True)
+                except CnnavError as exc:  # a lost robot link: keep what was done, report
+                    ex.cancel()
+                    run.status, failure = "failed", exc
+        finally:
+            for lrun in learn_runs.values():  # learning runs that never came back
+                lrun.write_manifest(run.status or "failed", ended=now())
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
                                model_path)
-        summary = replace(summary, interrupted=run.status == "interrupted")
+        if run.status == "interrupted":
+            summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)
     if failure is not None:
         raise CnnavError(*failure.problems, f"partial results are saved in {run.path}")
     return run.path, summary
-

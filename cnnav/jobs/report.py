@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import signal
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -126,7 +127,8 @@ class LearnedSeed:
 
 @dataclass(frozen=True)
 class CompareSummary:
-    """summary.json of a compare run; ``interrupted`` is not written (the manifest says)."""
+    """summary.json of a compare run. ``interrupted``: the signal that stopped the run early
+    (None: it ran to the end); not written (the manifest says)."""
 
     seeds: list[int]
     model: str | None
@@ -135,7 +137,7 @@ class CompareSummary:
     tables: Tables
     figures: list[str]
     panels: list[str]
-    interrupted: bool = False
+    interrupted: signal.Signals | None = None
 
     def to_json(self) -> dict:
         return {

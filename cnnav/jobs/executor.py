@@ -1,0 +1,285 @@
+"""Where the tasks of ``cnnav compare`` and ``cnnav sweep`` run: one small interface, three
+executors.
+
+* :class:`LocalExecutor`: a pool of ``jobs`` spawned worker processes (the default).
+* :class:`InlineExecutor`: every task at once in this process (a real robot, ``--jobs 1``).
+* :class:`RayExecutor`: Ray tasks, on a local Ray or an existing cluster (``--address``).
+
+A task is a module-level function and its (picklable) arguments; it *returns* its results
+(a model's content, not a path on the worker's disk), so no shared filesystem is needed and
+the parent writes every file. Use an executor as a context manager::
+
+    with make_executor("local", jobs=2) as ex:
+        ex.submit(key, fn, *args)
+        for key, result in ex.as_completed():   # also picks up tasks submitted meanwhile
+            ...
+
+:meth:`Executor.cancel` stops what is in flight (pending tasks are dropped, the worker
+processes are terminated: no orphans); on exit (also through an exception) the executor is
+cancelled. The local workers set ``PR_SET_PDEATHSIG`` on Linux, so they die with a parent
+that was SIGKILLed. :func:`stop_signals` turns SIGINT and SIGTERM into
+:class:`Interrupted` in the parent, remembering which signal it was (exit code 128 + it).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+from cnnav.errors import CnnavError
+
+EXECUTORS = ("local", "inline", "ray")
+RAY_MISSING = "--executor ray needs the ray extra: pip install 'cnnav[ray]'"
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM reached the parent (``signum``)."""
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signal.Signals(signum)
+
+
+@contextmanager
+def stop_signals():
+    """In the main thread: SIGINT and SIGTERM raise :class:`Interrupted` (the yielded dict's
+    ``signal`` holds the first one received, also when a phase loop caught it); the previous
+    handlers come back on exit."""
+    got: dict[str, signal.Signals | None] = {"signal": None}
+
+    def handler(signum, frame):
+        got["signal"] = got["signal"] or signal.Signals(signum)
+        raise Interrupted(signum)
+
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield got
+        return
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield got
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+# --------------------------------------------------------------------------- the interface
+class Executor:
+    """Submit tasks by key, take results as they complete, cancel what is in flight."""
+
+    def submit(self, key: Any, fn: Callable, *args) -> None:
+        raise NotImplementedError
+
+    @property
+    def pending(self) -> int:
+        raise NotImplementedError
+
+    def next_completed(self) -> tuple[Any, Any]:
+        """Block until a task completes: its key and result (its exception is raised)."""
+        raise NotImplementedError
+
+    def as_completed(self) -> Iterator[tuple[Any, Any]]:
+        """(key, result) of every task as it completes, until none is pending (tasks
+        submitted while iterating are included)."""
+        while self.pending:
+            yield self.next_completed()
+
+    def cancel(self) -> None:
+        """Drop pending tasks and stop running ones (terminating worker processes)."""
+
+    def interrupt(self, grace: float) -> list[tuple[Any, Any]]:
+        """Drop pending tasks, ask running ones to stop (a phase loop ends after its current
+        action) and return (key, result) of those that complete within ``grace`` seconds;
+        then :meth:`cancel` the rest. Default: cancel at once."""
+        self.cancel()
+        return []
+
+    def close(self) -> None:
+        """Release the workers once every task is done."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> bool:
+        if exc_type is not None or self.pending:
+            self.cancel()
+        self.close()
+        return False
+
+
+class InlineExecutor(Executor):
+    """Runs the tasks one after the other, in this process, in the order submitted (one real
+    robot); a task runs when its result is asked for."""
+
+    def __init__(self):
+        self._queue: list[tuple[Any, Callable, tuple]] = []
+
+    def submit(self, key, fn, *args):
+        self._queue.append((key, fn, args))
+
+    @property
+    def pending(self) -> int:
+        return len(self._queue)
+
+    def next_completed(self):
+        key, fn, args = self._queue.pop(0)
+        return key, fn(*args)
+
+    def cancel(self):
+        self._queue.clear()
+
+
+def _worker_init() -> None:
+    """Local workers ignore Ctrl-C except inside a phase loop (which then stops after its
+    current action, so a worker is never broken while it computes results); the parent
+    decides. On Linux they die with the parent, even a SIGKILLed one (PR_SET_PDEATHSIG)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() == 1:  # the parent died before prctl took effect
+            os._exit(1)
+    pid_file = os.environ.get("CNNAV_WORKER_PIDS")
+    if pid_file:  # for tests: where the workers are, to check that none survives
+        with open(pid_file, "a") as fh:
+            fh.write(f"{os.getpid()}\n")
+
+
+class LocalExecutor(Executor):
+    """A pool of ``jobs`` spawned worker processes."""
+
+    def __init__(self, jobs: int):
+        self._pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+                                            initializer=_worker_init)
+        self._futures: dict[cf.Future, Any] = {}
+
+    def submit(self, key, fn, *args):
+        self._futures[self._pool.submit(fn, *args)] = key
+
+    @property
+    def pending(self) -> int:
+        return len(self._futures)
+
+    def next_completed(self):
+        done, _ = cf.wait(list(self._futures), return_when=cf.FIRST_COMPLETED)
+        fut = next(iter(done))
+        key = self._futures.pop(fut)
+        return key, fut.result()
+
+    def worker_pids(self) -> list[int]:
+        return [p.pid for p in (self._pool._processes or {}).values() if p.pid]
+
+    def interrupt(self, grace):
+        self._futures = {f: k for f, k in self._futures.items() if not f.cancel()}
+        for pid in self.worker_pids():
+            try:
+                os.kill(pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        out = []
+        deadline = time.monotonic() + grace
+        try:
+            while self._futures and time.monotonic() < deadline:
+                done, _ = cf.wait(list(self._futures), timeout=deadline - time.monotonic(),
+                                  return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    key = self._futures.pop(fut)
+                    if fut.exception() is None:
+                        out.append((key, fut.result()))
+        except KeyboardInterrupt:  # another Ctrl-C: stop waiting
+            pass
+        self.cancel()
+        return out
+
+    def cancel(self):
+        for fut in self._futures:
+            fut.cancel()
+        self._futures.clear()
+        procs = list((self._pool._processes or {}).values())
+        for p in procs:
+            if p.is_alive():
+                p.kill()
+        for p in procs:
+            p.join(timeout=5)
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+    def close(self):
+        self._pool.shutdown(wait=True)
+
+
+def _call(fn, *args):
+    return fn(*args)
+
+
+class RayExecutor(Executor):
+    """Ray tasks (one CPU each): a local Ray with ``jobs`` CPUs, or the cluster at
+    ``address``. Workers need cnnav installed (a local Ray's workers share this venv)."""
+
+    def __init__(self, jobs: int | None, address: str | None = None):
+        try:
+            import ray
+        except ImportError:
+            raise CnnavError(RAY_MISSING) from None
+        self._ray = ray
+        self._started = not ray.is_initialized()
+        if self._started:
+            kwargs = {"include_dashboard": False, "log_to_driver": False}
+            if address is None:
+                kwargs["num_cpus"] = jobs
+            ray.init(address=address, **kwargs)
+        self._remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        self._refs: dict[Any, Any] = {}
+
+    def submit(self, key, fn, *args):
+        self._refs[self._remote.remote(fn, *args)] = key
+
+    @property
+    def pending(self) -> int:
+        return len(self._refs)
+
+    def next_completed(self):
+        ready: list = []
+        while not ready:  # short waits: a signal gets through between them
+            ready, _ = self._ray.wait(list(self._refs), num_returns=1, timeout=0.2)
+        ref = ready[0]
+        key = self._refs.pop(ref)
+        try:
+            return key, self._ray.get(ref)
+        except self._ray.exceptions.RayTaskError as exc:
+            cause = exc.as_instanceof_cause()
+            raise cause from None
+
+    def cancel(self):
+        for ref in self._refs:
+            self._ray.cancel(ref, force=True)
+        self._refs.clear()
+
+    def close(self):
+        if self._started:
+            self._ray.shutdown()
+
+
+def make_executor(kind: str, jobs: int | None = None, address: str | None = None) -> Executor:
+    """``local`` (``jobs`` processes, default the cores), ``inline`` or ``ray``."""
+    if kind not in EXECUTORS:
+        raise CnnavError(f"--executor: {kind!r}: choose {', '.join(EXECUTORS)}")
+    if jobs is not None and jobs < 1:
+        raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
+    if address is not None and kind != "ray":
+        raise CnnavError("--address: only with --executor ray")
+    if kind == "inline":
+        return InlineExecutor()
+    if kind == "ray":
+        return RayExecutor(jobs, address)
+    return LocalExecutor(jobs or os.cpu_count() or 1)
