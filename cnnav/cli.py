@@ -375,6 +375,66 @@ def _print_tables(tables, n_seeds: int) -> None:
     console.print(t)
 
 
+# sweep -------------------------------------------------------------------------------------------
+@app.command("sweep")
+def sweep_cmd(
+    file: Annotated[
+        Path | None, typer.Argument(help="sweep file (YAML: config, set, grid, baseline, "
+                                    "seeds, metric), e.g. configs/sweeps/example.yaml")
+    ] = None,
+    grid: Annotated[
+        list[str] | None, typer.Option("--grid", help="KEY.PATH=V1,V2,... (repeatable; the "
+                                       "cells are the product; the first is the baseline)")
+    ] = None,
+    seeds: Annotated[int | None, typer.Option("--seeds", help="seeds per cell (default 5)")] = None,
+    metric: Annotated[
+        str | None, typer.Option("--metric", help="sort key of the cross-cell table (default "
+                                 "table4_learned_steps)")
+    ] = None,
+    resume: Annotated[
+        Path | None, typer.Option("--resume", help="continue this sweep run (its own plan; "
+                                  "other arguments must give the same plan)")
+    ] = None,
+    jobs: JobsOpt = None,
+    executor: ExecutorOpt = "local",
+    address: AddressOpt = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    out: OutOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """A grid of config overrides x seeds: per (cell, seed) learn, then Tables 2-4; a
+    cross-cell table of the key metrics with 95 % CIs, sorted by --metric."""
+    from cnnav.jobs.sweep import (
+        DEFAULT_METRIC,
+        build_plan,
+        parse_grid_option,
+        plan_from_file,
+        run_sweep,
+    )
+
+    if file is not None and grid:
+        raise CnnavError("sweep: give a sweep file or --grid options, not both")
+    if resume is not None and out is not None:
+        raise CnnavError("--out: not with --resume (a sweep resumes in its own directory)")
+    plan = None
+    if file is not None:
+        plan = plan_from_file(file, config=config, sets=set_ or [], seeds=seeds, metric=metric)
+    elif grid:
+        plan = build_plan([parse_grid_option(g) for g in grid], config=config, sets=set_ or [],
+                          seeds=5 if seeds is None else seeds, metric=metric or DEFAULT_METRIC)
+    elif resume is None:
+        raise CnnavError("sweep: give a sweep file, --grid KEY=V1,V2 or --resume RUN")
+    with _progress("sweep", quiet=quiet, counts=True) as bar:
+        path, summary = run_sweep(plan, out=out, resume=resume, jobs=jobs, executor=executor,
+                                  address=address, progress=bar)
+    typer.echo((path / "sweep.md").read_text(), nl=False)
+    state = "interrupted, partial results" if summary.interrupted else "done"
+    typer.echo(f"sweep {state}: {summary.tasks_done}/{summary.tasks_total} tasks -> {path}")
+    if summary.interrupted:
+        raise typer.Exit(128 + summary.interrupted)
+
+
 # bench -------------------------------------------------------------------------------------------
 @app.command("bench")
 def bench_cmd(
@@ -414,9 +474,10 @@ class _progress:
     """A rich progress bar on stderr, called as ``bar(done, total[, what])``; silent when not a
     TTY or with ``quiet``."""
 
-    def __init__(self, label: str, quiet: bool = False):
+    def __init__(self, label: str, quiet: bool = False, counts: bool = False):
         self.label = label
         self.quiet = quiet
+        self.counts = counts
         self._bar = None
 
     def __enter__(self):
@@ -424,6 +485,7 @@ class _progress:
             from rich.console import Console
             from rich.progress import (
                 BarColumn,
+                MofNCompleteColumn,
                 Progress,
                 TaskProgressColumn,
                 TextColumn,
@@ -431,8 +493,9 @@ class _progress:
                 TimeRemainingColumn,
             )
 
-            self._bar = Progress(TextColumn("{task.description}"), BarColumn(),
-                                 TaskProgressColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
+            done = MofNCompleteColumn() if self.counts else TaskProgressColumn()
+            self._bar = Progress(TextColumn("{task.description}"), BarColumn(), done,
+                                 TimeElapsedColumn(), TimeRemainingColumn(),
                                  console=Console(stderr=True), transient=True)
             self._bar.start()
             self._task = self._bar.add_task(self.label, total=None)

@@ -121,6 +121,25 @@ class Run:
         run.write_manifest(status="running")
         return run
 
+    @classmethod
+    def reopen(cls, path: Path | str, command: str) -> Run:
+        """Continue the ``command`` run in ``path`` (``--resume``): the manifest keeps its
+        start time, adds this one to ``resumed`` and says ``running`` again."""
+        path = Path(path)
+        try:
+            m = json.loads((path / "manifest.json").read_text())
+        except (OSError, ValueError):
+            raise CnnavError(f"--resume {path}: not a run directory (no readable "
+                             "manifest.json)") from None
+        if m.get("command") != command:
+            raise CnnavError(f"--resume {path}: a {m.get('command')!r} run, not {command!r}")
+        base = set(cls(path=path, seed=0, command=command).manifest("x"))
+        extra = {k: v for k, v in m.items() if k not in base}
+        extra["resumed"] = [*m.get("resumed", []), now()]
+        run = cls(path=path, seed=m["seed"], command=command, started=m["started"], extra=extra)
+        run.write_manifest(status="running")
+        return run
+
     def manifest(self, status: str, ended: str | None = None) -> dict[str, Any]:
         return {
             "cnnav_version": __version__,
