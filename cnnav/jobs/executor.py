@@ -181,7 +181,10 @@ class LocalExecutor(Executor):
         return [p.pid for p in (self._pool._processes or {}).values() if p.pid]
 
     def interrupt(self, grace):
-        self._futures = {f: k for f, k in self._futures.items() if not f.cancel()}
+        # the tasks already handed to the workers; queued ones never start (the workers are
+        # killed below). Futures are not cancelled: Python 3.11's pool fails a cancelled
+        # future it finds pending when its workers die (InvalidStateError in its thread)
+        running = {f: k for f, k in self._futures.items() if f.running()}
         for pid in self.worker_pids():
             try:
                 os.kill(pid, signal.SIGINT)
@@ -190,11 +193,12 @@ class LocalExecutor(Executor):
         out = []
         deadline = time.monotonic() + grace
         try:
-            while self._futures and time.monotonic() < deadline:
-                done, _ = cf.wait(list(self._futures), timeout=deadline - time.monotonic(),
+            while running and time.monotonic() < deadline:
+                done, _ = cf.wait(list(running), timeout=deadline - time.monotonic(),
                                   return_when=cf.FIRST_COMPLETED)
                 for fut in done:
-                    key = self._futures.pop(fut)
+                    key = running.pop(fut)
+                    del self._futures[fut]
                     if fut.exception() is None:
                         out.append((key, fut.result()))
         except KeyboardInterrupt:  # another Ctrl-C: stop waiting
@@ -203,8 +207,6 @@ class LocalExecutor(Executor):
         return out
 
     def cancel(self):
-        for fut in self._futures:
-            fut.cancel()
         self._futures.clear()
         procs = list((self._pool._processes or {}).values())
         for p in procs:
@@ -212,7 +214,7 @@ class LocalExecutor(Executor):
                 p.kill()
         for p in procs:
             p.join(timeout=5)
-        self._pool.shutdown(wait=True, cancel_futures=True)
+        self._pool.shutdown(wait=True)
 
     def close(self):
         self._pool.shutdown(wait=True)

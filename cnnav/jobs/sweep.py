@@ -34,6 +34,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
 from cnnav.evaluation import Stat, stat
@@ -44,6 +45,7 @@ from cnnav.jobs.report import LearnedSeed, write_report
 from cnnav.jobs.test import EpisodeResult, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile
+from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
 TASK_FORMAT = "cnnav-sweep-task"
@@ -329,9 +331,12 @@ def sweep_task(cell: str, config: ExperimentConfig, seed: int) -> TaskResult:
         raise KeyboardInterrupt
     episodes = []
     ref = f"tasks/{cell}/seed-{seed}.json"
+    arenas: dict[str, Arena] = {}  # each arena file read once
     for spec in episode_specs(cfg, seed, ref):
         model = outcome.model if POLICIES[spec.policy].uses_model else None
-        result, _ = run_episode(cfg, spec, model=model)
+        if spec.arena not in arenas:
+            arenas[spec.arena] = load_placed_arena(spec.arena, cfg.robot.body)
+        result, _ = run_episode(cfg, spec, model=model, arena=arenas[spec.arena])
         if result.stop_reason == "interrupted":
             raise KeyboardInterrupt
         if result.error is not None:

@@ -1,0 +1,49 @@
+"""Helpers of the signal tests: run ``python -m cnnav`` with its worker pids recorded, wait
+for a condition, tell whether a process is still alive (a zombie is not)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+
+def start(args: list[str], pid_file: Path) -> subprocess.Popen:
+    """``python -m cnnav ARGS`` in its own session (so a group signal is like a terminal's
+    Ctrl-C); its workers append their pids to ``pid_file``."""
+    env = {**os.environ, "CNNAV_WORKER_PIDS": str(pid_file)}
+    return subprocess.Popen([sys.executable, "-m", "cnnav", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+
+
+def wait_for(cond, timeout: float = 60.0, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.05)
+
+
+def pids(pid_file: Path) -> list[int]:
+    return [int(x) for x in pid_file.read_text().split()] if pid_file.exists() else []
+
+
+def alive(pid: int) -> bool:
+    """Whether ``pid`` runs (exists and is not a zombie), from /proc."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def none_alive(pid_list: list[int], timeout: float = 10.0) -> bool:
+    """Whether every process of ``pid_list`` is gone within ``timeout`` seconds."""
+    deadline = time.monotonic() + timeout
+    while any(alive(p) for p in pid_list):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
