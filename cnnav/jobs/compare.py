@@ -24,7 +24,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
-from cnnav.jobs.executor import Interrupted, make_executor, stop_signals
+from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnOutcome, learn, write_learn
 from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed, write_report
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
@@ -106,6 +106,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         if executor == "ray":
             raise CnnavError("--executor ray: not with --jobs 1 or a real robot")
         executor = "inline"
+    check_executor(executor, jobs, address)
     if executor == "ray" and log:
         raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
                          "on their own disks)")

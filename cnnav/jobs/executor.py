@@ -272,14 +272,25 @@ class RayExecutor(Executor):
             self._ray.shutdown()
 
 
-def make_executor(kind: str, jobs: int | None = None, address: str | None = None) -> Executor:
-    """``local`` (``jobs`` processes, default the cores), ``inline`` or ``ray``."""
+def check_executor(kind: str, jobs: int | None = None, address: str | None = None) -> None:
+    """Raise :class:`CnnavError` for arguments :func:`make_executor` would refuse (call it
+    before creating a run directory)."""
     if kind not in EXECUTORS:
         raise CnnavError(f"--executor: {kind!r}: choose {', '.join(EXECUTORS)}")
     if jobs is not None and jobs < 1:
         raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
     if address is not None and kind != "ray":
         raise CnnavError("--address: only with --executor ray")
+    if kind == "ray":
+        import importlib.util
+
+        if importlib.util.find_spec("ray") is None:
+            raise CnnavError(RAY_MISSING)
+
+
+def make_executor(kind: str, jobs: int | None = None, address: str | None = None) -> Executor:
+    """``local`` (``jobs`` processes, default the cores), ``inline`` or ``ray``."""
+    check_executor(kind, jobs, address)
     if kind == "inline":
         return InlineExecutor()
     if kind == "ray":

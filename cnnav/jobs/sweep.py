@@ -39,7 +39,7 @@ from cnnav.config import ExperimentConfig, load_config
 from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
 from cnnav.evaluation import Stat, stat
 from cnnav.jobs.compare import episode_specs
-from cnnav.jobs.executor import make_executor, stop_signals
+from cnnav.jobs.executor import check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnSummary, learn
 from cnnav.jobs.report import LearnedSeed, write_report
 from cnnav.jobs.test import EpisodeResult, run_episode
@@ -527,6 +527,7 @@ def run_sweep(plan: SweepPlan | None, *, out: Path | None = None, resume: Path |
     tables. ``resume``: continue that sweep run in its directory (``plan`` None: the run's
     own; else it must be the same). SIGINT and SIGTERM stop the workers at once (the tasks in
     flight are lost), keep what finished and write its tables."""
+    check_executor(executor, jobs, address)
     if resume is not None:
         stored = load_plan(resume)
         if plan is not None:

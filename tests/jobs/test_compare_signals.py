@@ -19,13 +19,15 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
         tmp_path, default_config_path, sig):
     out, pid_file = tmp_path / "cmp", tmp_path / "pids"
     proc = start(["compare", "-c", str(default_config_path), "--quiet", "--seeds", "1",
-                  "--jobs", "2", "--out", str(out), "--set", "learning.max_actions=200000",
+                  "--jobs", "2", "--out", str(out), "--logs",
+                  "--set", "learning.max_actions=200000",
                   "--set", "test.max_actions=30", "--set", "test.headings_deg=[0]"], pid_file)
     # the learning run is under way in one worker, episodes finish in the other
     wait_for(lambda: len(pids(pid_file)) == 2, what="two workers")
     workers = pids(pid_file)
-    wait_for(lambda: (out / "learn" / "seed-0" / "manifest.json").exists(), what="learn run")
-    time.sleep(1.5)
+    log = out / "learn" / "seed-0" / "log.mcap"  # acting: its log grows past its header
+    wait_for(lambda: log.exists() and log.stat().st_size > 20_000, what="learning")
+    time.sleep(0.5)
     os.kill(proc.pid, sig)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, stderr

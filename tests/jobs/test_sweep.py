@@ -204,3 +204,18 @@ def test_resume_refuses_another_plan(swept, repo, tmp_path):
                                    *[a for s in TINY for a in ("--set", s)]])
     assert res.exit_code == 2 and "another plan" in res.output
     assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--jobs", "0"], "error: --jobs: must be at least 1 (got 0)"),
+    (["--executor", "slurm"], "error: --executor: 'slurm': choose local, inline, ray"),
+    (["--address", "auto"], "error: --address: only with --executor ray"),
+    (["--seeds", "0"], "error: --seeds: must be at least 1 (got 0)"),
+])
+def test_bad_arguments_exit_2_and_leave_no_run(tmp_path, repo, args, message):
+    out = tmp_path / "run"
+    res = CliRunner().invoke(app, ["sweep", "--grid", "learning.lam=0.99", "-c",
+                                   str(repo / "configs" / "default.yaml"), "--out", str(out),
+                                   *args])
+    assert res.exit_code == 2 and message in res.output.splitlines()
+    assert not out.exists()
