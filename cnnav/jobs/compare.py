@@ -94,17 +94,19 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
 
     ``executor``: local (``jobs`` processes), inline or ray (see
-    :mod:`cnnav.jobs.executor`); with ``jobs`` 1 or a real robot (p3at, mobilesim)
-    everything runs one after the other in this process. SIGINT and SIGTERM stop the workers,
+    :mod:`cnnav.jobs.executor`); with a real robot (p3at, mobilesim), or local with ``jobs``
+    1, everything runs one after the other in this process. SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
     if seeds < 1:
         raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
     if jobs is not None and jobs < 1:
         raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
     # a real robot is one: run everything in this process, one task after the other
-    if (robot is not None and not robot.simulated) or jobs == 1:
+    if robot is not None and not robot.simulated:
         if executor == "ray":
-            raise CnnavError("--executor ray: not with --jobs 1 or a real robot")
+            raise CnnavError(f"--executor ray: not with --robot {robot.kind} (one robot, here)")
+        executor = "inline"
+    elif executor == "local" and jobs == 1:
         executor = "inline"
     check_executor(executor, jobs, address)
     if executor == "ray" and log:
@@ -122,7 +124,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     n_eps = len(episode_specs(config, seed_list[0], model_path))
     total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
-                    robot=kind) as run, stop_signals() as got:
+                    robot=kind, executor=executor) as run, stop_signals() as got:
         episodes: list[EpisodeResult] = []
         trajectories: dict[tuple[str, str], TrajectoryRecorder] = {}
         learned: dict[int, LearnedSeed] = {}
