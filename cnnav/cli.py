@@ -425,6 +425,10 @@ def sweep_cmd(
                           seeds=5 if seeds is None else seeds, metric=metric or DEFAULT_METRIC)
     elif resume is None:
         raise CnnavError("sweep: give a sweep file, --grid KEY=V1,V2 or --resume RUN")
+    elif seeds is not None or metric is not None or set_ or config is not None:
+        raise CnnavError("--resume RUN alone continues the run's own plan; with --seeds, "
+                         "--metric, --set or --config give the whole plan (FILE or --grid) "
+                         "so it can be checked against the run's")
     with _progress("sweep", quiet=quiet, counts=True) as bar:
         path, summary = run_sweep(plan, out=out, resume=resume, jobs=jobs, executor=executor,
                                   address=address, progress=bar)

@@ -203,6 +203,8 @@ def test_resume_refuses_another_plan(swept, repo, tmp_path):
                                    str(repo / "configs" / "default.yaml"),
                                    *[a for s in TINY for a in ("--set", s)]])
     assert res.exit_code == 2 and "another plan" in res.output
+    res = CliRunner().invoke(app, ["sweep", "--resume", str(path), "--seeds", "3"])
+    assert res.exit_code == 2 and "alone continues the run's own plan" in res.output
     assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
 
 
