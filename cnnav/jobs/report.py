@@ -279,9 +279,10 @@ def episode_order(e: EpisodeResult):
 def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResult],
                  trajectories: dict[tuple[str, str], TrajectoryRecorder],
                  learned: dict[int, LearnedSeed], seeds: list[int],
-                 model: str | None) -> CompareSummary:
-    """Write tables (md, csv, json), episodes.json, figures and summary.json.
-    ``trajectories``: by (policy, sequence), the first seed's, for the Figs. 8-9 panels."""
+                 model: str | None, figures: bool = True) -> CompareSummary:
+    """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
+    summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
+    Figs. 8-9 panels."""
     from cnnav.draw.compare import plot_metric, plot_table4
 
     episodes = sorted(episodes, key=episode_order)
@@ -295,7 +296,7 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_text(out / f"{name}.md", text)
         atomic_write_text(out / f"{name}.csv", sequence_csv(rows))
         atomic_write_json(out / f"{name}.json", {k: r.to_json() for k, r in rows.items()})
-        if rows:
+        if rows and figures:
             plot_metric(rows, metric, out / f"{metric}.png", len(seeds))
     t4 = tables.table4
     text = table4_markdown(t4)
@@ -303,7 +304,7 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
     atomic_write_text(out / "table4.md", text)
     atomic_write_text(out / "table4.csv", table4_csv(t4))
     atomic_write_json(out / "table4.json", {k: r.to_json() for k, r in t4.items()})
-    if any(r.ours for r in t4.values()):
+    if figures and any(r.ours for r in t4.values()):
         plot_table4(episodes, out / "table4.png")
     atomic_write_text(out / "tables.md", "\n".join(md))
     panels = _panels(out, config, episodes, trajectories)

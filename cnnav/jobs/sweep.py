@@ -9,7 +9,8 @@ directory:
   seeds, metric, baseline), what ``--resume`` checks against;
 * ``tasks/<cell-id>/seed-<n>.json``: one file per finished task (the learn summary, the
   model's content and every episode), written atomically by this process as the task ends;
-* ``cells/<cell-id>/``: the cell's Tables 2-4 as ``cnnav compare`` writes them;
+* ``cells/<cell-id>/``: the cell's Tables 2-4 as ``cnnav compare`` writes them (without
+  its figures), its ``episodes.json`` and ``summary.json``;
 * ``sweep.md``, ``sweep.csv``, ``sweep.json``: every cell's key metrics, mean ± 95 % CI over
   seeds, sorted by the chosen metric, cells wholly better than the baseline marked;
 * ``sweep_<metric>.png``: the metric against each swept parameter.
@@ -506,7 +507,7 @@ def write_sweep_report(out: Path, plan: SweepPlan,
         episodes = [e for t in done for e in t.episodes]
         (out / "cells" / c.id).mkdir(parents=True, exist_ok=True)
         write_report(out / "cells" / c.id, plan.configs[c.id], episodes, {}, learned,
-                     [t.seed for t in done], None)
+                     [t.seed for t in done], None, figures=False)
     rows = sweep_rows(plan, results)
     atomic_write_text(out / "sweep.md", sweep_markdown(plan, rows))
     atomic_write_text(out / "sweep.csv", sweep_csv(plan, rows))

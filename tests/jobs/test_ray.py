@@ -1,16 +1,20 @@
 """``--executor ray`` on a real local Ray: the same task functions give the same results as
-the local process pool, for a sweep and for compare; without ray, a clear error."""
+the local process pool, for a sweep and for compare; without ray, a clear error. Ray starts
+once for the module."""
 
 import json
 import sys
+from dataclasses import replace
 
 import pytest
 
-from cnnav.config import load_config
 from cnnav.errors import CnnavError
 from cnnav.jobs.compare import run_compare
 from cnnav.jobs.executor import RAY_MISSING, make_executor
+from cnnav.jobs.report import episode_order
 from cnnav.jobs.sweep import build_plan, read_task, run_sweep, task_path
+from cnnav.jobs.test import EpisodeResult
+from cnnav.modelfile import load_model
 
 ray = pytest.importorskip("ray")
 
@@ -26,11 +30,19 @@ def local_ray():
     ray.shutdown()
 
 
-def test_a_sweep_on_ray_equals_the_local_pool(local_ray, tmp_path, default_config_path):
+@pytest.fixture(scope="module")
+def local_sweep(tmp_path_factory, default_config_path):
+    """1 cell x 2 seeds in the local process pool."""
+    tmp = tmp_path_factory.mktemp("local")
     plan = build_plan([("learning.sigma0", (1.0,))], config=default_config_path,
-                      sets=[f"output_dir={tmp_path}", *SETS], seeds=2)
+                      sets=[f"output_dir={tmp}", *SETS], seeds=2)
+    path, summary = run_sweep(plan, out=tmp / "run", executor="local", jobs=2)
+    return plan, path, summary
+
+
+def test_a_sweep_on_ray_equals_the_local_pool(local_ray, local_sweep, tmp_path):
+    plan, local, s_local = local_sweep
     on_ray, s_ray = run_sweep(plan, out=tmp_path / "ray", executor="ray")
-    local, s_local = run_sweep(plan, out=tmp_path / "local", executor="local", jobs=2)
     assert s_ray.tasks_done == s_local.tasks_done == 2
     for key in plan.tasks():
         a, b = read_task(task_path(on_ray, *key)), read_task(task_path(local, *key))
@@ -40,18 +52,29 @@ def test_a_sweep_on_ray_equals_the_local_pool(local_ray, tmp_path, default_confi
     assert json.loads((on_ray / "manifest.json").read_text())["executor"] == "ray"
 
 
-def test_compare_on_ray_equals_the_local_pool(local_ray, tmp_path, default_config_path):
-    c = load_config(default_config_path, [f"output_dir={tmp_path}", *SETS])
-    p_ray, on_ray = run_compare(c, seeds=1, out=tmp_path / "ray", executor="ray")
-    p_local, local = run_compare(c, seeds=1, jobs=2, out=tmp_path / "local")
-    assert on_ray.tables == local.tables and on_ray.episodes == local.episodes == 3 * 2 + 2
-    for name in ("table2.json", "table3.json", "table4.json"):
-        assert (p_ray / name).read_text() == (p_local / name).read_text()
-    # the parent wrote the learning run from the model the Ray task returned
-    assert (p_ray / "learn" / "seed-0" / "model.json").read_text() == (
-        p_local / "learn" / "seed-0" / "model.json").read_text()
+def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local_sweep,
+                                                                tmp_path):
+    """compare and sweep run the same tasks: compare on Ray learns the models and drives the
+    episodes that the sweep's tasks computed in local worker processes."""
+    plan, local, _ = local_sweep
+    cell = plan.cells[0].id
+    path, summary = run_compare(plan.configs[cell], seeds=2, out=tmp_path / "ray",
+                                executor="ray")
+    assert summary.episodes == 2 * (3 * 2 + 2) and summary.interrupted is None
+    assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
+    episodes = [EpisodeResult.from_json(e) for e in
+                json.loads((path / "episodes.json").read_text())]
+    for seed in plan.seeds:
+        task = read_task(task_path(local, cell, seed))
+        # the parent wrote the learning run from the model content the Ray task returned
+        assert load_model(path / "learn" / f"seed-{seed}" / "model.json") == task.model
+        ours = sorted((replace(e.without_timing(), spec=replace(e.spec, model=None))
+                       for e in episodes if e.spec.seed == seed), key=episode_order)
+        theirs = sorted((replace(e.without_timing(), spec=replace(e.spec, model=None))
+                         for e in task.episodes), key=episode_order)
+        assert ours == theirs
     with pytest.raises(CnnavError, match="--logs: not with --executor ray"):
-        run_compare(c, seeds=1, out=tmp_path / "x", executor="ray", log=True)
+        run_compare(plan.configs[cell], seeds=1, out=tmp_path / "x", executor="ray", log=True)
 
 
 def test_without_ray_the_error_names_the_extra(monkeypatch):

@@ -13,7 +13,7 @@ from procs import none_alive, pids, start, wait_for
 from cnnav.jobs.sweep import build_plan, load_plan, read_task, run_sweep, task_path
 
 SEEDS = 3
-SETS = ["learning.max_actions=700", "test.max_actions=30", "test.headings_deg=[0]",
+SETS = ["learning.max_actions=400", "test.max_actions=20", "test.headings_deg=[0]",
         "test.sequences={P0: [1, 2]}"]
 
 
