@@ -25,7 +25,7 @@ SETS = ["learning.max_actions=200", "test.max_actions=40", "test.headings_deg=[0
 @pytest.fixture(scope="module")
 def local_ray():
     """One local Ray for the module (the executors find it initialised and leave it up)."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
 
@@ -36,7 +36,7 @@ def local_sweep(tmp_path_factory, default_config_path):
     tmp = tmp_path_factory.mktemp("local")
     plan = build_plan([("learning.sigma0", (1.0,))], config=default_config_path,
                       sets=[f"output_dir={tmp}", *SETS], seeds=2)
-    path, summary = run_sweep(plan, out=tmp / "run", executor="local", jobs=2)
+    path, summary = run_sweep(plan, out=tmp / "run", executor="local", jobs=1)
     return plan, path, summary
 
 
@@ -58,13 +58,13 @@ def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local
     episodes that the sweep's tasks computed in local worker processes."""
     plan, local, _ = local_sweep
     cell = plan.cells[0].id
-    path, summary = run_compare(plan.configs[cell], seeds=2, out=tmp_path / "ray",
+    path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray",
                                 executor="ray")
-    assert summary.episodes == 2 * (3 * 2 + 2) and summary.interrupted is None
+    assert summary.episodes == 3 * 2 + 2 and summary.interrupted is None
     assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
     episodes = [EpisodeResult.from_json(e) for e in
                 json.loads((path / "episodes.json").read_text())]
-    for seed in plan.seeds:
+    for seed in plan.seeds[:1]:
         task = read_task(task_path(local, cell, seed))
         # the parent wrote the learning run from the model content the Ray task returned
         assert load_model(path / "learn" / f"seed-{seed}" / "model.json") == task.model

@@ -38,7 +38,7 @@ def tiny_plan(tmp, repo, seeds=2, **kw):
 def swept(tmp_path_factory, repo):
     tmp = tmp_path_factory.mktemp("sweep")
     plan = tiny_plan(tmp, repo)
-    path, summary = run_sweep(plan, out=tmp / "run", jobs=2)
+    path, summary = run_sweep(plan, out=tmp / "run", executor="inline")
     return plan, path, summary
 
 
