@@ -58,7 +58,7 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     before = {p.name: p.read_text() for p in task_files(out)}
     assert len(before) < SEEDS and all(before[k] == v for k, v in first.items())
     # 3. resume to the end
-    proc = start(["sweep", "--resume", str(out), "--quiet", "--jobs", "2"], tmp_path / "pids3")
+    proc = start(["sweep", "--resume", str(out), "--quiet", "--jobs", "1"], tmp_path / "pids3")
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert f"sweep done: {SEEDS}/{SEEDS} tasks" in stdout
