@@ -46,7 +46,8 @@ def atomic_write_json(path: Path, obj: Any) -> Path:
     return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
 
 
-def _now() -> str:
+def now() -> str:
+    """The local time, ISO 8601 to the second (the manifest's times)."""
     return _dt.datetime.now(_dt.UTC).astimezone().isoformat(timespec="seconds")
 
 
@@ -105,7 +106,7 @@ class Run:
     seed: int
     command: str
     argv: list[str] = field(default_factory=lambda: list(sys.argv))
-    started: str = field(default_factory=_now)
+    started: str = field(default_factory=now)
     extra: dict[str, Any] = field(default_factory=dict)
     #: set by a job that stopped early on its own terms (e.g. "interrupted" after Ctrl-C was
     #: caught and everything saved); otherwise the status follows how the block exited
@@ -117,6 +118,25 @@ class Run:
         path = fresh_run_dir(config.output_dir, command, out)
         run = cls(path=path, seed=config.seed, command=command, extra=dict(extra))
         atomic_write_text(path / "config.yaml", config.to_yaml())
+        run.write_manifest(status="running")
+        return run
+
+    @classmethod
+    def reopen(cls, path: Path | str, command: str) -> Run:
+        """Continue the ``command`` run in ``path`` (``--resume``): the manifest keeps its
+        start time, adds this one to ``resumed`` and says ``running`` again."""
+        path = Path(path)
+        try:
+            m = json.loads((path / "manifest.json").read_text())
+        except (OSError, ValueError):
+            raise CnnavError(f"--resume {path}: not a run directory (no readable "
+                             "manifest.json)") from None
+        if m.get("command") != command:
+            raise CnnavError(f"--resume {path}: a {m.get('command')!r} run, not {command!r}")
+        base = set(cls(path=path, seed=0, command=command).manifest("x"))
+        extra = {k: v for k, v in m.items() if k not in base}
+        extra["resumed"] = [*m.get("resumed", []), now()]
+        run = cls(path=path, seed=m["seed"], command=command, started=m["started"], extra=extra)
         run.write_manifest(status="running")
         return run
 
@@ -146,4 +166,4 @@ class Run:
             status = "interrupted"
         else:
             status = "failed"
-        self.write_manifest(status=status, ended=_now())
+        self.write_manifest(status=status, ended=now())
