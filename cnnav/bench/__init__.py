@@ -143,6 +143,25 @@ def bench_compare(config: ExperimentConfig, seeds: int = 10) -> BenchRow:
                     wall, "s", "<= 45", wall <= 45)
 
 
+def bench_sweep(config: ExperimentConfig, seeds: int = 10) -> BenchRow:
+    """``cnnav sweep`` of 4 cells (learning.sigma0 0.3, 1.0 x learning.lam 0.99, 0.995) x 10
+    seeds with the other defaults; opt-in: ``--only sweep``."""
+    import tempfile
+
+    from cnnav.jobs.sweep import build_plan, run_sweep
+
+    with tempfile.TemporaryDirectory() as tmp:
+        base = Path(tmp) / "config.yaml"
+        base.write_text(config.model_copy(update={"output_dir": tmp}).to_yaml())
+        plan = build_plan([("learning.sigma0", (0.3, 1.0)), ("learning.lam", (0.99, 0.995))],
+                          config=base, seeds=seeds)
+        t0 = time.perf_counter()
+        run_sweep(plan, out=Path(tmp) / "run")
+        wall = time.perf_counter() - t0
+    return BenchRow("sweep_4x10_s", f"cnnav sweep, 4 cells x {seeds} seeds", wall,
+                    "s", "<= 180", wall <= 180)
+
+
 #: the benchmarks, in table order
 BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_settle_single,
@@ -152,9 +171,10 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_mcap,
     bench_learn,
     bench_compare,
+    bench_sweep,
 )
-#: run only when asked for by name (``--only compare``): they take minutes
-OPT_IN = ("compare",)
+#: run only when asked for by name (``--only compare``, ``--only sweep``): they take minutes
+OPT_IN = ("compare", "sweep")
 
 
 def machine() -> dict:
