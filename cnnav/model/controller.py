@@ -22,7 +22,7 @@ import numpy as np
 from cnnav.config import ExperimentConfig
 from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, final_action
 from cnnav.model.policies import Policy
-from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions
+from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions, settler_for
 from cnnav.model.reward import COMPONENT_SN, Reward, reward, worst_component
 from cnnav.model.selection import (
     PatternState,
@@ -100,7 +100,7 @@ class Controller:
         self.rng = rng
         self.policy = policy
         self.learning = learning
-        self.settle = settler or Settler(config.rdcnn)
+        self.settle = settler or settler_for(config.rdcnn)
         model = policy.model
         if model is not None:
             self.theta = np.array(model.sensing.theta, dtype=np.float64)

@@ -705,8 +705,10 @@ class Settler:
 
 
 @functools.lru_cache(maxsize=16)
-def _settler(params: RDCNNConfig | None) -> Settler:
-    """The :class:`Settler` of a parameter set (frozen, so hashable), built once."""
+def settler_for(params: RDCNNConfig | None) -> Settler:
+    """The :class:`Settler` of a parameter set (frozen, so hashable), built once per process
+    (its 16 matrix exponentials take ~0.1-0.2 s; a Settler keeps no state between calls, so
+    every controller and :func:`settle` share it)."""
     return Settler(params)
 
 
@@ -720,4 +722,4 @@ def settle(x1, x2, params: RDCNNConfig | None = None) -> SettleResult:
     random start is drawn by the caller, e.g. with :func:`initial_conditions`). The ETD
     factors of each parameter set are computed once and kept (see :class:`Settler`).
     """
-    return _settler(params)(x1, x2)
+    return settler_for(params)(x1, x2)

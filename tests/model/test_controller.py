@@ -124,3 +124,12 @@ def test_a_learned_policy_starts_from_its_model():
     # a fresh policy ignores the model: identity sensing neurons, no patterns
     f = Controller(CFG, np.random.default_rng(1), make_policy("fixed", CFG, model))
     assert len(f.patterns) == 0 and f.m == CFG.sensing.m0
+
+
+def test_controllers_share_the_settler_of_their_parameters():
+    # the ETD factors (16 matrix exponentials) are built once per parameter set and process
+    a = Controller(CFG, np.random.default_rng(0), LearnedPolicy())
+    b = Controller(CFG, np.random.default_rng(1), make_policy("fixed", CFG))
+    assert a.settle is b.settle
+    other = CFG.model_copy(update={"rdcnn": CFG.rdcnn.model_copy(update={"dt": 0.1})})
+    assert Controller(other, np.random.default_rng(0), LearnedPolicy()).settle is not a.settle

@@ -72,13 +72,13 @@ def test_settle_computes_the_etd_factors_once_per_parameter_set(monkeypatch):
         return etd_matrices(params)
 
     monkeypatch.setattr(rdcnn, "etd_matrices", counting)
-    rdcnn._settler.cache_clear()
+    rdcnn.settler_for.cache_clear()
     x1, x2 = 1.5 * SPEC_PATTERN.astype(float), np.zeros((4, 4))
     results = [settle(x1, x2, RDCNNConfig(dt=0.15)) for _ in range(3)]  # equal, not identical
     settle(x1, x2, RDCNNConfig(dt=0.1))
     assert calls == [RDCNNConfig(dt=0.15), RDCNNConfig(dt=0.1)]
     assert all(int(r.codes) == 52274 for r in results)
-    rdcnn._settler.cache_clear()
+    rdcnn.settler_for.cache_clear()
 
 
 def test_euler_computes_no_etd_factors(monkeypatch):
