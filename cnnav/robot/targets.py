@@ -115,13 +115,19 @@ class TargetQueue:
         return self.active is None
 
     def check(self, x: float, y: float) -> None:
-        """Record the active target as found if (x, y) [m] is within its radius (repeatedly)."""
+        """Record the active target as found if (x, y) [m] is within its radius, and the next
+        ones too while (x, y) is within theirs; a target just found and shown again at once (a
+        sequence over one target) waits for the next call, so an endless sequence cannot loop
+        here forever."""
         while self.xy is not None:
             dx, dy = x - self.xy[0], y - self.xy[1]
             if dx * dx + dy * dy > self.radius2:
                 return
-            self.found.append(self.active)
+            found = self.active
+            self.found.append(found)
             self._next()
+            if self.active == found:
+                return
 
     def move(self, rng: np.random.Generator, is_free: Callable[[Point, Point], bool]) -> None:
         """Moving-target mode: the active target takes one step of U(step_min_m, step_max_m)."""

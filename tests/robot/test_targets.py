@@ -89,3 +89,22 @@ def test_random_moving_target_keeps_to_the_free_space(make_arena, make_sim):
         xy = new
     moved = [s for s in steps if s > 0]
     assert len(moved) > 250 and 0.18 - 1e-9 <= min(moved) and max(moved) <= 0.40 + 1e-9
+
+
+def test_an_endless_sequence_over_one_target_finds_it_once_per_check(make_arena):
+    from cnnav.robot.targets import TargetQueue, random_target_order
+
+    arena = make_arena(targets=[{"id": 1, "x": 5, "y": 5}])  # the robot's start, radius 0.3
+    q = TargetQueue(arena, [1] * 50)  # finite, so a regression fails here instead of hanging
+    q.check(5.0, 5.0)
+    assert q.found == [1]
+    q = TargetQueue(arena, random_target_order((1,), np.random.default_rng(0)))
+    q.check(5.0, 5.0)  # used to loop forever: the same target came back inside its radius
+    assert q.found == [1] and q.active == 1
+    q.check(5.0, 5.0)
+    assert q.found == [1, 1]
+    # distinct targets that overlap are still found in one call, in order
+    arena = make_arena(targets=[{"id": 1, "x": 5, "y": 5}, {"id": 2, "x": 5.1, "y": 5}])
+    q = TargetQueue(arena, [1, 2])
+    q.check(5.05, 5.0)
+    assert q.found == [1, 2] and q.active is None
