@@ -63,9 +63,11 @@ class SimRobot(Robot):
 
     Parameters:
         config: the experiment config (``robot``, ``sim``); arena: the validated arena;
-        fast: the fast path of the physics steps and the sonar ring (Chipmunk called
-        directly, :class:`~cnnav.robot.sonar.RingCaster`); False runs the plain pymunk
-        version, which gives the same readings bit for bit (the tests compare them).
+        fast: the fast path of the physics steps (Chipmunk called directly,
+        :meth:`~cnnav.robot.world.World.drive`); False runs the plain pymunk version, which
+        gives the same readings bit for bit (the tests compare them). The sonar ring is
+        always :class:`~cnnav.robot.sonar.RingCaster`, which falls back to pymunk's public
+        API by itself (tests/robot/test_sonar.py checks it against the plain functions).
     """
 
     reset_tolerance_m = 0.02
@@ -123,13 +125,8 @@ class SimRobot(Robot):
         x, y = w.body.position
         angle = w.body.angle
         pose = Pose(x, y, wrap_deg(math.degrees(angle)))
-        if self.fast:
-            ranges, echo = self._ring.ranges(w.space, x, y, angle)
-            ranges = self._ring.add_noise(ranges, echo, cfg.sonar, self._rng)
-        else:
-            _, _, fractions = self._cast(x, y, angle)
-            r, e = sonar.sonar_ranges(fractions, cfg.sonar.rays, cfg.sonar.min_m, cfg.sonar.max_m)
-            ranges = sonar.add_noise(r, e, cfg.sonar, self._rng).tolist()
+        ranges, echo = self._ring.ranges(w.space, x, y, angle)  # falls back by itself
+        ranges = self._ring.add_noise(ranges, echo, cfg.sonar, self._rng)
         return assemble_reading(
             ranges=ranges, robot=cfg, pose=pose, sensor_pose=pose,
             targets=self._targets, last=self._last, time_s=self._time,

@@ -1,5 +1,6 @@
-"""The simulator's fast path (Chipmunk called directly, the cached sonar ring) gives the same
-numbers, bit for bit, as the plain pymunk version (``SimRobot(fast=False)``)."""
+"""The simulator's fast path (Chipmunk's step called directly) gives the same numbers, bit for
+bit, as the plain pymunk version (``SimRobot(fast=False)``); the sonar ring's own fast path is
+checked against the plain functions in tests/robot/test_sonar.py."""
 
 from __future__ import annotations
 
