@@ -305,6 +305,10 @@ def compare_cmd(
     seed: SeedOpt = None,
     out: OutOpt = None,
     logs: Annotated[bool, typer.Option("--logs", help="write log.mcap of every learning run")] = False,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="write the PNGs (--no-figures: "
+                           "tables only, about 2 s sooner)")
+    ] = True,
     quiet: QuietOpt = False,
     robot: RobotOpt = "sim",
     port: PortOpt = None,
@@ -322,7 +326,7 @@ def compare_cmd(
     with _progress("compare", quiet=quiet) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
                                     progress=bar, robot=bot, executor=executor,
-                                    address=address)
+                                    address=address, figures=figures)
     _print_tables(summary.tables, len(summary.seeds))
     state = "interrupted, partial results" if summary.interrupted else "done"
     typer.echo(f"compare {state}: {summary.episodes} episodes over seeds "

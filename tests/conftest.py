@@ -1,4 +1,15 @@
-import matplotlib
+import os
+import sys
+
+# This machine sets PYTHONDONTWRITEBYTECODE=1, and pip then installs without byte-code: every
+# Python process of the suite (xdist workers, the `python -m cnnav` runs of the signal tests
+# and their pool workers) compiled numpy, numba, matplotlib, pydantic, ... from source again:
+# 1.2 s of CPU to import cnnav.jobs.compare instead of 0.4 s, 30 s of the suite's CPU. The
+# suite writes byte-code into its own venv instead (the first run compiles, the rest reuse).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
+
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 

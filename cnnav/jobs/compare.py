@@ -90,12 +90,13 @@ GRACE_S = 20.0
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
                 progress=None, robot: RobotSpec | None = None, executor: str = "local",
-                address: str | None = None) -> tuple[Path, CompareSummary]:
+                address: str | None = None, figures: bool = True) -> tuple[Path, CompareSummary]:
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
 
     ``executor``: local (``jobs`` processes), inline or ray (see
     :mod:`cnnav.jobs.executor`); with a real robot (p3at, mobilesim), or local with ``jobs``
-    1, everything runs one after the other in this process. SIGINT and SIGTERM stop the workers,
+    1, everything runs one after the other in this process. ``figures``: False writes the
+    tables and no PNG (nor the learning runs' figures). SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
     if seeds < 1:
         raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
@@ -135,7 +136,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
 
         def submit_episodes(seed, policies, m_path, m):
             for spec in episode_specs(config, seed, m_path, policies):
-                keep = seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
+                keep = figures and seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
                     spec.heading_deg in (None, config.test.headings_deg[0]))
                 ex.submit(("episode", seed, ep_units), episode_task,
                           config.model_copy(update={"seed": seed}), spec,
@@ -149,7 +150,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 progress(done["units"], total, f"{what} seed {seed}")
             if what == "learn":
                 lrun = learn_runs.pop(seed)
-                summary = write_learn(lrun.path, res)
+                summary = write_learn(lrun.path, res, figures)
                 lrun.write_manifest("interrupted" if res.result.interrupted else "complete",
                                     ended=now())
                 learned[seed] = LearnedSeed(model=str(lrun.path / "model.json"), summary=summary)
@@ -196,7 +197,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
             for lrun in learn_runs.values():  # learning runs that never came back
                 lrun.write_manifest(run.status or "failed", ended=now())
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
-                               model_path)
+                               model_path, figures=figures)
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)
     if failure is not None:

@@ -220,16 +220,18 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                         state=new_state)
 
 
-def write_learn(run_dir: Path, outcome: LearnOutcome) -> LearnSummary:
-    """A learn run's files: model.json, state.json, curves.csv, the figures, summary.json;
-    returns the summary with its figures."""
-    from cnnav.draw.learning import plot_learning
-
+def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True) -> LearnSummary:
+    """A learn run's files: model.json, state.json, curves.csv, the figures (unless not
+    ``figures``), summary.json; returns the summary with its figures."""
     save_model(outcome.model, run_dir / "model.json")
     atomic_write_json(run_dir / "state.json", outcome.state.to_json())
     atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
-    figures = tuple(p.name for p in plot_learning(outcome.curves, run_dir))
-    summary = replace(outcome.summary, figures=figures)
+    made = ()
+    if figures:
+        from cnnav.draw.learning import plot_learning
+
+        made = tuple(p.name for p in plot_learning(outcome.curves, run_dir))
+    summary = replace(outcome.summary, figures=made)
     atomic_write_json(run_dir / "summary.json", summary.to_json())
     return summary
 

@@ -307,7 +307,7 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
     if figures and any(r.ours for r in t4.values()):
         plot_table4(episodes, out / "table4.png")
     atomic_write_text(out / "tables.md", "\n".join(md))
-    panels = _panels(out, config, episodes, trajectories)
+    panels = _panels(out, config, episodes, trajectories) if figures else []
     summary = CompareSummary(seeds=seeds, model=model, episodes=len(episodes), learning=learned,
                              tables=tables, figures=sorted(p.name for p in out.glob("*.png")),
                              panels=panels)

@@ -44,7 +44,7 @@ def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     out = tmp_path / "cmp"
     cmd = [sys.executable, "-m", "cnnav", "compare", "-c", str(default_config_path), "--quiet",
            "--seeds", "1", "--jobs", "2", "--out", str(out), "--logs",
-           "--set", "learning.max_actions=200000", "--set", "test.headings_deg=[0]"]
+           "--no-figures", "--set", "learning.max_actions=200000", "--set", "test.headings_deg=[0]"]
     # a terminal's Ctrl-C signals the whole process group: the workers too
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
