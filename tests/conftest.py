@@ -23,6 +23,15 @@ from cnnav.config import ExperimentConfig  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_collection_modifyitems(config, items):
+    """The files marked ``slow`` (subprocess chains, a real Ray, the link's timeouts) first:
+    with --dist loadfile --no-loadscope-reorder a worker takes whole files in this order
+    (xdist's default reorders by number of tests), and a long file started
+    last is the suite's wall time (longest first: 45 s instead of 50-55 s on 2 cores).
+    ``pytest -m "not slow"``: the quick rest."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO

@@ -15,8 +15,10 @@ def invoke(*args):
 
 def assert_user_error(res, *needles):
     assert res.exit_code == 2, res.output
-    assert "Traceback" not in res.output and res.exception is None or isinstance(
-        res.exception, SystemExit
+    assert (
+        "Traceback" not in res.output
+        and res.exception is None
+        or isinstance(res.exception, SystemExit)
     )
     for n in needles:
         assert n in res.stderr, res.stderr
@@ -66,7 +68,9 @@ def test_basins_writes_its_run(tmp_path, default_config_path):
     assert (out / "config.yaml").exists()
 
 
-def test_basins_same_seed_same_codes_and_never_overwrites(tmp_path, default_config_path, no_figures):
+def test_basins_same_seed_same_codes_and_never_overwrites(
+    tmp_path, default_config_path, no_figures
+):
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):
         assert invoke("basins", "--grid", 9, "-c", default_config_path, "--out", d).exit_code == 0
@@ -126,7 +130,8 @@ def test_bench_json_has_stable_keys(default_config_path):
 
 
 def test_without_a_checkout_the_built_in_defaults_and_bundled_arenas_serve(
-        tmp_path, monkeypatch, default_config_path):
+    tmp_path, monkeypatch, default_config_path
+):
     monkeypatch.chdir(tmp_path)  # no configs/default.yaml here
     res = invoke("config", "show", "--set", "seed=3")
     assert res.exit_code == 0, res.output

@@ -17,7 +17,12 @@ def write(tmp_path, text, name="c.yaml"):
 def test_default_config_holds_the_papers_values(default_config_path):
     cfg = load_config(default_config_path)
     assert (cfg.rdcnn.mu, cfg.rdcnn.eps, cfg.rdcnn.s, cfg.rdcnn.d1, cfg.rdcnn.d2) == (
-        -0.7, 1.1, 0.9, 0.05, 15.0)
+        -0.7,
+        1.1,
+        0.9,
+        0.05,
+        15.0,
+    )
     assert (cfg.reward.h_o, cfg.reward.h_a, cfg.reward.h_p) == (1, 10, 10)
     assert cfg.behaviours.fixed.k_a == 0.35 and cfg.behaviours.forward_m == 0.25
     assert cfg.test.sequences["P1"] == (2, 4, 6, 1, 3, 5)

@@ -36,7 +36,10 @@ def test_roundtrip_file_and_run_dir(tmp_path):
         (lambda d: d.update(version=99), "version: unsupported model version 99"),
         (lambda d: d.update(format="x"), "not a cnnav model file"),
         (lambda d: d["sensing"].update(theta=[[0.0] * 10] * 5), "sensing.theta"),
-        (lambda d: d["patterns"][0].update(code=70000), "patterns[0].code: Input should be less than"),
+        (
+            lambda d: d["patterns"][0].update(code=70000),
+            "patterns[0].code: Input should be less than",
+        ),
         (lambda d: d.update(extra=1), "extra: unknown key"),
     ],
 )
@@ -61,16 +64,22 @@ def test_not_json_names_the_line(tmp_path):
 
 # --------------------------------------------------------------------------- model vs config
 def learned_with(config, bins=10):
-    return ModelFile(config_digest=config.model_digest(),
-                     sensing=SensingState(theta=[[0.0] * bins] * 6))
+    return ModelFile(
+        config_digest=config.model_digest(), sensing=SensingState(theta=[[0.0] * bins] * 6)
+    )
 
 
 def test_a_model_fits_its_config_whatever_the_seed_paths_robot_and_stop_rules(tmp_path):
     p = tmp_path / "model.json"
     save_model(learned_with(ExperimentConfig()), p)
-    other = ExperimentConfig(seed=5, output_dir="elsewhere", arena="/abs/arena.yaml",
-                             robot={"sonar": {"noise_m": 0.0}}, test={"max_actions": 3},
-                             learning={"max_actions": 20000, "stop_sigma": 0.01})
+    other = ExperimentConfig(
+        seed=5,
+        output_dir="elsewhere",
+        arena="/abs/arena.yaml",
+        robot={"sonar": {"noise_m": 0.0}},
+        test={"max_actions": 3},
+        learning={"max_actions": 20000, "stop_sigma": 0.01},
+    )
     assert load_model(p, other) == learned_with(ExperimentConfig())
 
 
@@ -83,7 +92,8 @@ def test_a_model_of_another_config_names_the_file_the_sections_and_the_run_confi
         load_model(p, two)
     assert e.value.problems == [
         f"{p}: learned with a different config (sections rdcnn, sensing differ from this "
-        f"config); rerun with --config {tmp_path / 'config.yaml'}"]
+        f"config); rerun with --config {tmp_path / 'config.yaml'}"
+    ]
     for section in ({"learning": {"eps": 0.2}}, {"behaviours": {"forward_m": 0.3}}):
         with pytest.raises(ConfigError, match=f"section {next(iter(section))} differs"):
             load_model(p, ExperimentConfig(**section))
@@ -95,7 +105,8 @@ def test_check_model_without_a_run_config_and_with_a_hint(tmp_path):
     with pytest.raises(ConfigError) as e:
         check_model(model, ExperimentConfig(learning={"lam": 0.9}), p)
     assert e.value.problems == [
-        f"{p}: learned with a different config (section learning differs from this config)"]
+        f"{p}: learned with a different config (section learning differs from this config)"
+    ]
     with pytest.raises(ConfigError, match=r"differs from this config\); do this$"):
         check_model(model, ExperimentConfig(learning={"lam": 0.9}), p, hint="do this")
 
@@ -107,7 +118,8 @@ def test_sn_bins_that_do_not_fit_the_config_are_a_load_error(tmp_path):
     with pytest.raises(ConfigError) as e:
         load_model(p, ExperimentConfig())
     assert e.value.problems == [
-        f"{p}: sensing.theta: the model has 12 SN bins, this config 10 (sensing.bins)"]
+        f"{p}: sensing.theta: the model has 12 SN bins, this config 10 (sensing.bins)"
+    ]
     load_model(p, ExperimentConfig(sensing={"bins": 12}))
 
 

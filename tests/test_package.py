@@ -9,19 +9,24 @@ import cnnav
 
 
 def _fresh(code: str) -> str:
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          check=True).stdout.strip()
+    return subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    ).stdout.strip()
 
 
 def test_import_cnnav_loads_neither_numba_nor_pymunk():
-    out = _fresh("import sys, cnnav; print(sorted(m for m in ('numba', 'pymunk', 'pydantic', "
-                 "'cnnav.config') if m in sys.modules))")
+    out = _fresh(
+        "import sys, cnnav; print(sorted(m for m in ('numba', 'pymunk', 'pydantic', "
+        "'cnnav.config') if m in sys.modules))"
+    )
     assert out == "[]"
 
 
 def test_a_name_is_imported_on_first_use():
-    out = _fresh("import sys; from cnnav import SimRobot; "
-                 "print(SimRobot.__module__, 'pymunk' in sys.modules)")
+    out = _fresh(
+        "import sys; from cnnav import SimRobot; "
+        "print(SimRobot.__module__, 'pymunk' in sys.modules)"
+    )
     assert out == "cnnav.robot.sim True"
 
 
@@ -36,11 +41,20 @@ def test_every_exported_name_is_the_defining_modules_object():
     from cnnav.robot.interface import Action
     from cnnav.robot.sim import SimRobot
 
-    expected = {"ExperimentConfig": ExperimentConfig, "load_config": load_config,
-                "load_arena": load_arena, "SimRobot": SimRobot, "Controller": Controller,
-                "Settler": Settler, "settle": settle, "load_model": load_model,
-                "Phase": Phase, "run_phase": run_phase, "make_policy": make_policy,
-                "Action": Action}
+    expected = {
+        "ExperimentConfig": ExperimentConfig,
+        "load_config": load_config,
+        "load_arena": load_arena,
+        "SimRobot": SimRobot,
+        "Controller": Controller,
+        "Settler": Settler,
+        "settle": settle,
+        "load_model": load_model,
+        "Phase": Phase,
+        "run_phase": run_phase,
+        "make_policy": make_policy,
+        "Action": Action,
+    }
     assert set(cnnav.__all__) == {"__version__", *expected}
     for name, obj in expected.items():
         assert getattr(cnnav, name) is obj

@@ -22,10 +22,21 @@ CFG = ExperimentConfig()
 
 def reading(t: float = 0.0, found=(), done=False, collided=False) -> Reading:
     return Reading(
-        d_front=2.0, d_left=0.8, d_right=3.0, sonar=(5.0,) * 8, target_detected=True,
-        target_phase_deg=25.0, target_distance_m=1.5, pose=Pose(1.0, 1.0, 0.0),
-        target_bearing_deg=25.0, target_xy=(2.0, 2.0), active_target=1, collided=collided,
-        targets_found=tuple(found), done=done, time_s=t,
+        d_front=2.0,
+        d_left=0.8,
+        d_right=3.0,
+        sonar=(5.0,) * 8,
+        target_detected=True,
+        target_phase_deg=25.0,
+        target_distance_m=1.5,
+        pose=Pose(1.0, 1.0, 0.0),
+        target_bearing_deg=25.0,
+        target_xy=(2.0, 2.0),
+        active_target=1,
+        collided=collided,
+        targets_found=tuple(found),
+        done=done,
+        time_s=t,
     )
 
 
@@ -75,8 +86,9 @@ def phase(robot, policy="fixed", cfg=CFG, **kw) -> tuple[Phase, Keep]:
 
 
 def test_the_decisions_action_is_what_the_robot_executes():
-    cfg = CFG.model_copy(update={"behaviours": CFG.behaviours.model_copy(
-        update={"forward_m": 0.3})})
+    cfg = CFG.model_copy(
+        update={"behaviours": CFG.behaviours.model_copy(update={"forward_m": 0.3})}
+    )
     robot = ScriptedRobot([reading(t=0.5 * (i + 1)) for i in range(6)])
     p, keep = phase(robot, cfg=cfg, max_actions=6)
     result = p.run(robot.reset(rng=None))
@@ -109,8 +121,12 @@ def test_loop_step_is_one_record_of_the_five_stages():
     ("script", "kw", "reason", "actions"),
     [
         ([reading(), reading(done=True), reading()], {}, "done", 2),
-        ([reading()] * 5, {"stop": lambda rec, res: "sigma" if rec.step == 2 else None},
-         "sigma", 3),
+        (
+            [reading()] * 5,
+            {"stop": lambda rec, res: "sigma" if rec.step == 2 else None},
+            "sigma",
+            3,
+        ),
         ([reading()] * 5, {}, "max_actions", 4),
     ],
 )
@@ -135,8 +151,11 @@ def test_a_lost_link_ends_the_phase_with_the_error_and_keeps_what_was_done():
 def test_progress_sees_every_record_with_the_result_so_far():
     seen = []
     robot = ScriptedRobot([reading(found=(2,))] * 3)
-    p, _ = phase(robot, max_actions=3,
-                 progress=lambda rec, res: seen.append((rec.step, len(res.targets_found))))
+    p, _ = phase(
+        robot,
+        max_actions=3,
+        progress=lambda rec, res: seen.append((rec.step, len(res.targets_found))),
+    )
     p.run(robot.reset(rng=None))
     assert seen == [(0, 1), (1, 2), (2, 3)]
 
@@ -166,8 +185,9 @@ def with_sigma(sigma: float) -> StepRecord:
         ctl = Controller(CFG, np.random.default_rng(0), make_policy("random", CFG))
         ctl.start(reading())
         _BASE.append(loop_step(robot, ctl, reading(), 0, "learn"))
-    return dataclasses.replace(_BASE[0], decision=dataclasses.replace(_BASE[0].decision,
-                                                                      sigma=sigma))
+    return dataclasses.replace(
+        _BASE[0], decision=dataclasses.replace(_BASE[0].decision, sigma=sigma)
+    )
 
 
 def learning(**kw):
@@ -205,8 +225,7 @@ def test_learning_stop_sigma_rule_is_strict_and_slides():
 
 
 def test_learning_stop_counts_the_targets_of_the_run_it_resumes():
-    stop = LearningStop(learning(stop_targets=5, stop_window=1, stop_sigma=0.0),
-                        targets_before=3)
+    stop = LearningStop(learning(stop_targets=5, stop_window=1, stop_sigma=0.0), targets_before=3)
     assert stop(with_sigma(0.1), found(1)) is None  # 3 + 1 < 5
     assert stop(with_sigma(0.1), found(2)) == "targets"  # 3 + 2
     fresh = LearningStop(learning(stop_targets=5, stop_window=1, stop_sigma=0.0))
@@ -245,8 +264,12 @@ def test_counts_and_a_zero_cap():
     assert result.last_reading is robot.script[2] and not result.interrupted
     robot = ScriptedRobot([reading()])
     start = robot.reset(rng=None)
-    result = run_phase(robot, Controller(CFG, np.random.default_rng(0),
-                                         make_policy("fixed", CFG)), start, max_actions=0)
+    result = run_phase(
+        robot,
+        Controller(CFG, np.random.default_rng(0), make_policy("fixed", CFG)),
+        start,
+        max_actions=0,
+    )
     assert (result.actions, result.stop_reason, result.last_reading) == (0, "max_actions", start)
     assert robot.actions == []
 
@@ -256,6 +279,7 @@ def _sigint_at(step: int, after: list):
         if rec.step == step:
             os.kill(os.getpid(), signal.SIGINT)
             after.append(rec.step)  # reached only if the signal did not interrupt
+
     return progress
 
 

@@ -14,8 +14,14 @@ def start(args: list[str], pid_file: Path) -> subprocess.Popen:
     """``python -m cnnav ARGS`` in its own session (so a group signal is like a terminal's
     Ctrl-C); its workers append their pids to ``pid_file``."""
     env = {**os.environ, "CNNAV_WORKER_PIDS": str(pid_file)}
-    return subprocess.Popen([sys.executable, "-m", "cnnav", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "cnnav", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+        start_new_session=True,
+    )
 
 
 def wait_for(cond, timeout: float = 60.0, what: str = "condition") -> None:

@@ -10,10 +10,17 @@ from cnnav.jobs.compare import episode_specs, run_compare
 from cnnav.jobs.report import compare_tables
 from cnnav.jobs.test import EpisodeResult
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 #: the end-to-end run: every file, on small budgets
 TINY = ["learning.max_actions=300", "test.max_actions=60", "test.headings_deg=[0,180]"]
-COMPARE_FIGURES = ["actions.png", "collisions.png", "fig8_P0.png", "fig9_second_arena.png",
-                   "table4.png"]
+COMPARE_FIGURES = [
+    "actions.png",
+    "collisions.png",
+    "fig8_P0.png",
+    "fig9_second_arena.png",
+    "table4.png",
+]
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +47,8 @@ def test_compare_writes_every_table_and_figure(compared):
     md = (path / "table2.md").read_text()
     assert "| P0 |" in md and "587 / 256 / 146" in md
     assert (path / "tables.md").read_text() == "\n".join(
-        (path / f"{t}.md").read_text() for t in ("table2", "table3", "table4"))
+        (path / f"{t}.md").read_text() for t in ("table2", "table3", "table4")
+    )
     assert json.loads((path / "summary.json").read_text()) == summary.to_json()
     assert json.loads((path / "summary.json").read_text())["learning"]["0"]["actions"] == 300
 
@@ -50,16 +58,20 @@ def test_written_tables_are_the_episodes_tables(compared):
     saved = json.loads((path / "episodes.json").read_text())
     episodes = [EpisodeResult.from_json(e) for e in saved]
     assert [e.to_json() for e in episodes] == saved
-    assert {(e.spec.seed, e.spec.policy, e.spec.sequence_name, e.spec.heading_deg)
-            for e in episodes} == {
+    assert {
+        (e.spec.seed, e.spec.policy, e.spec.sequence_name, e.spec.heading_deg) for e in episodes
+    } == {
         (s.seed, s.policy, s.sequence_name, s.heading_deg)
-        for seed in (0, 1) for s in episode_specs(c, seed, "m")}
+        for seed in (0, 1)
+        for s in episode_specs(c, seed, "m")
+    }
     tables = compare_tables(episodes, list(c.test.sequences))
     assert tables == summary.tables
     for name in ("table2", "table3", "table4"):
         rows = getattr(tables, name)
         assert json.loads((path / f"{name}.json").read_text()) == {
-            k: r.to_json() for k, r in rows.items()}
+            k: r.to_json() for k, r in rows.items()
+        }
 
 
 def test_tables_agree_with_the_episodes(compared):
@@ -69,13 +81,16 @@ def test_tables_agree_with_the_episodes(compared):
     for seq, row in t2.items():
         means = {}
         for pol, cell in row.ours.items():
-            vals = [e["actions"] for e in episodes
-                    if e["sequence_name"] == seq and e["policy"] == pol]
+            vals = [
+                e["actions"] for e in episodes if e["sequence_name"] == seq and e["policy"] == pol
+            ]
             assert sorted(cell.values) == sorted(vals) and cell.n == 2
             assert cell.mean == pytest.approx(sum(vals) / len(vals))
             assert cell.unfinished == sum(
-                not e["finished"] for e in episodes
-                if e["sequence_name"] == seq and e["policy"] == pol)
+                not e["finished"]
+                for e in episodes
+                if e["sequence_name"] == seq and e["policy"] == pol
+            )
             means[pol] = cell.mean
         imp = improvement(means)
         for pol in means:
@@ -87,22 +102,51 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
     c, path, _ = compared
     model = path / "learn" / "seed-0"
     runner = CliRunner()
-    args = ["compare", "-c", str(default_config_path), "--model", str(model), "--seeds", "1",
-            "--jobs", "1", "--quiet", "--set", "test.max_actions=50",
-            "--set", "test.headings_deg=[0]", "--out", str(tmp_path / "m")]
+    args = [
+        "compare",
+        "-c",
+        str(default_config_path),
+        "--model",
+        str(model),
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        "--quiet",
+        "--set",
+        "test.max_actions=50",
+        "--set",
+        "test.headings_deg=[0]",
+        "--out",
+        str(tmp_path / "m"),
+    ]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
     assert "Table 2" in res.stdout and "compare done: 14 episodes" in res.stdout
     assert not (tmp_path / "m" / "learn").exists()
     res = runner.invoke(app, [*args[:-1], str(tmp_path / "d"), "--set", "behaviours.forward_m=0.3"])
     assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
-    assert res.stderr == (f"error: {model / 'model.json'}: learned with a different config "
-                          "(section behaviours differs from this config); rerun with "
-                          f"--config {model / 'config.yaml'}\n")
+    assert res.stderr == (
+        f"error: {model / 'model.json'}: learned with a different config "
+        "(section behaviours differs from this config); rerun with "
+        f"--config {model / 'config.yaml'}\n"
+    )
     assert not (tmp_path / "d").exists()
-    res = runner.invoke(app, ["compare", "--seeds", "0", "-c", str(default_config_path),
-                              "--out", str(tmp_path / "z")])
+    res = runner.invoke(
+        app,
+        ["compare", "--seeds", "0", "-c", str(default_config_path), "--out", str(tmp_path / "z")],
+    )
     assert res.exit_code == 2 and "--seeds" in res.stderr
-    res = runner.invoke(app, ["compare", "--model", str(tmp_path / "nope"),
-                              "-c", str(default_config_path), "--out", str(tmp_path / "y")])
+    res = runner.invoke(
+        app,
+        [
+            "compare",
+            "--model",
+            str(tmp_path / "nope"),
+            "-c",
+            str(default_config_path),
+            "--out",
+            str(tmp_path / "y"),
+        ],
+    )
     assert res.exit_code == 2 and "not found" in res.stderr

@@ -13,15 +13,37 @@ from procs import none_alive, pids, start, wait_for
 
 from cnnav.modelfile import load_model
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
-        tmp_path, default_config_path, sig):
+    tmp_path, default_config_path, sig
+):
     out, pid_file = tmp_path / "cmp", tmp_path / "pids"
-    proc = start(["compare", "-c", str(default_config_path), "--quiet", "--seeds", "1",
-                  "--jobs", "2", "--out", str(out), "--logs", "--no-figures",
-                  "--set", "learning.max_actions=200000",
-                  "--set", "test.max_actions=30", "--set", "test.headings_deg=[0]"], pid_file)
+    proc = start(
+        [
+            "compare",
+            "-c",
+            str(default_config_path),
+            "--quiet",
+            "--seeds",
+            "1",
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+            "--logs",
+            "--no-figures",
+            "--set",
+            "learning.max_actions=200000",
+            "--set",
+            "test.max_actions=30",
+            "--set",
+            "test.headings_deg=[0]",
+        ],
+        pid_file,
+    )
     # the learning run is under way in one worker, episodes finish in the other
     wait_for(lambda: len(pids(pid_file)) == 2, what="two workers")
     workers = pids(pid_file)
@@ -47,6 +69,7 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
     assert all(e["stop_reason"] != "interrupted" for e in episodes)
     t2 = json.loads((out / "table2.json").read_text())
     assert sum(c["n"] for row in t2.values() for c in row["ours"].values()) == sum(
-        e["sequence_name"] != "table4" for e in episodes)
+        e["sequence_name"] != "table4" for e in episodes
+    )
     # --no-figures: tables only, in the compare run and its learning run
     assert not list(out.rglob("*.png")) and summary["figures"] == []

@@ -26,8 +26,7 @@ def test_same_seed_gives_identical_model(default_config_path, tmp_path):
     assert bytes_a != save_model(d.model, tmp_path / "d.json").read_bytes()
 
 
-def test_learning_improves_on_its_own_start_and_the_summary_adds_up(default_config_path,
-                                                                   tmp_path):
+def test_learning_improves_on_its_own_start_and_the_summary_adds_up(default_config_path, tmp_path):
     c = cfg(default_config_path, tmp_path, "learning.max_actions=4000", "seed=0")
     o = learn(c)
     s, r = o.summary, o.result
@@ -85,8 +84,13 @@ def test_ctrl_c_saves_what_is_done_and_every_file(default_config_path, tmp_path)
 def test_resume_continues_the_run(default_config_path, tmp_path, no_figures):
     c = cfg(default_config_path, tmp_path, "learning.max_actions=300")
     first, s1 = run_learn(c, tmp_path / "one", log=False)
-    second, s2 = run_learn(None, tmp_path / "two", resume=first,
-                           resume_overrides=["learning.max_actions=500"], log=False)
+    second, s2 = run_learn(
+        None,
+        tmp_path / "two",
+        resume=first,
+        resume_overrides=["learning.max_actions=500"],
+        log=False,
+    )
     assert s2.actions == 200 and s2.total_actions == 500
     assert s2.total_targets_found == s1.targets_found + s2.targets_found
     m1, m2 = load_model(first), load_model(second)
@@ -100,22 +104,33 @@ def test_resume_continues_the_run(default_config_path, tmp_path, no_figures):
     from cnnav.errors import ConfigError
 
     with pytest.raises(ConfigError) as e:  # the model's sections cannot change on the way
-        run_learn(None, tmp_path / "four", resume=first, log=False,
-                  resume_overrides=["learning.max_actions=500", "learning.eps=0.2"])
+        run_learn(
+            None,
+            tmp_path / "four",
+            resume=first,
+            log=False,
+            resume_overrides=["learning.max_actions=500", "learning.eps=0.2"],
+        )
     assert e.value.problems == [
         f"{first / 'model.json'}: learned with a different config (section learning differs "
         "from this config); --resume continues with the run's own config.yaml: --set must "
-        "leave these sections as they are"]
+        "leave these sections as they are"
+    ]
     assert not (tmp_path / "four").exists()
     with pytest.raises(ConfigError, match="max_actions"):
         run_learn(None, tmp_path / "three", resume=second, log=False)
     assert np.isfinite(s2.wall_s)
     # learn() continuing in memory from the first run's model and state does the same
     o1 = learn(c)
-    o2 = learn(c.model_copy(update={"learning": c.learning.model_copy(
-        update={"max_actions": 500})}), model=o1.model, state=o1.state)
-    assert (save_model(o2.model, tmp_path / "m.json").read_bytes()
-            == (second / "model.json").read_bytes())
+    o2 = learn(
+        c.model_copy(update={"learning": c.learning.model_copy(update={"max_actions": 500})}),
+        model=o1.model,
+        state=o1.state,
+    )
+    assert (
+        save_model(o2.model, tmp_path / "m.json").read_bytes()
+        == (second / "model.json").read_bytes()
+    )
 
 
 def _counts(info):

@@ -7,14 +7,29 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 from cnnav.modelfile import load_model
 from cnnav.recording.inspect import log_info
+
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
 
 def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_path):
     out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "cnnav", "learn", "-c", str(default_config_path), "--quiet",
-           "--out", str(out), "--set", "learning.max_actions=200000"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "cnnav",
+        "learn",
+        "-c",
+        str(default_config_path),
+        "--quiet",
+        "--out",
+        str(out),
+        "--set",
+        "learning.max_actions=200000",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     # wait until the run has started acting (the log file grows past its header)
@@ -42,12 +57,31 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
 
 def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     out = tmp_path / "cmp"
-    cmd = [sys.executable, "-m", "cnnav", "compare", "-c", str(default_config_path), "--quiet",
-           "--seeds", "1", "--jobs", "2", "--out", str(out), "--logs",
-           "--no-figures", "--set", "learning.max_actions=200000", "--set", "test.headings_deg=[0]"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "cnnav",
+        "compare",
+        "-c",
+        str(default_config_path),
+        "--quiet",
+        "--seeds",
+        "1",
+        "--jobs",
+        "2",
+        "--out",
+        str(out),
+        "--logs",
+        "--no-figures",
+        "--set",
+        "learning.max_actions=200000",
+        "--set",
+        "test.headings_deg=[0]",
+    ]
     # a terminal's Ctrl-C signals the whole process group: the workers too
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     deadline = time.monotonic() + 90
     log = out / "learn" / "seed-0" / "log.mcap"
     # wait until the learning run has started acting (its log grows past its header)
@@ -66,6 +100,8 @@ def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     info = log_info(log)
     actions = json.loads((learn / "summary.json").read_text())["actions"]
     assert 0 < actions < 200000 and sum(p.count for p in model.patterns) == actions
-    assert info["complete"] and {c["topic"]: c["messages"] for c in info["channels"]}[
-        "/metrics"] == actions
+    assert (
+        info["complete"]
+        and {c["topic"]: c["messages"] for c in info["channels"]}["/metrics"] == actions
+    )
     assert (out / "table2.md").exists() and (out / "episodes.json").exists()

@@ -10,6 +10,8 @@ from cnnav.jobs.learn import learn
 from cnnav.jobs.report import sequence_table
 from cnnav.jobs.test import run_episode
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 #: enough learning for the learned policy to beat the random one
 SHORT = ["learning.max_actions=3000", "test.max_actions=600"]
 

@@ -16,10 +16,16 @@ from cnnav.jobs.sweep import build_plan, read_task, run_sweep, task_path
 from cnnav.jobs.test import EpisodeResult
 from cnnav.modelfile import load_model
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 ray = pytest.importorskip("ray")
 
-SETS = ["learning.max_actions=200", "test.max_actions=40", "test.headings_deg=[0]",
-        "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}"]
+SETS = [
+    "learning.max_actions=200",
+    "test.max_actions=40",
+    "test.headings_deg=[0]",
+    "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}",
+]
 
 
 @pytest.fixture(scope="module")
@@ -34,8 +40,12 @@ def local_ray():
 def local_sweep(tmp_path_factory, default_config_path):
     """1 cell x 2 seeds in the local process pool."""
     tmp = tmp_path_factory.mktemp("local")
-    plan = build_plan([("learning.sigma0", (1.0,))], config=default_config_path,
-                      sets=[f"output_dir={tmp}", *SETS], seeds=2)
+    plan = build_plan(
+        [("learning.sigma0", (1.0,))],
+        config=default_config_path,
+        sets=[f"output_dir={tmp}", *SETS],
+        seeds=2,
+    )
     path, summary = run_sweep(plan, out=tmp / "run", executor="local", jobs=1)
     return plan, path, summary
 
@@ -52,26 +62,33 @@ def test_a_sweep_on_ray_equals_the_local_pool(local_ray, local_sweep, tmp_path):
     assert json.loads((on_ray / "manifest.json").read_text())["executor"] == "ray"
 
 
-def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local_sweep,
-                                                                tmp_path):
+def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local_sweep, tmp_path):
     """compare and sweep run the same tasks: compare on Ray learns the models and drives the
     episodes that the sweep's tasks computed in local worker processes."""
     plan, local, _ = local_sweep
     cell = plan.cells[0].id
-    path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray",
-                                executor="ray")
+    path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray", executor="ray")
     assert summary.episodes == 3 * 2 + 2 and summary.interrupted is None
     assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
-    episodes = [EpisodeResult.from_json(e) for e in
-                json.loads((path / "episodes.json").read_text())]
+    episodes = [
+        EpisodeResult.from_json(e) for e in json.loads((path / "episodes.json").read_text())
+    ]
     for seed in plan.seeds[:1]:
         task = read_task(task_path(local, cell, seed))
         # the parent wrote the learning run from the model content the Ray task returned
         assert load_model(path / "learn" / f"seed-{seed}" / "model.json") == task.model
-        ours = sorted((replace(e.without_timing(), spec=replace(e.spec, model=None))
-                       for e in episodes if e.spec.seed == seed), key=episode_order)
-        theirs = sorted((replace(e.without_timing(), spec=replace(e.spec, model=None))
-                         for e in task.episodes), key=episode_order)
+        ours = sorted(
+            (
+                replace(e.without_timing(), spec=replace(e.spec, model=None))
+                for e in episodes
+                if e.spec.seed == seed
+            ),
+            key=episode_order,
+        )
+        theirs = sorted(
+            (replace(e.without_timing(), spec=replace(e.spec, model=None)) for e in task.episodes),
+            key=episode_order,
+        )
         assert ours == theirs
     with pytest.raises(CnnavError, match="--logs: not with --executor ray"):
         run_compare(plan.configs[cell], seeds=1, out=tmp_path / "x", executor="ray", log=True)

@@ -23,19 +23,39 @@ T2 = 4.302652729749464  # t(0.975, 2)
 
 
 def ep(policy, seq, seed, actions, collisions=0, finished=True, heading=None, **kw):
-    spec = EpisodeSpec(policy=policy, sequence_name=seq, sequence=(1, 2, 3), arena="a",
-                       seed=seed, heading_deg=heading, max_actions=300)
-    return EpisodeResult(spec=spec, arena_name="a", actions=actions, collisions=collisions,
-                         finished=finished, stop_reason="done" if finished else "max_actions",
-                         targets_found=(1, 2, 3) if finished else (1,),
-                         found_at=(4, 9, actions - 1) if finished else (4,), patterns_used=5,
-                         unseen_patterns=None, path_length_m=1.5, wall_s=0.25, **kw)
+    spec = EpisodeSpec(
+        policy=policy,
+        sequence_name=seq,
+        sequence=(1, 2, 3),
+        arena="a",
+        seed=seed,
+        heading_deg=heading,
+        max_actions=300,
+    )
+    return EpisodeResult(
+        spec=spec,
+        arena_name="a",
+        actions=actions,
+        collisions=collisions,
+        finished=finished,
+        stop_reason="done" if finished else "max_actions",
+        targets_found=(1, 2, 3) if finished else (1,),
+        found_at=(4, 9, actions - 1) if finished else (4,),
+        patterns_used=5,
+        unseen_patterns=None,
+        path_length_m=1.5,
+        wall_s=0.25,
+        **kw,
+    )
 
 
 EPISODES = [
-    ep("random", "P0", 0, 100, collisions=10), ep("random", "P0", 1, 300, 30, finished=False),
-    ep("fixed", "P0", 0, 200, 4), ep("fixed", "P0", 1, 200, 6),
-    ep("learned", "P0", 0, 50, 1), ep("learned", "P0", 1, 150, 3),
+    ep("random", "P0", 0, 100, collisions=10),
+    ep("random", "P0", 1, 300, 30, finished=False),
+    ep("fixed", "P0", 0, 200, 4),
+    ep("fixed", "P0", 1, 200, 6),
+    ep("learned", "P0", 0, 50, 1),
+    ep("learned", "P0", 1, 150, 3),
     ep("learned", "X", 0, 80, 0),
 ]
 
@@ -46,8 +66,14 @@ def test_sequence_table_stats_unfinished_and_improvement():
     p0 = rows["P0"]
     assert list(p0.ours) == ["random", "fixed", "learned"]
     assert p0.ours["random"] == SequenceCell(
-        mean=200.0, std=pytest.approx(141.42135624), ci95=pytest.approx(T1 * 100.0), n=2,
-        unfinished=1, values=(100, 300), improvement=0.0)
+        mean=200.0,
+        std=pytest.approx(141.42135624),
+        ci95=pytest.approx(T1 * 100.0),
+        n=2,
+        unfinished=1,
+        values=(100, 300),
+        improvement=0.0,
+    )
     assert p0.ours["fixed"] == SequenceCell(200.0, 0.0, 0.0, 2, 0, (200, 200), 0.0)
     learned = p0.ours["learned"]
     assert (learned.mean, learned.n, learned.unfinished, learned.values) == (100.0, 2, 0, (50, 150))
@@ -56,7 +82,8 @@ def test_sequence_table_stats_unfinished_and_improvement():
     assert learned.improvement == 50.0
     assert p0.paper == PAPER_TABLE2["P0"]
     assert p0.paper_improvement == pytest.approx(
-        {"random": 0.0, "fixed": 100 * 331 / 587, "learned": 100 * 441 / 587})
+        {"random": 0.0, "fixed": 100 * 331 / 587, "learned": 100 * 441 / 587}
+    )
     x = rows["X"]  # one policy, one run; a sequence the paper has not
     assert x.ours == {"learned": SequenceCell(80.0, 0.0, 0.0, 1, 0, (80,), 0.0)}
     assert x.paper is None and x.paper_improvement is None
@@ -74,12 +101,20 @@ def test_sequence_table_of_collisions_and_a_row_of_zeros():
 
 
 def test_table4_per_run_stats_and_per_seed_ci():
-    eps = [ep("fixed", "table4", 0, 10, 1, heading=0.0), ep("fixed", "table4", 0, 20, 2, heading=180.0),
-           ep("fixed", "table4", 1, 30, 3, heading=0.0), ep("fixed", "table4", 1, 40, 4, heading=180.0),
-           ep("learned", "table4", 0, 5), ep("learned", "table4", 0, 7),
-           ep("learned", "table4", 1, 9), ep("learned", "table4", 1, 11, finished=False),
-           ep("learned", "table4", 2, 13), ep("learned", "table4", 2, 15),
-           ep("random", "table4", 0, 999), ep("fixed", "P0", 0, 999)]
+    eps = [
+        ep("fixed", "table4", 0, 10, 1, heading=0.0),
+        ep("fixed", "table4", 0, 20, 2, heading=180.0),
+        ep("fixed", "table4", 1, 30, 3, heading=0.0),
+        ep("fixed", "table4", 1, 40, 4, heading=180.0),
+        ep("learned", "table4", 0, 5),
+        ep("learned", "table4", 0, 7),
+        ep("learned", "table4", 1, 9),
+        ep("learned", "table4", 1, 11, finished=False),
+        ep("learned", "table4", 2, 13),
+        ep("learned", "table4", 2, 15),
+        ep("random", "table4", 0, 999),
+        ep("fixed", "P0", 0, 999),
+    ]
     t4 = table4(eps)
     assert list(t4) == ["steps", "collisions"]
     f, lr = t4["steps"].ours["fixed"], t4["steps"].ours["learned"]
@@ -98,19 +133,36 @@ def test_table4_per_run_stats_and_per_seed_ci():
     assert t4["steps"].paper == {"fixed": (170.0, 9.0), "learned": (62.3, 3.0)}
     assert table4_markdown(t4).splitlines()[-2:] == [
         "| number of steps | 25.0 ± 12.9 | 10.0 ± 3.7 (1/6 unfinished) | 170 ± 9 | 62.3 ± 3 |",
-        "| number of collisions | 2.5 ± 1.3 | 0.0 ± 0.0 (1/6 unfinished) | 15.7 ± 1.5 | 2.3 ± 1 |"]
+        "| number of collisions | 2.5 ± 1.3 | 0.0 ± 0.0 (1/6 unfinished) | 15.7 ± 1.5 | 2.3 ± 1 |",
+    ]
     assert table4_csv(t4).splitlines() == [
         "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std",
         "steps,fixed,25,12.91,4,0,127.1,170.0,9.0",
         "steps,learned,10,3.742,6,1,9.937,62.3,3.0",
         "collisions,fixed,2.5,1.291,4,0,12.71,15.7,1.5",
-        "collisions,learned,0,0,6,1,0,2.3,1.0"]
+        "collisions,learned,0,0,6,1,0,2.3,1.0",
+    ]
     assert json.loads(json.dumps(t4["steps"].to_json())) == {
-        "ours": {"fixed": {"mean": 25.0, "std": f.std, "n": 4, "unfinished": 0,
-                           "seed_means_ci95": f.seed_means_ci95, "seeds": 2},
-                 "learned": {"mean": 10.0, "std": lr.std, "n": 6, "unfinished": 1,
-                             "seed_means_ci95": lr.seed_means_ci95, "seeds": 3}},
-        "paper": {"fixed": {"mean": 170.0, "std": 9.0}, "learned": {"mean": 62.3, "std": 3.0}}}
+        "ours": {
+            "fixed": {
+                "mean": 25.0,
+                "std": f.std,
+                "n": 4,
+                "unfinished": 0,
+                "seed_means_ci95": f.seed_means_ci95,
+                "seeds": 2,
+            },
+            "learned": {
+                "mean": 10.0,
+                "std": lr.std,
+                "n": 6,
+                "unfinished": 1,
+                "seed_means_ci95": lr.seed_means_ci95,
+                "seeds": 3,
+            },
+        },
+        "paper": {"fixed": {"mean": 170.0, "std": 9.0}, "learned": {"mean": 62.3, "std": 3.0}},
+    }
 
 
 def test_an_empty_table4_has_its_rows_and_dashes():
@@ -118,12 +170,14 @@ def test_an_empty_table4_has_its_rows_and_dashes():
     assert all(r.ours == {} for r in t4.values())
     assert "| number of steps | – | – | 170 ± 9 | 62.3 ± 3 |" in table4_markdown(t4)
     assert table4_csv(t4).splitlines() == [
-        "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std"]
+        "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std"
+    ]
 
 
 def test_a_cell_in_markdown_and_csv():
     assert SequenceCell(200.0, 141.4, 1270.62, 2, 1, (100, 300), 0.0).text() == (
-        "200.0 ± 1270.6 (1/2 unfinished)")
+        "200.0 ± 1270.6 (1/2 unfinished)"
+    )
     assert SequenceCell(80.0, 0.0, 0.0, 1, 0, (80,), 0.0).text() == "80.0"  # n = 1: no CI
     assert SequenceCell(80.0, 0.0, 0.0, 1, 1, (80,), 0.0).text() == "80.0 (1/1 unfinished)"
     assert SequenceCell(7.25, 1.0, 0.04, 3, 0, (7, 7, 8), 12.345).text() == "7.2 ± 0.0"
@@ -133,42 +187,81 @@ def test_a_cell_in_markdown_and_csv():
     assert md[4:] == [
         "| P0 | 200.0 ± 1270.6 (1/2 unfinished) | 200.0 ± 0.0 | 100.0 ± 635.3 | 0.0 | 0.0 "
         "| 50.0 | 587 / 256 / 146 | 0.0 / 56.4 / 75.1 |",
-        "| X | – | – | 80.0 | – | – | 0.0 | – | – |"]
+        "| X | – | – | 80.0 | – | – | 0.0 | – | – |",
+    ]
     assert sequence_csv(rows).split("\r\n") == [
         "sequence,policy,mean,std,ci95,n,unfinished,improvement,paper,paper_improvement",
         "P0,random,200,141.4,1271,2,1,0,587,0",
         "P0,fixed,200,0,0,2,0,0,256,56.39",
         "P0,learned,100,70.71,635.3,2,0,50,146,75.13",
         "X,learned,80,0,0,1,0,0,,",
-        ""]
+        "",
+    ]
 
 
 def test_cells_as_json_keep_the_tables_keys():
     cell = sequence_table(EPISODES, ["P0"], "actions", PAPER_TABLE2)["P0"].ours["random"]
-    assert list(cell.to_json()) == ["mean", "std", "ci95", "n", "unfinished", "values",
-                                    "improvement"]
+    assert list(cell.to_json()) == [
+        "mean",
+        "std",
+        "ci95",
+        "n",
+        "unfinished",
+        "values",
+        "improvement",
+    ]
     assert cell.to_json()["values"] == [100, 300]
     tables = compare_tables(EPISODES, ["P0", "X"])
     assert list(tables.to_json()) == ["table2", "table3", "table4"]
     assert tables.to_json()["table2"]["X"] == {
-        "ours": {"learned": {"mean": 80.0, "std": 0.0, "ci95": 0.0, "n": 1, "unfinished": 0,
-                             "values": [80], "improvement": 0.0}},
-        "paper": None, "paper_improvement": None}
+        "ours": {
+            "learned": {
+                "mean": 80.0,
+                "std": 0.0,
+                "ci95": 0.0,
+                "n": 1,
+                "unfinished": 0,
+                "values": [80],
+                "improvement": 0.0,
+            }
+        },
+        "paper": None,
+        "paper_improvement": None,
+    }
 
 
 def test_episode_results_as_json_and_back():
     e = ep("random", "P0", 1, 300, 30, finished=False, heading=90.0)
     d = json.loads(json.dumps(e.to_json()))
-    assert list(d) == ["policy", "sequence_name", "sequence", "arena", "seed", "heading_deg",
-                       "model", "max_actions", "scenario", "arena_name", "actions",
-                       "collisions", "finished", "stop_reason", "targets_found", "found_at",
-                       "patterns_used", "unseen_patterns", "path_length_m", "wall_s"]
+    assert list(d) == [
+        "policy",
+        "sequence_name",
+        "sequence",
+        "arena",
+        "seed",
+        "heading_deg",
+        "model",
+        "max_actions",
+        "scenario",
+        "arena_name",
+        "actions",
+        "collisions",
+        "finished",
+        "stop_reason",
+        "targets_found",
+        "found_at",
+        "patterns_used",
+        "unseen_patterns",
+        "path_length_m",
+        "wall_s",
+    ]
     assert d["sequence"] == [1, 2, 3] and d["found_at"] == [4]
     assert EpisodeResult.from_json(d) == e
     lost = ep("fixed", "P0", 0, 3, error="link lost")
     assert "error" not in lost.to_json()
     moving = EpisodeResult.from_json(
-        {**d, "scenario": "moving-target", "caught": True, "caught_at": 12})
+        {**d, "scenario": "moving-target", "caught": True, "caught_at": 12}
+    )
     assert moving.moving and list(moving.to_json())[-2:] == ["caught", "caught_at"]
     assert (moving.caught, moving.caught_at) == (True, 12)
     assert sorted([e, lost], key=episode_order) == [lost, e]

@@ -25,13 +25,22 @@ from cnnav.jobs.sweep import (
     wholly_better,
 )
 
-TINY = ["learning.max_actions=150", "test.max_actions=30", "test.headings_deg=[0]",
-        "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}"]
+TINY = [
+    "learning.max_actions=150",
+    "test.max_actions=30",
+    "test.headings_deg=[0]",
+    "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}",
+]
 
 
 def tiny_plan(tmp, repo, seeds=2, **kw):
-    return build_plan([("learning.sigma0", (1.0, 0.3))], config=repo / "configs" / "default.yaml",
-                      sets=[f"output_dir={tmp}", *TINY], seeds=seeds, **kw)
+    return build_plan(
+        [("learning.sigma0", (1.0, 0.3))],
+        config=repo / "configs" / "default.yaml",
+        sets=[f"output_dir={tmp}", *TINY],
+        seeds=seeds,
+        **kw,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -43,29 +52,42 @@ def swept(tmp_path_factory, repo):
 
 
 def test_the_grid_is_the_product_of_its_values_first_cell_baseline(repo, tmp_path):
-    plan = build_plan([parse_grid_option("learning.sigma0=0.3,1.0"),
-                       parse_grid_option("test.headings_deg=[0,180],[90]")],
-                      config=repo / "configs" / "default.yaml", seeds=3)
+    plan = build_plan(
+        [
+            parse_grid_option("learning.sigma0=0.3,1.0"),
+            parse_grid_option("test.headings_deg=[0,180],[90]"),
+        ],
+        config=repo / "configs" / "default.yaml",
+        seeds=3,
+    )
     assert [c.label for c in plan.cells] == [
-        "learning.sigma0=0.3,test.headings_deg=[0,180]", "learning.sigma0=0.3,test.headings_deg=[90]",
-        "learning.sigma0=1.0,test.headings_deg=[0,180]", "learning.sigma0=1.0,test.headings_deg=[90]"]
+        "learning.sigma0=0.3,test.headings_deg=[0,180]",
+        "learning.sigma0=0.3,test.headings_deg=[90]",
+        "learning.sigma0=1.0,test.headings_deg=[0,180]",
+        "learning.sigma0=1.0,test.headings_deg=[90]",
+    ]
     assert plan.baseline == plan.cells[0].id and plan.seeds == (0, 1, 2)
     cfg = plan.configs[plan.cells[1].id]
     assert cfg.learning.sigma0 == 0.3 and list(cfg.test.headings_deg) == [90]
     ids = [c.id for c in plan.cells]
     assert len(set(ids)) == 4 and all("/" not in i and "[" not in i and "," not in i for i in ids)
-    assert cell_id("learning.sigma0=0.3,learning.lam=0.99") == "learning.sigma0=0.3+learning.lam=0.99"
+    assert (
+        cell_id("learning.sigma0=0.3,learning.lam=0.99") == "learning.sigma0=0.3+learning.lam=0.99"
+    )
     assert len(plan.tasks()) == 12
 
 
 def test_an_explicit_baseline_and_errors_name_the_grid(repo, tmp_path):
     base = repo / "configs" / "default.yaml"
-    plan = build_plan([("learning.lam", (0.99, 0.995))], config=base, seeds=1,
-                      baseline={"learning.lam": 0.995})
+    plan = build_plan(
+        [("learning.lam", (0.99, 0.995))], config=base, seeds=1, baseline={"learning.lam": 0.995}
+    )
     assert plan.baseline == plan.cells[1].id
     with pytest.raises(ConfigError) as exc:
         build_plan([("learning.sigma0", (1.0, -1.0))], config=base)
-    assert exc.value.problems == ["--grid: learning.sigma0: Input should be greater than 0 (got -1.0)"]
+    assert exc.value.problems == [
+        "--grid: learning.sigma0: Input should be greater than 0 (got -1.0)"
+    ]
     with pytest.raises(ConfigError, match="not a cell of the grid"):
         build_plan([("learning.lam", (0.99,))], config=base, baseline={"learning.lam": 0.5})
     with pytest.raises(CnnavError, match="--metric"):
@@ -78,15 +100,20 @@ def test_sweep_file_errors_are_one_line_per_problem_exit_2(tmp_path, repo):
     res = CliRunner().invoke(app, ["sweep", str(bad)])
     assert res.exit_code == 2
     lines = [ln for ln in res.output.splitlines() if ln.startswith("error:")]
-    assert sorted(lines) == sorted([
-        f"error: {bad}: grid: learning.sigma0: needs at least one value",
-        f"error: {bad}: seeds: Input should be greater than or equal to 1 (got 0)",
-        f"error: {bad}: metric: {'speed'!r}: choose {', '.join(METRICS)}",
-        f"error: {bad}: colour: unknown key"])
+    assert sorted(lines) == sorted(
+        [
+            f"error: {bad}: grid: learning.sigma0: needs at least one value",
+            f"error: {bad}: seeds: Input should be greater than or equal to 1 (got 0)",
+            f"error: {bad}: metric: {'speed'!r}: choose {', '.join(METRICS)}",
+            f"error: {bad}: colour: unknown key",
+        ]
+    )
     wrong = tmp_path / "w.yaml"
     wrong.write_text(f"config: {repo}/configs/default.yaml\ngrid: {{learning.sigmaX: [1]}}\n")
     res = CliRunner().invoke(app, ["sweep", str(wrong)])
-    assert res.exit_code == 2 and f"error: {wrong}: grid: learning.sigmaX: unknown key" in res.output
+    assert (
+        res.exit_code == 2 and f"error: {wrong}: grid: learning.sigmaX: unknown key" in res.output
+    )
 
 
 def test_the_shipped_example_sweep_file_is_valid(repo):
@@ -98,7 +125,9 @@ def test_the_shipped_example_sweep_file_is_valid(repo):
 
 def test_grid_option_values_keep_bracketed_commas():
     assert parse_grid_option("test.headings_deg=[0,180],[90]") == (
-        "test.headings_deg", ([0, 180], [90]))
+        "test.headings_deg",
+        ([0, 180], [90]),
+    )
     assert parse_grid_option("learning.lam=0.99, 0.995") == ("learning.lam", (0.99, 0.995))
     with pytest.raises(ConfigError):
         parse_grid_option("learning.lam")
@@ -116,7 +145,8 @@ def test_every_task_file_holds_the_learn_summary_model_and_compare_episodes(swep
             assert sum(p.count for p in t.model.patterns) == 150
             ref = f"tasks/{c.id}/seed-{seed}.json"
             assert [e.spec for e in t.episodes] == episode_specs(
-                cfg.model_copy(update={"seed": seed}), seed, ref)
+                cfg.model_copy(update={"seed": seed}), seed, ref
+            )
 
 
 def test_cell_tables_are_compares_tables_of_its_tasks(swept):
@@ -126,7 +156,8 @@ def test_cell_tables_are_compares_tables_of_its_tasks(swept):
         tables = compare_tables(eps, list(plan.configs[c.id].test.sequences))
         for name in ("table2", "table3", "table4"):
             assert json.loads((path / "cells" / c.id / f"{name}.json").read_text()) == {
-                k: r.to_json() for k, r in getattr(tables, name).items()}
+                k: r.to_json() for k, r in getattr(tables, name).items()
+            }
 
 
 def test_cross_cell_table_by_hand(swept):
@@ -136,20 +167,36 @@ def test_cross_cell_table_by_hand(swept):
     assert saved["cells"] == {c.id: c.to_json() for c in plan.cells}
     for row in saved["rows"]:
         tasks = [read_task(task_path(path, row["cell"], s)) for s in plan.seeds]
-        l2 = [sum(e.actions for e in t.episodes
-                  if e.spec.policy == "learned" and e.spec.sequence_name != "table4")
-              for t in tasks]
-        f2 = [sum(e.actions for e in t.episodes
-                  if e.spec.policy == "fixed" and e.spec.sequence_name != "table4")
-              for t in tasks]
-        t4 = [next(e.actions for e in t.episodes
-                   if e.spec.policy == "learned" and e.spec.sequence_name == "table4")
-              for t in tasks]
+        l2 = [
+            sum(
+                e.actions
+                for e in t.episodes
+                if e.spec.policy == "learned" and e.spec.sequence_name != "table4"
+            )
+            for t in tasks
+        ]
+        f2 = [
+            sum(
+                e.actions
+                for e in t.episodes
+                if e.spec.policy == "fixed" and e.spec.sequence_name != "table4"
+            )
+            for t in tasks
+        ]
+        t4 = [
+            next(
+                e.actions
+                for e in t.episodes
+                if e.spec.policy == "learned" and e.spec.sequence_name == "table4"
+            )
+            for t in tasks
+        ]
         m = row["metrics"]
         assert m["table2_learned_actions"] == stat(l2).as_dict()
         assert m["table4_learned_steps"] == stat(t4).as_dict()
         assert m["learned_fixed_ratio"]["mean"] == pytest.approx(
-            sum(a / b for a, b in zip(l2, f2, strict=True)) / 2)
+            sum(a / b for a, b in zip(l2, f2, strict=True)) / 2
+        )
         assert m["targets_found"] == stat(t.learn.targets_found for t in tasks).as_dict()
     means = [r["metrics"]["table4_learned_steps"]["mean"] for r in saved["rows"]]
     assert means == sorted(means)
@@ -198,26 +245,50 @@ def test_resume_refuses_another_plan(swept, repo, tmp_path):
     other = tiny_plan(tmp_path, repo, seeds=3)
     with pytest.raises(CnnavError, match="another plan than the run's .*seeds"):
         check_same_plan(load_plan(path), other, path)
-    res = CliRunner().invoke(app, ["sweep", "--resume", str(path), "--seeds", "3", "--grid",
-                                   "learning.sigma0=1.0,0.3", "-c",
-                                   str(repo / "configs" / "default.yaml"),
-                                   *[a for s in TINY for a in ("--set", s)]])
+    res = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "--resume",
+            str(path),
+            "--seeds",
+            "3",
+            "--grid",
+            "learning.sigma0=1.0,0.3",
+            "-c",
+            str(repo / "configs" / "default.yaml"),
+            *[a for s in TINY for a in ("--set", s)],
+        ],
+    )
     assert res.exit_code == 2 and "another plan" in res.output
     res = CliRunner().invoke(app, ["sweep", "--resume", str(path), "--seeds", "3"])
     assert res.exit_code == 2 and "alone continues the run's own plan" in res.output
     assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--jobs", "0"], "error: --jobs: must be at least 1 (got 0)"),
-    (["--executor", "slurm"], "error: --executor: 'slurm': choose local, inline, ray"),
-    (["--address", "auto"], "error: --address: only with --executor ray"),
-    (["--seeds", "0"], "error: --seeds: must be at least 1 (got 0)"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--jobs", "0"], "error: --jobs: must be at least 1 (got 0)"),
+        (["--executor", "slurm"], "error: --executor: 'slurm': choose local, inline, ray"),
+        (["--address", "auto"], "error: --address: only with --executor ray"),
+        (["--seeds", "0"], "error: --seeds: must be at least 1 (got 0)"),
+    ],
+)
 def test_bad_arguments_exit_2_and_leave_no_run(tmp_path, repo, args, message):
     out = tmp_path / "run"
-    res = CliRunner().invoke(app, ["sweep", "--grid", "learning.lam=0.99", "-c",
-                                   str(repo / "configs" / "default.yaml"), "--out", str(out),
-                                   *args])
+    res = CliRunner().invoke(
+        app,
+        [
+            "sweep",
+            "--grid",
+            "learning.lam=0.99",
+            "-c",
+            str(repo / "configs" / "default.yaml"),
+            "--out",
+            str(out),
+            *args,
+        ],
+    )
     assert res.exit_code == 2 and message in res.output.splitlines()
     assert not out.exists()

@@ -8,13 +8,20 @@ import json
 import os
 import signal
 
+import pytest
 from procs import none_alive, pids, start, wait_for
 
 from cnnav.jobs.sweep import build_plan, load_plan, read_task, run_sweep, task_path
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 SEEDS = 4
-SETS = ["learning.max_actions=400", "test.max_actions=20", "test.headings_deg=[0]",
-        "test.sequences={P0: [1, 2]}"]
+SETS = [
+    "learning.max_actions=400",
+    "test.max_actions=20",
+    "test.headings_deg=[0]",
+    "test.sequences={P0: [1, 2]}",
+]
 
 
 def task_files(out):
@@ -22,12 +29,28 @@ def task_files(out):
 
 
 def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sweep(
-        tmp_path, default_config_path):
+    tmp_path, default_config_path
+):
     out = tmp_path / "sw"
     # 1. Ctrl-C (the whole process group) once a task is done; two workers
-    proc = start(["sweep", "-c", str(default_config_path), "--quiet", "--grid",
-                  "learning.sigma0=1.0", "--seeds", str(SEEDS), "--jobs", "2", "--out", str(out),
-                  *[a for s in SETS for a in ("--set", s)]], tmp_path / "pids1")
+    proc = start(
+        [
+            "sweep",
+            "-c",
+            str(default_config_path),
+            "--quiet",
+            "--grid",
+            "learning.sigma0=1.0",
+            "--seeds",
+            str(SEEDS),
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+            *[a for s in SETS for a in ("--set", s)],
+        ],
+        tmp_path / "pids1",
+    )
     wait_for(lambda: task_files(out), what="a finished task")
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
@@ -66,15 +89,20 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "complete" and len(manifest["resumed"]) == 2
     # the same plan, uninterrupted, in this process
-    plan = build_plan([("learning.sigma0", (1.0,))], config=default_config_path, sets=SETS,
-                      seeds=SEEDS)
+    plan = build_plan(
+        [("learning.sigma0", (1.0,))], config=default_config_path, sets=SETS, seeds=SEEDS
+    )
     assert load_plan(out).to_json() == plan.to_json()
     ref, _ = run_sweep(plan, out=tmp_path / "ref", executor="inline")
     cell = plan.cells[0].id
     for name in ("table2.json", "table3.json", "table4.json"):
-        assert (out / "cells" / cell / name).read_text() == (ref / "cells" / cell / name).read_text()
+        assert (out / "cells" / cell / name).read_text() == (
+            ref / "cells" / cell / name
+        ).read_text()
     a, b = (json.loads((d / "sweep.json").read_text()) for d in (out, ref))
     assert a["rows"] == b["rows"] and a["tasks_done"] == b["tasks_done"] == SEEDS
     for k in plan.tasks():
-        assert read_task(task_path(out, *k)).without_timing() == read_task(
-            task_path(ref, *k)).without_timing()
+        assert (
+            read_task(task_path(out, *k)).without_timing()
+            == read_task(task_path(ref, *k)).without_timing()
+        )

@@ -17,8 +17,14 @@ def cfg(default_config_path, tmp_path, *sets):
 
 
 def spec(c, **kw):
-    args = {"policy": "fixed", "sequence": None, "model": None, "arena_path": None,
-            "heading": None, "scenario": "sequence"} | kw
+    args = {
+        "policy": "fixed",
+        "sequence": None,
+        "model": None,
+        "arena_path": None,
+        "heading": None,
+        "scenario": "sequence",
+    } | kw
     return build_test_spec(c, **args)
 
 
@@ -49,9 +55,21 @@ def test_unfinished_run_is_reported_as_such(default_config_path, tmp_path, no_fi
     assert r.actions == 7 and not r.finished and r.stop_reason == "max_actions"
     assert len(traj.codes) == 7 and len(traj.path) == 8
     assert r.to_json()["finished"] is False and r.to_json()["actions"] == 7
-    res = runner.invoke(app, ["test", "--policy", "fixed", "-c", str(default_config_path),
-                              "--set", "test.max_actions=7", "--no-log",
-                              "--out", str(tmp_path / "cli")])
+    res = runner.invoke(
+        app,
+        [
+            "test",
+            "--policy",
+            "fixed",
+            "-c",
+            str(default_config_path),
+            "--set",
+            "test.max_actions=7",
+            "--no-log",
+            "--out",
+            str(tmp_path / "cli"),
+        ],
+    )
     assert res.exit_code == 0 and "UNFINISHED (max_actions)" in res.stdout
     saved = json.loads((tmp_path / "cli" / "result.json").read_text())
     assert saved["finished"] is False and saved["actions"] == 7
@@ -108,8 +126,12 @@ def fake_learn_run(path, config, status="complete", bins=10):
     """A learn run directory as `cnnav learn` leaves it: config, model (of ``config``), manifest."""
     path.mkdir(parents=True)
     (path / "config.yaml").write_text(config.to_yaml())
-    save_model(ModelFile(config_digest=config.model_digest(),
-                         sensing=SensingState(theta=[[0.0] * bins] * 6)), path / "model.json")
+    save_model(
+        ModelFile(
+            config_digest=config.model_digest(), sensing=SensingState(theta=[[0.0] * bins] * 6)
+        ),
+        path / "model.json",
+    )
     (path / "manifest.json").write_text(json.dumps({"command": "learn", "status": status}))
     return path
 
@@ -131,30 +153,73 @@ def test_latest_model_is_the_newest_complete_learn_run(default_config_path, tmp_
 
 def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path, no_figures):
     run = fake_learn_run(tmp_path / "learned", cfg(default_config_path, tmp_path))
-    common = ["test", "--policy", "learned", "--model", str(run), "-c", str(default_config_path),
-              "--no-log", "--set", f"output_dir={tmp_path}"]
-    res = runner.invoke(app, [*common, "--set", "rdcnn.dt=0.1", "--set", "sensing.m0=0.4",
-                              "--out", str(tmp_path / "a")])
+    common = [
+        "test",
+        "--policy",
+        "learned",
+        "--model",
+        str(run),
+        "-c",
+        str(default_config_path),
+        "--no-log",
+        "--set",
+        f"output_dir={tmp_path}",
+    ]
+    res = runner.invoke(
+        app,
+        [*common, "--set", "rdcnn.dt=0.1", "--set", "sensing.m0=0.4", "--out", str(tmp_path / "a")],
+    )
     assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
-    assert res.stderr == (f"error: {run / 'model.json'}: learned with a different config "
-                          "(sections rdcnn, sensing differ from this config); rerun with "
-                          f"--config {run / 'config.yaml'}\n")
+    assert res.stderr == (
+        f"error: {run / 'model.json'}: learned with a different config "
+        "(sections rdcnn, sensing differ from this config); rerun with "
+        f"--config {run / 'config.yaml'}\n"
+    )
     assert not (tmp_path / "a").exists()
     res = runner.invoke(app, [*common, "--set", "sensing.bins=12", "--out", str(tmp_path / "b")])
     assert res.exit_code == 2 and "Traceback" not in res.output
-    assert (f"error: {run / 'model.json'}: sensing.theta: the model has 10 SN bins, this "
-            "config 12 (sensing.bins)") in res.stderr.splitlines()
-    res = runner.invoke(app, [*common, "--set", "seed=9", "--set", "test.max_actions=3",
-                              "--set", "robot.sonar.noise_m=0", "--out", str(tmp_path / "c")])
+    assert (
+        f"error: {run / 'model.json'}: sensing.theta: the model has 10 SN bins, this "
+        "config 12 (sensing.bins)"
+    ) in res.stderr.splitlines()
+    res = runner.invoke(
+        app,
+        [
+            *common,
+            "--set",
+            "seed=9",
+            "--set",
+            "test.max_actions=3",
+            "--set",
+            "robot.sonar.noise_m=0",
+            "--out",
+            str(tmp_path / "c"),
+        ],
+    )
     assert res.exit_code == 0, res.output  # seed, phases and robot are not the model's
 
 
-def test_arena_option_takes_a_bundled_name_from_any_directory(default_config_path, tmp_path,
-                                                              monkeypatch, no_figures):
+def test_arena_option_takes_a_bundled_name_from_any_directory(
+    default_config_path, tmp_path, monkeypatch, no_figures
+):
     monkeypatch.chdir(tmp_path)
-    res = runner.invoke(app, ["test", "--policy", "fixed", "--arena", "second_arena",
-                              "-c", str(default_config_path), "--set", "test.max_actions=7",
-                              "--no-log", "--out", "run"])
+    res = runner.invoke(
+        app,
+        [
+            "test",
+            "--policy",
+            "fixed",
+            "--arena",
+            "second_arena",
+            "-c",
+            str(default_config_path),
+            "--set",
+            "test.max_actions=7",
+            "--no-log",
+            "--out",
+            "run",
+        ],
+    )
     assert res.exit_code == 0, res.output
     saved = json.loads((tmp_path / "run" / "result.json").read_text())
     assert saved["arena"] == "second_arena" and saved["arena_name"] == "second arena"

@@ -13,11 +13,20 @@ CFG = ExperimentConfig()
 
 def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, theta=0.0):
     return Reading(
-        d_front=d_front, d_left=d_left, d_right=d_right, sonar=(5.0,) * 8,
-        target_detected=phase is not None, target_phase_deg=phase,
-        target_distance_m=1.0 if phase is not None else None, pose=Pose(1.0, 1.0, theta),
-        target_bearing_deg=bearing, target_xy=(2.0, 2.0), active_target=1, collided=False,
-        targets_found=(), done=False,
+        d_front=d_front,
+        d_left=d_left,
+        d_right=d_right,
+        sonar=(5.0,) * 8,
+        target_detected=phase is not None,
+        target_phase_deg=phase,
+        target_distance_m=1.0 if phase is not None else None,
+        pose=Pose(1.0, 1.0, theta),
+        target_bearing_deg=bearing,
+        target_xy=(2.0, 2.0),
+        active_target=1,
+        collided=False,
+        targets_found=(),
+        done=False,
     )
 
 
@@ -106,8 +115,9 @@ def test_decision_carries_the_action_and_the_entry_that_observe_updates():
 
 
 def test_forward_move_comes_from_the_config():
-    cfg = CFG.model_copy(update={"behaviours": CFG.behaviours.model_copy(
-        update={"forward_m": 0.4})})
+    cfg = CFG.model_copy(
+        update={"behaviours": CFG.behaviours.model_copy(update={"forward_m": 0.4})}
+    )
     c = Controller(cfg, np.random.default_rng(0), make_policy("random", cfg))
     c.start(reading())
     assert c.decide(reading()).action.forward_m == 0.4

@@ -22,10 +22,20 @@ def entry(k=(0.2, 0.5, 0.3)):
 
 def reading(d_left=5.0):
     return Reading(
-        d_front=5.0, d_left=d_left, d_right=5.0, sonar=(5.0,) * 8, target_detected=True,
-        target_phase_deg=30.0, target_distance_m=1.0, pose=Pose(1.0, 1.0, 0.0),
-        target_bearing_deg=30.0, target_xy=(2.0, 2.0), active_target=1, collided=False,
-        targets_found=(), done=False,
+        d_front=5.0,
+        d_left=d_left,
+        d_right=5.0,
+        sonar=(5.0,) * 8,
+        target_detected=True,
+        target_phase_deg=30.0,
+        target_distance_m=1.0,
+        pose=Pose(1.0, 1.0, 0.0),
+        target_bearing_deg=30.0,
+        target_xy=(2.0, 2.0),
+        active_target=1,
+        collided=False,
+        targets_found=(),
+        done=False,
     )
 
 

@@ -86,8 +86,9 @@ def test_euler_computes_no_etd_factors(monkeypatch):
         raise AssertionError("euler never uses the ETD factors")
 
     monkeypatch.setattr(rdcnn, "etd_matrices", fail)
-    res = Settler(RDCNNConfig(integrator="euler", dt=0.01))(1.5 * SPEC_PATTERN.astype(float),
-                                                           np.zeros((4, 4)))
+    res = Settler(RDCNNConfig(integrator="euler", dt=0.01))(
+        1.5 * SPEC_PATTERN.astype(float), np.zeros((4, 4))
+    )
     assert bool(res.settled) and int(res.codes) == 52274
 
 

@@ -28,15 +28,17 @@ def test_pinned_fingerprint_of_the_patterns():
     # any change of the arithmetic that moves a code, a settle time or a settled flag breaks it
     x1, x2 = _starts(77, 500, spread=1.5)
     r = settle(x1, x2)
-    digest = hashlib.sha256(r.codes.astype("<u2").tobytes() + r.time.astype("<f8").tobytes()
-                            + r.settled.tobytes()).hexdigest()
+    digest = hashlib.sha256(
+        r.codes.astype("<u2").tobytes() + r.time.astype("<f8").tobytes() + r.settled.tobytes()
+    ).hexdigest()
     assert int(r.codes.astype(np.int64).sum()) == 16019124
     assert int(r.settled.sum()) == 500
     assert digest == "85f75858e935f068b4c2f1d7033c5e9e5b131198be566bdcd56aa69b31dbd017"
 
 
-@pytest.mark.parametrize("params", [RDCNNConfig(), RDCNNConfig(t_max=20.0),
-                                    RDCNNConfig(dt=0.1, check_every=1)])
+@pytest.mark.parametrize(
+    "params", [RDCNNConfig(), RDCNNConfig(t_max=20.0), RDCNNConfig(dt=0.1, check_every=1)]
+)
 def test_code_agrees_with_the_full_settle(params):
     s = Settler(params)
     x1, x2 = _starts(11, 300, spread=2.0)
@@ -46,8 +48,9 @@ def test_code_agrees_with_the_full_settle(params):
     assert [g.codes for g in got] == [int(c) for c in full.codes]
     assert [g.settled for g in got] == [bool(v) for v in full.settled]
     assert [g.time for g in got] == [float(t) for t in full.time]
-    assert all(type(g.codes) is int and type(g.settled) is bool and type(g.time) is float
-               for g in got)
+    assert all(
+        type(g.codes) is int and type(g.settled) is bool and type(g.time) is float for g in got
+    )
     if params.t_max == 20.0:  # the unsettled branch is exercised too
         assert not full.settled.all()
 
@@ -70,14 +73,18 @@ def test_code_falls_back_for_euler_and_other_inputs():
     e = Settler(RDCNNConfig(integrator="euler", dt=0.01))
     full = e(x1, x2)
     for k in range(5):
-        assert e.code(x1[k], x2[k]) == (int(full.codes[k]), bool(full.settled[k]),
-                                        float(full.time[k]))
+        assert e.code(x1[k], x2[k]) == (
+            int(full.codes[k]),
+            bool(full.settled[k]),
+            float(full.time[k]),
+        )
     s = Settler()
     assert s.code(x1[0].tolist(), x2[0].tolist()) == s.code(x1[0], x2[0])
 
 
-@pytest.mark.parametrize("n", [1, rdcnn.LANES - 1, rdcnn.LANES, 3 * rdcnn.LANES + 5,
-                               2 * rdcnn.CHUNK + 37])
+@pytest.mark.parametrize(
+    "n", [1, rdcnn.LANES - 1, rdcnn.LANES, 3 * rdcnn.LANES + 5, 2 * rdcnn.CHUNK + 37]
+)
 def test_batch_lanes_and_chunks_equal_one_lattice_at_a_time(n):
     # lanes refill at different steps (mixed settle times, some cut by t_max), a partial last
     # lane group and a partial last chunk: every lattice must come out as if settled alone

@@ -12,7 +12,9 @@ def test_bins_cover_the_range():
     assert sn_bin(0.35) == 6
     # out-of-range inputs are clipped
     assert sn_bin(-7.0) == 0 and sn_bin(7.0) == 9
-    np.testing.assert_array_equal(sn_bin(np.linspace(-1, 1, 11), 10), [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9])
+    np.testing.assert_array_equal(
+        sn_bin(np.linspace(-1, 1, 11), 10), [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9]
+    )
 
 
 def test_untrained_sn_is_identity():

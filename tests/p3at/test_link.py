@@ -20,6 +20,8 @@ from cnnav.p3at import codec, open_robot
 from cnnav.p3at.link import LinkError, LinkLostError, P3atLink, parse_host
 from cnnav.robot.interface import Action
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 STOP, ENABLE, CLOSE = int(codec.Cmd.STOP), int(codec.Cmd.ENABLE), int(codec.Cmd.CLOSE)
 
 

@@ -13,19 +13,38 @@ from cnnav.jobs.learn import run_learn
 from cnnav.p3at.emulator import Emulator
 from cnnav.recording.inspect import log_info
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 runner = CliRunner()
 
 
-def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, default_config_path,
-                                             no_figures):
+def test_cnnav_test_over_mobilesim_completes(
+    emulators, three_rooms, tmp_path, default_config_path, no_figures
+):
     cfg = load_config(default_config_path)
     emu = emulators(cfg, three_rooms, speed=5.0)
     port = emu.serve_tcp(0)
     out = tmp_path / "run"
-    res = runner.invoke(app, ["test", "--robot", "mobilesim", "--host", f"127.0.0.1:{port}",
-                              "--sequence", "P0", "--policy", "fixed",
-                              "-c", str(default_config_path),
-                              "--set", "test.max_actions=12", "--out", str(out)])
+    res = runner.invoke(
+        app,
+        [
+            "test",
+            "--robot",
+            "mobilesim",
+            "--host",
+            f"127.0.0.1:{port}",
+            "--sequence",
+            "P0",
+            "--policy",
+            "fixed",
+            "-c",
+            str(default_config_path),
+            "--set",
+            "test.max_actions=12",
+            "--out",
+            str(out),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "test fixed P0 (1,2,3,4,5,6): 12 actions" in res.stdout
     result = json.loads((out / "result.json").read_text())
@@ -44,8 +63,7 @@ def test_cnnav_test_over_mobilesim_completes(emulators, three_rooms, tmp_path, d
 def test_learning_over_mobilesim_and_a_lost_link_saves_what_was_done(
     emulators, three_rooms, tmp_path, default_config_path, no_figures
 ):
-    cfg = load_config(default_config_path, [f"output_dir={tmp_path}",
-                                            "learning.max_actions=1000"])
+    cfg = load_config(default_config_path, [f"output_dir={tmp_path}", "learning.max_actions=1000"])
     emu = emulators(cfg, three_rooms, speed=5.0)
     port = emu.serve_tcp(0)
     spec = RobotSpec(kind="mobilesim", host=f"127.0.0.1:{port}")
@@ -67,9 +85,22 @@ def test_learning_over_mobilesim_and_a_lost_link_saves_what_was_done(
 
 
 def test_unreachable_robot_leaves_no_run(tmp_path, default_config_path):
-    res = runner.invoke(app, ["test", "--robot", "mobilesim", "--host", "127.0.0.1:1",
-                              "--policy", "fixed", "-c", str(default_config_path),
-                              "--out", str(tmp_path / "run")])
+    res = runner.invoke(
+        app,
+        [
+            "test",
+            "--robot",
+            "mobilesim",
+            "--host",
+            "127.0.0.1:1",
+            "--policy",
+            "fixed",
+            "-c",
+            str(default_config_path),
+            "--out",
+            str(tmp_path / "run"),
+        ],
+    )
     assert res.exit_code == 2 and "connection refused" in res.stderr
     assert not (tmp_path / "run").exists()
 
@@ -77,8 +108,9 @@ def test_unreachable_robot_leaves_no_run(tmp_path, default_config_path):
 def test_robot_options_are_checked(default_config_path, tmp_path):
     res = runner.invoke(app, ["learn", "--robot", "p3at", "-c", str(default_config_path)])
     assert res.exit_code == 2 and "--robot p3at needs --port" in res.stderr
-    res = runner.invoke(app, ["test", "--port", "/dev/ttyUSB0", "--policy", "fixed",
-                              "-c", str(default_config_path)])
+    res = runner.invoke(
+        app, ["test", "--port", "/dev/ttyUSB0", "--policy", "fixed", "-c", str(default_config_path)]
+    )
     assert res.exit_code == 2 and "need --robot p3at" in res.stderr
     assert Emulator  # the emulator is importable for the fixtures above
 
@@ -100,8 +132,9 @@ def test_ctrl_c_stops_a_real_robot_at_once(emulators, corridor_free, tmp_path):
     from cnnav.phases import Phase
 
     cfg = ExperimentConfig()
-    cfg = cfg.model_copy(update={"behaviours": cfg.behaviours.model_copy(
-        update={"forward_m": 2.0})})
+    cfg = cfg.model_copy(
+        update={"behaviours": cfg.behaviours.model_copy(update={"forward_m": 2.0})}
+    )
     emu = emulators(cfg, corridor_free)
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", cfg, corridor_free, host=f"127.0.0.1:{port}") as robot:

@@ -18,6 +18,8 @@ from cnnav.p3at.robot import odometry_pose
 from cnnav.robot.conformance import check_robot
 from cnnav.robot.interface import Action, Pose
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 # in three_rooms: faces north with free space ahead; target 6 is 1.9 m away (through a wall)
 POSE = Pose(2.2, 1.2, 90.0)
 

@@ -10,6 +10,8 @@ import pytest
 
 from cnnav.recording.inspect import log_info
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 CHILD = Path(__file__).with_name("mcap_child.py")
 
 

@@ -340,8 +340,13 @@ METRIC_KEYS = {
     "d_right", "target_detected", "target_phase_deg", "target_distance_m", "target_bearing_deg",
     "active_target",
 }  # fmt: skip
-OPTIONAL_KEYS = {"afferent", "target_phase_deg", "target_distance_m", "target_bearing_deg",
-                 "active_target"}
+OPTIONAL_KEYS = {
+    "afferent",
+    "target_phase_deg",
+    "target_distance_m",
+    "target_bearing_deg",
+    "active_target",
+}
 
 
 def test_metric_keys_are_stable():
@@ -354,15 +359,19 @@ def test_metric_keys_are_stable():
     assert props["k_a"] == {"type": "number", "description": "weight k_a used [dimensionless]"}
     assert props["code"]["type"] == "integer" and props["efferent"]["type"] == "boolean"
     assert props["afferent"]["type"] == "string" and props["phase"]["type"] == "string"
-    assert props["targets_found"] == {"type": "array", "items": {"type": "integer"},
-                                      "description": "numbers of the targets found during the action"}
+    assert props["targets_found"] == {
+        "type": "array",
+        "items": {"type": "integer"},
+        "description": "numbers of the targets found during the action",
+    }
 
 
 # a logged quantity added on its owning dataclass: one field, no other edit
 @dataclasses.dataclass(frozen=True, slots=True)
 class WindyDecision(Decision):
-    gust: tuple[float, float] = quantity("gust along {item}", "m/s", key="gust_{item}",
-                                         items=("x", "y"))
+    gust: tuple[float, float] = quantity(
+        "gust along {item}", "m/s", key="gust_{item}", items=("x", "y")
+    )
     wind_dir_deg: float | None = quantity("wind direction; absent in calm air", "deg")
 
 
@@ -373,11 +382,20 @@ class WindyRecord(StepRecord):
 
 
 def windy(rec, direction):
-    d = WindyDecision(**{f.name: getattr(rec.decision, f.name)
-                         for f in dataclasses.fields(Decision)},
-                      gust=(0.5, -1.5), wind_dir_deg=direction)
-    return WindyRecord(**{f.name: getattr(rec, f.name) for f in dataclasses.fields(StepRecord)
-                          if f.name != "decision"}, decision=d, temperature=21.5)
+    d = WindyDecision(
+        **{f.name: getattr(rec.decision, f.name) for f in dataclasses.fields(Decision)},
+        gust=(0.5, -1.5),
+        wind_dir_deg=direction,
+    )
+    return WindyRecord(
+        **{
+            f.name: getattr(rec, f.name)
+            for f in dataclasses.fields(StepRecord)
+            if f.name != "decision"
+        },
+        decision=d,
+        temperature=21.5,
+    )
 
 
 def test_a_new_field_with_metadata_appears_in_schema_and_message(config, arena):
@@ -425,14 +443,25 @@ def test_two_fields_with_one_key_are_refused():
 def test_non_finite_and_none_values_are_left_out(config, arena):
     (rec,) = synthetic_records(config, arena, 1)
     o = rec.outcome
-    bad = dataclasses.replace(rec, outcome=dataclasses.replace(
-        o, reward=dataclasses.replace(o.reward, rf=float("nan")), drf=float("inf"),
-        afferent=None))
+    bad = dataclasses.replace(
+        rec,
+        outcome=dataclasses.replace(
+            o,
+            reward=dataclasses.replace(o.reward, rf=float("nan")),
+            drf=float("inf"),
+            afferent=None,
+        ),
+    )
     msg = json.loads(encode_metrics(metrics_message(bad, 0)))
     assert "rf" not in msg and "drf" not in msg and "afferent" not in msg
     assert msg["sigma"] == rec.decision.sigma
-    ok = json.loads(encode_metrics(metrics_message(
-        dataclasses.replace(rec, outcome=dataclasses.replace(o, afferent="F")), 0)))
+    ok = json.loads(
+        encode_metrics(
+            metrics_message(
+                dataclasses.replace(rec, outcome=dataclasses.replace(o, afferent="F")), 0
+            )
+        )
+    )
     assert ok["afferent"] == "F" and ok["rf"] == o.reward.rf
 
 
@@ -441,8 +470,10 @@ def test_numpy_scalars_serialise(config, arena):
     (rec,) = synthetic_records(config, arena, 1)
     o, d = rec.outcome, rec.decision
     rec = dataclasses.replace(
-        rec, outcome=dataclasses.replace(o, reward=dataclasses.replace(o.reward, rf=np.float64(0.25))),
-        decision=dataclasses.replace(d, sigma=np.float32(0.5), code=np.int64(9)))
+        rec,
+        outcome=dataclasses.replace(o, reward=dataclasses.replace(o.reward, rf=np.float64(0.25))),
+        decision=dataclasses.replace(d, sigma=np.float32(0.5), code=np.int64(9)),
+    )
     msg = json.loads(encode_metrics(metrics_message(rec, 0)))
     assert (msg["rf"], msg["sigma"], msg["code"]) == (0.25, 0.5, 9)
 
@@ -495,11 +526,19 @@ def _sonar_as_written(beams: scene.SonarBeams, t_ns, ranges) -> dict:
     for start, (x, y, c, s), r in zip(beams._starts, beams._geom, ranges, strict=True):
         pts.append(start)
         pts.append({"x": x + c * r, "y": y + s * r, "z": scene.SONAR_Z_M})
-    line = {"type": 2, "pose": scene.IDENTITY, "thickness": 0.015, "scale_invariant": False,
-            "points": pts, "color": scene.color(scene.SONAR_UNUSED), "colors": beams._colors,
-            "indices": []}
-    return scene.scene_update([scene.entity("sonar", scene.BASE, t_ns, frame_locked=True,
-                                            lines=[line])])
+    line = {
+        "type": 2,
+        "pose": scene.IDENTITY,
+        "thickness": 0.015,
+        "scale_invariant": False,
+        "points": pts,
+        "color": scene.color(scene.SONAR_UNUSED),
+        "colors": beams._colors,
+        "indices": [],
+    }
+    return scene.scene_update(
+        [scene.entity("sonar", scene.BASE, t_ns, frame_locked=True, lines=[line])]
+    )
 
 
 def test_sonar_template_gives_the_bytes_of_the_dict(config):
@@ -512,9 +551,14 @@ def test_sonar_template_gives_the_bytes_of_the_dict(config):
     rng = np.random.default_rng(3)
     n = len(config.robot.sonar.ring)
     cases = [rng.uniform(0.0, 5.0, n).tolist() for _ in range(200)]
-    cases += [list(rng.uniform(0.0, 5.0, n)),  # numpy scalars
-              [0.0] * n, [1e-300] * n, [1e300] * n, [float("nan")] + [1.0] * (n - 1),
-              [float("inf")] + [2] * (n - 1)]
+    cases += [
+        list(rng.uniform(0.0, 5.0, n)),  # numpy scalars
+        [0.0] * n,
+        [1e-300] * n,
+        [1e300] * n,
+        [float("nan")] + [1.0] * (n - 1),
+        [float("inf")] + [2] * (n - 1),
+    ]
     times = [0, 1, 999_999_999, 1_000_000_000, 12_345_678_901_234, 2**62]
     for k, ranges in enumerate(cases):
         t = times[k % len(times)]

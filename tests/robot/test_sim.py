@@ -15,6 +15,8 @@ from cnnav.robot.interface import Action, Pose, RobotClosedError
 from cnnav.robot.sim import SimRobot, rate_command
 from cnnav.robot.targets import random_target_order
 
+pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
+
 
 def test_rate_command_accounts_for_the_one_step_lag():
     # moving at 0.5 m/s with 0.03 m left: the coming step covers 0.02 m, then 0.01 m remain

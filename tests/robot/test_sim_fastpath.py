@@ -24,8 +24,11 @@ def _free_poses(arena, body, rng, n):
     b = arena.bounds
     poses = []
     while len(poses) < n:
-        pose = Pose(float(rng.uniform(b.xmin, b.xmax)), float(rng.uniform(b.ymin, b.ymax)),
-                    float(rng.uniform(-180, 180)))
+        pose = Pose(
+            float(rng.uniform(b.xmin, b.xmax)),
+            float(rng.uniform(b.ymin, b.ymax)),
+            float(rng.uniform(-180, 180)),
+        )
         if not world.body_overlaps(space, labels, body, pose):
             poses.append(pose)
     return space, poses
@@ -121,7 +124,9 @@ class StraightSim(SimRobot):
                     break
             else:
                 stalled = 0
-        if body.velocity.length * dt > tol:  # stopped early: brake so the next action starts at rest
+        if (
+            body.velocity.length * dt > tol
+        ):  # stopped early: brake so the next action starts at rest
             w.drive(0.0, 0.0, dt)
             self._time += dt
             x, y = body.position
@@ -171,8 +176,7 @@ def test_fast_step_runs_work_a_callback_defers():
     """A callback that adds a body during the step: the fast step hands over to Space.step's
     bookkeeping, as pymunk does."""
     cfg = ExperimentConfig()
-    w = world.build_world(load_placed_arena("three_rooms", cfg.robot.body), cfg.robot.body,
-                          cfg.sim)
+    w = world.build_world(load_placed_arena("three_rooms", cfg.robot.body), cfg.robot.body, cfg.sim)
     import pymunk
 
     extra = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
