@@ -95,6 +95,23 @@ class LearningConfig(Frozen):
     stop_window: int = Field(1000, ge=1, description="window of the sigma stop rule [actions]")
     stop_targets: int = Field(5000, ge=1, description="stop after this many targets found [count]")
     max_actions: int = Field(15000, ge=1, description="stop after this many actions [count]")
+    weights: Literal["clip", "simplex"] = Field(
+        "clip",
+        description="after Eq. 5: clip each k to [0, 1] (SPEC §5), or project k onto the simplex "
+        "{k >= 0, sum k = weight_sum} (the constraint of §2.3.3 kept through learning)",
+    )
+    weight_sum: float = Field(
+        1.0, gt=0, le=3, description="sum of k on the simplex (weights: simplex) [dimensionless]"
+    )
+    targets: Literal["places", "random"] = Field(
+        "places",
+        description="learning targets: a random order over the arena's targets (SPEC §8), or "
+        "each new one at a random free point of the arena (§4.1-4.2: 'six targets randomly "
+        "placed', 'another target appears in the arena')",
+    )
+    target_clearance_m: float = Field(
+        0.4, ge=0, le=2, description="random targets: least distance to a wall or obstacle [m]"
+    )
 
 
 # --------------------------------------------------------------------------- reward (SPEC §7)

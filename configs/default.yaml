@@ -34,6 +34,10 @@ learning:         # SPEC §5
   stop_window: 1000
   stop_targets: 5000
   max_actions: 15000
+  weights: clip        # clip (SPEC §5) | simplex (sum k = weight_sum after every update)
+  weight_sum: 1.0
+  targets: places      # places (random order over the arena's targets) | random (random free points)
+  target_clearance_m: 0.4
 
 reward:           # SPEC §7
   h_o: 1.0

@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Iterator
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from cnnav.arena import Arena
+from cnnav.arena import Arena, Target
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
@@ -28,7 +29,7 @@ from cnnav.modelfile import ModelFile, check_model, load_model, save_model
 from cnnav.phases import LearningStop, Phase, PhaseResult
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.robot.interface import Pose, Robot
-from cnnav.robot.placement import load_placed_arena
+from cnnav.robot.placement import load_placed_arena, random_free_targets
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
@@ -55,18 +56,26 @@ class LearnState:
     pose: Pose
     active_target: int | None
     rng: dict
+    #: where the active target is [m], when it is not one of the arena's (learning.targets:
+    #: random)
+    active_target_xy: tuple[float, float] | None = None
 
     def to_json(self) -> dict:
-        return {"format": STATE_FORMAT, "version": 1, "step": self.step,
-                "targets_found": self.targets_found, "collisions": self.collisions,
-                "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
-                "active_target": self.active_target, "rng": self.rng}
+        out = {"format": STATE_FORMAT, "version": 1, "step": self.step,
+               "targets_found": self.targets_found, "collisions": self.collisions,
+               "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
+               "active_target": self.active_target, "rng": self.rng}
+        if self.active_target_xy is not None:
+            out["active_target_xy"] = list(self.active_target_xy)
+        return out
 
     @classmethod
     def from_json(cls, d: dict) -> LearnState:
+        xy = d.get("active_target_xy")
         return cls(step=int(d["step"]), targets_found=int(d["targets_found"]),
                    collisions=int(d["collisions"]), pose=Pose(**d["pose"]),
-                   active_target=d.get("active_target"), rng=d["rng"])
+                   active_target=d.get("active_target"), rng=d["rng"],
+                   active_target_xy=None if xy is None else (float(xy[0]), float(xy[1])))
 
 
 @dataclass(frozen=True)
@@ -174,10 +183,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         recorders = [curves]
         if log_path is not None:
             recorders.append(open_log(log_path, config, arena, log_meta or {"phase": "learn"}))
-        ids = tuple(t.id for t in arena.targets)
-        targets = random_target_order(ids, rng)
-        if state is not None and state.active_target is not None:
-            targets = _prepend(state.active_target, targets)
+        targets = learning_targets(config, arena, rng, state)
         t0 = time.perf_counter()
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
         stop = LearningStop(config.learning, prev_targets)
@@ -193,7 +199,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         step=first_step + result.actions,
         targets_found=prev_targets + len(result.targets_found),
         collisions=prev_collisions + result.collisions,
-        pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state)
+        pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state,
+        active_target_xy=last.target_xy if config.learning.targets == "random" else None)
     c = curves.curves()
     w = c.windows(1000)
     mean_sigma = stop.mean_sigma
@@ -267,6 +274,25 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         raise type(result.error)(*result.error.problems,
                                  f"what was done is saved in {run.path}") from None
     return run.path, summary
+
+
+def learning_targets(config: ExperimentConfig, arena: Arena, rng: np.random.Generator,
+                     state: LearnState | None = None) -> Iterator[int | Target]:
+    """The endless target sequence of a learning run (config ``learning.targets``): a random
+    order over the arena's targets, or targets at random free points; a resumed run
+    (``state``) first goes on to the target it was heading for."""
+    first = None
+    if config.learning.targets == "random":
+        start = 1 if state is None or state.active_target is None else state.active_target + 1
+        rest = random_free_targets(arena, config.learning.target_clearance_m, rng, start)
+        if state is not None and state.active_target_xy is not None:
+            x, y = state.active_target_xy
+            first = Target(id=state.active_target, x=x, y=y, radius=arena.targets[0].radius)
+    else:
+        rest = random_target_order(tuple(t.id for t in arena.targets), rng)
+        if state is not None:
+            first = state.active_target
+    return rest if first is None else _prepend(first, rest)
 
 
 def _prepend(first, rest):

@@ -6,7 +6,8 @@ b = 0, a use count and the first and last step it occurred (the occurrence lag).
 
 Learning, with pattern q at step t: noise g ~ N(0, sigma_q^2) (3 values) is added to k_q for
 the action (Eq. 4); after observing DRF(t):
-``k <- clip(k + eps g, 0, 1)`` if DRF > b_q (Eq. 5), then ``sigma_q <- lam sigma_q`` and
+``k <- clip(k + eps g, 0, 1)`` if DRF > b_q (Eq. 5; or projected onto the simplex, config
+``learning.weights``), then ``sigma_q <- lam sigma_q`` and
 ``b_q <- b_q + beta (DRF - b_q)``.
 """
 
@@ -30,11 +31,26 @@ def exploration_noise(sigma: float, rng: np.random.Generator) -> np.ndarray:
     return rng.normal(0.0, sigma, size=3)
 
 
+def project_simplex(v: np.ndarray, total: float = 1.0) -> np.ndarray:
+    """The point of {k >= 0, sum k = total} nearest to ``v`` (Euclidean; the sort-based
+    algorithm of Held et al. 1974 / Duchi et al. 2008) [weight]."""
+    u = np.sort(v)[::-1]
+    css = np.cumsum(u) - total
+    idx = np.arange(1, len(v) + 1)
+    rho = int(np.nonzero(u - css / idx > 0)[0][-1])
+    return np.maximum(v - css[rho] / (rho + 1), 0.0)
+
+
 def efferent_update(k: np.ndarray, g: np.ndarray, drf: float, b: float,
                     cfg: LearningConfig) -> tuple[np.ndarray, bool]:
-    """Eq. 5: ``k + eps g`` clipped to [0, 1] if DRF > b, else k unchanged. Returns (k, moved)."""
+    """Eq. 5: ``k + eps g`` if DRF > b, else k unchanged; then bounded as ``cfg.weights``
+    says: clipped to [0, 1], or projected onto the simplex of sum ``cfg.weight_sum``.
+    Returns (k, moved)."""
     if drf > b:
-        return np.clip(k + cfg.eps * g, 0.0, 1.0), True
+        k = k + cfg.eps * g
+        if cfg.weights == "simplex":
+            return project_simplex(k, cfg.weight_sum), True
+        return np.clip(k, 0.0, 1.0), True
     return k, False
 
 

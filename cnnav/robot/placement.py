@@ -8,10 +8,12 @@ adds the checks that need the world. Problems are reported as ``FILE: element: m
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from cnnav.arena import Arena, arena_file, load_arena
+import numpy as np
+
+from cnnav.arena import Arena, Target, arena_file, load_arena
 from cnnav.config import P3AT_BODY
 from cnnav.errors import ConfigError, located
 from cnnav.robot import world
@@ -64,3 +66,25 @@ def load_placed_arena(path: str | Path, body: Sequence[Sequence[float]] | None =
         arena = load_arena(file)
         check_placement(arena, P3AT_BODY if body is None else body, file)
     return arena
+
+
+def random_free_targets(arena: Arena, clearance_m: float, rng: np.random.Generator,
+                        first_id: int = 1, tries: int = 10_000) -> Iterator[Target]:
+    """Endless targets, each at a uniformly random point of the arena's bounds that is at
+    least ``clearance_m`` [m] from every wall and obstacle, with the radius of the arena's
+    first target; ids count up from ``first_id``. Drawn lazily from ``rng``, one when the
+    previous one is found (paper §4.1-4.2: "six targets randomly placed", "when the target is
+    found it is switched off and another target appears in the arena"). ConfigError when
+    ``tries`` draws in a row find no such point."""
+    space, _ = world.static_space(arena)
+    b, radius, n = arena.bounds, arena.targets[0].radius, first_id
+    while True:
+        for _ in range(tries):
+            x, y = float(rng.uniform(b.xmin, b.xmax)), float(rng.uniform(b.ymin, b.ymax))
+            if world.clearance(space, (x, y), clearance_m) >= clearance_m:
+                break
+        else:
+            raise ConfigError(f"arena {arena.name!r}: no free point {clearance_m} m from every "
+                              f"wall in {tries} draws (learning.target_clearance_m)")
+        yield Target(id=n, x=x, y=y, radius=radius)
+        n += 1

@@ -14,7 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 
-from cnnav.arena import Arena, MovingTarget
+from cnnav.arena import Arena, MovingTarget, Target
 from cnnav.config import TargetSensorConfig
 from cnnav.robot.interface import Pose
 
@@ -80,14 +80,16 @@ def random_step(
 
 
 class TargetQueue:
-    """The active target of a lazily consumed sequence of target numbers.
+    """The active target of a lazily consumed sequence of target numbers (of the arena's
+    targets) or :class:`~cnnav.arena.Target` objects (targets of their own, e.g. placed at
+    random for learning: :func:`cnnav.robot.placement.random_free_targets`).
 
     ``check(x, y)`` is called at every physics sub-step with the robot's centre [m]; a found
     target is recorded in ``found`` and the next one of the sequence becomes active (it may be
     found in the same call). ``move(rng, is_free)`` takes the moving-target step of one action.
     """
 
-    def __init__(self, arena: Arena, sequence: Iterable[int]):
+    def __init__(self, arena: Arena, sequence: Iterable[int | Target]):
         self._arena = arena
         self._moving: MovingTarget | None = arena.moving
         self._it: Iterator[int] = iter(sequence)
@@ -100,11 +102,12 @@ class TargetQueue:
         self._next()
 
     def _next(self) -> None:
-        self.active = next(self._it, None)
-        if self.active is None:
-            self.xy = None
+        item = next(self._it, None)
+        if item is None:
+            self.active, self.xy = None, None
             return
-        t = self._arena.target(self.active)
+        t = item if isinstance(item, Target) else self._arena.target(item)
+        self.active = t.id
         self.xy = (t.x, t.y)
         self.radius2 = t.radius * t.radius
         self._waypoint = 0
