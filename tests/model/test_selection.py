@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 
 from cnnav.config import LearningConfig
 from cnnav.model.selection import (
@@ -53,3 +54,31 @@ def test_pattern_vector_creates_once():
     assert not new2 and e2 is e and len(pv) == 1
     back = PatternVector.from_entries(pv.entries())
     np.testing.assert_array_equal(back.get(52274).k, e.k)
+
+
+def test_simplex_projection_is_the_nearest_point_of_the_simplex():
+    from cnnav.model.selection import project_simplex
+
+    rng = np.random.default_rng(5)
+    for total in (1.0, 0.6):
+        for v in rng.normal(0.4, 0.8, size=(200, 3)):
+            p = project_simplex(v, total)
+            assert p.min() >= 0 and p.sum() == pytest.approx(total)
+            # no point of the simplex is nearer (checked against a grid of the simplex)
+            a, b = np.meshgrid(np.linspace(0, total, 41), np.linspace(0, total, 41))
+            grid = np.stack([a.ravel(), b.ravel(), total - a.ravel() - b.ravel()], axis=1)
+            grid = grid[grid[:, 2] >= -1e-12]
+            assert np.linalg.norm(v - p) <= np.linalg.norm(grid - v, axis=1).min() + 1e-9
+    # a point of the simplex stays where it is
+    np.testing.assert_allclose(project_simplex(np.array([0.2, 0.3, 0.5])), [0.2, 0.3, 0.5])
+
+
+def test_efferent_update_on_the_simplex():
+    cfg = LearningConfig(weights="simplex", weight_sum=0.6)
+    k = np.array([0.2, 0.2, 0.2])
+    new, moved = efferent_update(k, np.array([3.0, 0.0, 0.0]), drf=1.0, b=0.0, cfg=cfg)
+    # k + 0.1 g = (0.5, 0.2, 0.2), projected onto sum 0.6: (0.4, 0.1, 0.1)
+    assert moved
+    np.testing.assert_allclose(new, [0.4, 0.1, 0.1])
+    same, moved = efferent_update(k, np.array([3.0, 0.0, 0.0]), drf=-1.0, b=0.0, cfg=cfg)
+    assert not moved and same is k

@@ -108,3 +108,41 @@ def test_an_endless_sequence_over_one_target_finds_it_once_per_check(make_arena)
     q = TargetQueue(arena, [1, 2])
     q.check(5.05, 5.0)
     assert q.found == [1, 2] and q.active is None
+
+
+def test_random_learning_targets_are_free_lazy_and_resume_where_they_were(three_rooms):
+    from cnnav.config import ExperimentConfig
+    from cnnav.jobs.learn import LearnState, learning_targets
+    from cnnav.robot import world
+    from cnnav.robot.interface import Pose
+    from cnnav.robot.targets import TargetQueue
+
+    cfg = ExperimentConfig(learning={"targets": "random", "target_clearance_m": 0.4})
+    rng = np.random.default_rng(3)
+    it = learning_targets(cfg, three_rooms, rng)
+    before = rng.bit_generator.state
+    first = next(it)
+    assert rng.bit_generator.state != before  # drawn when asked for, from the run's generator
+    targets = [first] + [next(it) for _ in range(199)]
+    assert [t.id for t in targets] == list(range(1, 201))
+    space, _ = world.static_space(three_rooms)
+    b = three_rooms.bounds
+    for t in targets:
+        assert b.xmin < t.x < b.xmax and b.ymin < t.y < b.ymax
+        assert world.clearance(space, (t.x, t.y), 1.0) >= 0.4
+        assert t.radius == three_rooms.targets[0].radius
+    # spread over the whole arena, not the six places: every room gets some
+    assert {t.x < 3.0 for t in targets} == {True, False}
+    assert {t.y < 2.3 for t in targets if t.x > 3.0} == {True, False}
+    # the queue takes them as targets of their own; a found one makes way for the next
+    q = TargetQueue(three_rooms, iter(targets[:2]))
+    assert q.active == 1 and q.xy == (targets[0].x, targets[0].y)
+    q.check(targets[0].x, targets[0].y)
+    assert q.found == [1] and q.active == 2
+    # a resumed run heads first for the target it was heading for, then goes on counting
+    state = LearnState(step=10, targets_found=4, collisions=0, pose=Pose(0, 0, 0),
+                       active_target=5, rng={}, active_target_xy=(1.5, 1.0))
+    it = learning_targets(cfg, three_rooms, np.random.default_rng(0), state)
+    t5, t6 = next(it), next(it)
+    assert (t5.id, t5.x, t5.y) == (5, 1.5, 1.0) and t6.id == 6
+    assert LearnState.from_json(state.to_json()) == state
