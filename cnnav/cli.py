@@ -103,6 +103,9 @@ def config_schema_cmd() -> None:
     typer.echo(json.dumps(config_schema(), indent=2))
 
 
+QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")]
+
+
 # basins ------------------------------------------------------------------------------------------
 @app.command("basins")
 def basins_cmd(
@@ -111,22 +114,38 @@ def basins_cmd(
         Path | None,
         typer.Option("--model", help="model.json (or its run directory): learned sensing neurons"),
     ] = None,
+    fig3b: Annotated[
+        bool,
+        typer.Option("--fig3b", help="learn with only the L and R obstacle distances as inputs "
+                     "(sensing.inputs=two_obstacle, learning.max_actions long), then map the "
+                     "basins before and after learning (paper Fig. 3(b))"),
+    ] = False,
     seed: SeedOpt = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
     out: OutOpt = None,
+    quiet: QuietOpt = False,
 ) -> None:
     """Fig. 3: basins of attraction of the patterns over C(1,4) x C(4,1) in [-1, 1]."""
-    from cnnav.jobs.basins import run_basins
+    from cnnav.jobs.basins import run_basins, run_fig3b
 
     cfg = _config(config, set_, seed)
+    if fig3b:
+        if model is not None:
+            raise CnnavError("--fig3b: not with --model (it learns its own two-input model; "
+                             "`cnnav basins --model RUN/learn` maps that one again)")
+        with _LearnProgress(cfg.learning.max_actions, quiet) as bar:
+            path, s = run_fig3b(cfg, grid, out, learn_progress=bar)
+        typer.echo(f"Fig. 3: {s['patterns_before']} patterns before learning, "
+                   f"{s['patterns_after']} after (paper {s['paper_before']} -> "
+                   f"{s['paper_after']}) -> {path}")
+        return
     with _progress("basins") as bar:
         path, summary = run_basins(cfg, grid, model, out, progress=bar)
     typer.echo(f"{grid}x{grid} grid: {summary['distinct_patterns']} distinct patterns -> {path}")
 
 
 # learn -------------------------------------------------------------------------------------------
-QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")]
 
 
 @app.command("learn")
@@ -164,6 +183,8 @@ def learn_cmd(
         f"{summary.targets_found} targets, {summary.collisions} collisions, "
         f"{summary.patterns} patterns, {summary.actions_per_s:.0f} actions/s -> {path}"
     )
+    if summary.diagnostics is not None:
+        typer.echo(summary.diagnostics.digest())
     if summary.stop_reason == "interrupted":
         raise typer.Exit(130)
 

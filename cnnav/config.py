@@ -75,6 +75,13 @@ class SensingConfig(Frozen):
     aging: float = Field(
         0.999, gt=0, le=1, description="m <- aging * m after every action [dimensionless]"
     )
+    inputs: Literal["six", "two_obstacle"] = Field(
+        "six",
+        description="which SNs feed the RD-CNN: 'six' (F, L, R, T, O, P, SPEC §4) or "
+        "'two_obstacle' (paper §2.3.2, Fig. 3(b): only the L and R obstacle distances, into "
+        "C(1,4) and C(4,1), every other first-layer cell 0; afferent learning on those two "
+        "SNs only)",
+    )
 
     @model_validator(mode="after")
     def _range(self) -> SensingConfig:
@@ -421,6 +428,11 @@ MODEL_SECTIONS: dict[str, frozenset[str]] = {
 }
 
 
+#: fields added to a model section after model files were written -> their default: left out
+#: of the section's digest while at that default, so those files still fit the config
+DIGEST_ADDED_FIELDS: dict[str, dict[str, Any]] = {"sensing": {"inputs": "six"}}
+
+
 def _sha256(obj: Any) -> str:
     """sha256 of the canonical JSON of ``obj``."""
     blob = json.dumps(obj, sort_keys=True, separators=(",", ":"))
@@ -454,8 +466,13 @@ class ExperimentConfig(Frozen):
     def model_digest(self) -> dict[str, str]:
         """sha256 of each section a learned model depends on (:data:`MODEL_SECTIONS`), what
         model files record: seed, output dir, arena paths, robot and phases are left out."""
-        return {name: _sha256(getattr(self, name).model_dump(mode="json", exclude=set(skip)))
-                for name, skip in MODEL_SECTIONS.items()}
+        out = {}
+        for name, skip in MODEL_SECTIONS.items():
+            section = getattr(self, name)
+            added = {f for f, default in DIGEST_ADDED_FIELDS.get(name, {}).items()
+                     if getattr(section, f) == default}
+            out[name] = _sha256(section.model_dump(mode="json", exclude=set(skip) | added))
+        return out
 
     def to_yaml(self) -> str:
         """The resolved config, every default included, as YAML that loads back to the same."""

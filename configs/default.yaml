@@ -24,6 +24,7 @@ sensing:          # SPEC §3
   theta_max: 3.0
   m0: 0.5
   aging: 0.999
+  inputs: six       # six (F, L, R, T, O, P) or two_obstacle (only L, R into C(1,4), C(4,1): Fig. 3(b))
 
 learning:         # SPEC §5
   sigma0: 1.0

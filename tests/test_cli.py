@@ -147,3 +147,34 @@ def test_without_a_checkout_the_built_in_defaults_and_bundled_arenas_serve(
     assert (tmp_path / "a.png").read_bytes()[:4] == b"\x89PNG"
     res = invoke("config", "show", "--set", "rdcnn.dt=-1")
     assert_user_error(res, "--set: rdcnn.dt:")
+
+
+def test_basins_fig3b_learns_with_two_inputs_and_writes_both_counts(
+    tmp_path, default_config_path, no_figures
+):
+    out = tmp_path / "f3"
+    res = invoke("basins", "--fig3b", "--grid", 7, "-c", default_config_path, "--quiet",
+                 "--set", "learning.max_actions=150", "--out", out)
+    assert res.exit_code == 0, res.output
+    s = json.loads((out / "summary.json").read_text())
+    before, after = np.load(out / "before" / "codes.npy"), np.load(out / "after" / "codes.npy")
+    assert s["patterns_before"] == len(np.unique(before))
+    assert s["patterns_after"] == len(np.unique(after))
+    assert (s["paper_before"], s["paper_after"]) == (39, 15)
+    assert (f"Fig. 3: {s['patterns_before']} patterns before learning, "
+            f"{s['patterns_after']} after (paper 39 -> 15)") in res.output
+    assert s["sensing_inputs"] == "two_obstacle" and s["learning"]["actions"] == 150
+    assert "inputs: two_obstacle" in (out / "learn" / "config.yaml").read_text()
+    # the map before learning is the plain map of the same seed and grid
+    plain = tmp_path / "plain"
+    assert invoke("basins", "--grid", 7, "-c", default_config_path, "--out", plain).exit_code == 0
+    np.testing.assert_array_equal(np.load(plain / "codes.npy"), before)
+    # the two-input model maps again with the default config: the same "after" map
+    again = tmp_path / "again"
+    res = invoke("basins", "--grid", 7, "-c", default_config_path, "--model", out / "learn",
+                 "--out", again)
+    assert res.exit_code == 0, res.output
+    np.testing.assert_array_equal(np.load(again / "codes.npy"), after)
+    assert json.loads((again / "summary.json").read_text())["sensing_inputs"] == "two_obstacle"
+    assert_user_error(invoke("basins", "--fig3b", "--model", out / "learn", "-c",
+                             default_config_path, "--out", tmp_path / "x"), "--fig3b")

@@ -20,11 +20,9 @@ def _colour_index(bmap: BasinsMap):
     return pats, idx, distinct_colours(len(pats))
 
 
-def plot_basins(bmap: BasinsMap, path: Path) -> Path:
-    """The basins map: one colour per pattern, C(1,4) on x, C(4,1) on y, count in the title."""
+def _draw_map(ax, bmap: BasinsMap, title: str | None = None) -> None:
+    """One basins map on ``ax``: one colour per pattern, C(1,4) on x, C(4,1) on y."""
     pats, idx, colours = _colour_index(bmap)
-    fig = Figure(figsize=(6, 5.4))
-    ax = fig.subplots()
     ax.imshow(idx, origin="lower", extent=(-1, 1, -1, 1), cmap=ListedColormap(colours),
               vmin=-0.5, vmax=len(pats) - 0.5, interpolation="nearest", aspect="equal")
     n = bmap.codes.shape[0]
@@ -36,7 +34,27 @@ def plot_basins(bmap: BasinsMap, path: Path) -> Path:
         ax.set_xlabel("initial condition of C(1,4) (top-right corner)")
         ax.set_ylabel("initial condition of C(4,1) (bottom-left corner)")
         kind = "initial"
-    ax.set_title(f"Basins of attraction ({kind}): {len(pats)} patterns, {n}x{n} grid")
+    ax.set_title(title or f"Basins of attraction ({kind}): {len(pats)} patterns, {n}x{n} grid")
+
+
+def plot_basins(bmap: BasinsMap, path: Path) -> Path:
+    """The basins map: one colour per pattern, C(1,4) on x, C(4,1) on y, count in the title."""
+    fig = Figure(figsize=(6, 5.4))
+    _draw_map(fig.subplots(), bmap)
+    return save_png(fig, path)
+
+
+def plot_fig3(before: BasinsMap, after: BasinsMap, path: Path,
+              paper: tuple[int, int] = (39, 15)) -> Path:
+    """Fig. 3 (a) and (b) side by side: before learning and with the learned SNs."""
+    fig = Figure(figsize=(12, 5.6))
+    ax_a, ax_b = fig.subplots(1, 2)
+    _draw_map(ax_a, before, f"(a) before learning: {len(before.patterns())} patterns "
+              f"(paper {paper[0]})")
+    _draw_map(ax_b, after, f"(b) learned SN_L, SN_R: {len(after.patterns())} patterns "
+              f"(paper {paper[1]})")
+    n = before.codes.shape[0]
+    fig.suptitle(f"Fig. 3: basins of attraction, {n}x{n} grid, two-input learning")
     return save_png(fig, path)
 
 

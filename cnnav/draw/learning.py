@@ -1,5 +1,5 @@
 """Learning-curve figures: Fig. 4 (new patterns), Fig. 7 (k of the most used patterns),
-reward, and targets / collisions per 1,000 actions."""
+reward, targets / collisions per 1,000 actions, and the learning diagnostics."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from matplotlib.figure import Figure
 
 from cnnav.draw.common import draw_pattern, save_png
 from cnnav.recording.curves import Curves
+from cnnav.recording.diagnostics import LearningDiagnostics
 
 WEIGHT_NAMES = ("k_o (optomotor)", "k_a (avoidance)", "k_p (phonotaxis)")
 WEIGHT_COLOURS = ("tab:blue", "tab:red", "tab:green")
@@ -74,13 +75,58 @@ def plot_targets_collisions(c: Curves, path: Path) -> Path:
     return save_png(fig, path)
 
 
-def plot_learning(c: Curves, out: Path) -> list[Path]:
-    """All learning figures into ``out``."""
+def plot_learning(c: Curves, out: Path,
+                  diagnostics: LearningDiagnostics | None = None) -> list[Path]:
+    """All learning figures into ``out`` (``diagnostics.png`` with ``diagnostics``)."""
     if len(c.step) == 0:
         return []
+    extra = [plot_diagnostics(diagnostics, out / "diagnostics.png")] if diagnostics else []
     return [
         plot_new_patterns(c, out / "new_patterns.png"),
         plot_weights(c, out / "weights.png"),
         plot_reward(c, out / "reward.png"),
         plot_targets_collisions(c, out / "targets_collisions.png"),
+        *extra,
     ]
+
+
+def plot_diagnostics(d: LearningDiagnostics, path: Path) -> Path:
+    """Learning diagnostics: per block targets, in-contact rate and mean sigma; histograms
+    of the k sums (over uses) and of the pattern use counts."""
+    fig = Figure(figsize=(11, 6.4), layout="constrained")
+    grid = fig.add_gridspec(2, 6)
+    x = np.array([b.start for b in d.blocks], dtype=float) / 1000
+    per_block = (
+        ([b.targets for b in d.blocks], "targets found", "tab:green"),
+        ([100 * b.in_contact_rate for b in d.blocks], "actions in contact [%]", "tab:red"),
+        ([b.mean_sigma for b in d.blocks], "mean sigma of patterns used", "tab:purple"),
+    )
+    for i, (y, label, colour) in enumerate(per_block):
+        ax = fig.add_subplot(grid[0, 2 * i : 2 * i + 2])
+        ax.bar(x + 0.5 * d.block / 1000, y, width=0.8 * d.block / 1000, color=colour)
+        ax.set_xlabel("thousand actions")
+        ax.set_ylabel(f"{label}\nper {d.block:,} actions", fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+    ax = fig.add_subplot(grid[1, :3])
+    e = np.array(d.k_sum.edges)
+    ax.bar(e[:-1], d.k_sum.counts, width=np.diff(e), align="edge", color="tab:blue")
+    med = d.k_sum.median
+    ax.set_xlabel("k_o + k_a + k_p of the final patterns")
+    ax.set_ylabel("uses")
+    ax.set_title(f"k sums over {d.k_sum.n} uses"
+                 + (f" (median {med:.2f}; fixed policy: 0.6)" if med is not None else ""),
+                 fontsize=9)
+    ax.grid(alpha=0.3, axis="y")
+    ax = fig.add_subplot(grid[1, 3:])
+    e = d.use_counts.edges
+    labels = [f"{int(a)}-{int(b) - 1}" if b - a > 1 else f"{int(a)}"
+              for a, b in zip(e[:-1], e[1:], strict=True)]
+    labels[-1] = f">={int(e[-2])}"
+    ax.bar(range(len(labels)), d.use_counts.counts, color="tab:orange")
+    ax.set_xticks(range(len(labels)), labels, rotation=45, fontsize=7)
+    ax.set_xlabel("uses of a pattern")
+    ax.set_ylabel("patterns")
+    ax.set_title(f"{d.patterns} patterns, {d.patterns_rare} used < {d.rare} times", fontsize=9)
+    ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(f"Learning diagnostics: {d.actions} actions, {d.targets} targets")
+    return save_png(fig, path)

@@ -10,8 +10,8 @@ logs of ``--logs``, which the workers stream into the run directory).
 Outputs in the run directory: ``table2.*``, ``table3.*``, ``table4.*`` (Markdown, CSV, JSON),
 ``episodes.json`` (every episode), ``summary.json``, figures (``actions.png``,
 ``collisions.png``: mean and 95 % CI per sequence and policy; ``fig8_P0.png`` and
-``fig9_second_arena.png``: a trajectory per policy; ``table4.png``), and ``learn/seed-N/``
-with each learning run.
+``fig9_second_arena.png``: a trajectory per policy; ``table4.png``), ``learning.*`` (the
+learning runs' diagnostics, one row per seed) and ``learn/seed-N/`` with each learning run.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
+from cnnav.jobs.diagnostics import write_learning_table
 from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnOutcome, learn, write_learn
 from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed, write_report
@@ -198,6 +199,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 lrun.write_manifest(run.status or "failed", ended=now())
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
                                model_path, figures=figures)
+        write_learning_table(run.path, {s: x.summary for s, x in learned.items()})
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)
     if failure is not None:

@@ -27,6 +27,7 @@ from cnnav.model.policies import LearnedPolicy
 from cnnav.modelfile import ModelFile, check_model, load_model, save_model
 from cnnav.phases import LearningStop, Phase, PhaseResult
 from cnnav.recording.curves import CurveRecorder, Curves
+from cnnav.recording.diagnostics import LearningDiagnostics, learning_diagnostics
 from cnnav.robot.interface import Pose, Robot
 from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.targets import random_target_order
@@ -85,7 +86,9 @@ class LearnWindow:
 class LearnSummary:
     """summary.json of a learn run. ``targets_found``, ``collisions``: this run's;
     ``total_*``: with the run it resumes. ``mean_sigma_last_window``: what the sigma stop
-    rule saw (None before any action). ``figures``: the PNGs written (empty until then)."""
+    rule saw (None before any action). ``figures``: the PNGs written (empty until then).
+    ``diagnostics``: this run's curves and the final model's patterns
+    (:mod:`cnnav.recording.diagnostics`; None in a summary written before they existed)."""
 
     seed: int
     actions: int
@@ -100,18 +103,22 @@ class LearnSummary:
     wall_s: float
     actions_per_s: float | None
     figures: tuple[str, ...] = ()
+    diagnostics: LearningDiagnostics | None = None
 
     def to_json(self) -> dict:
         out = asdict(self)
         out["per_1000_actions"] = [asdict(w) for w in self.per_1000_actions]
         out["figures"] = list(self.figures)
+        out["diagnostics"] = self.diagnostics.to_json() if self.diagnostics else None
         return out
 
     @classmethod
     def from_json(cls, d: dict) -> LearnSummary:
-        fields = {k: d[k] for k in cls.__dataclass_fields__}
+        fields = {k: d[k] for k in cls.__dataclass_fields__ if k != "diagnostics"}
         fields["per_1000_actions"] = tuple(LearnWindow(**w) for w in d["per_1000_actions"])
         fields["figures"] = tuple(d["figures"])
+        diag = d.get("diagnostics")
+        fields["diagnostics"] = LearningDiagnostics.from_json(diag) if diag else None
         return cls(**fields)
 
 
@@ -196,6 +203,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state)
     c = curves.curves()
     w = c.windows(1000)
+    model_out = controller.model()
     mean_sigma = stop.mean_sigma
     summary = LearnSummary(
         seed=config.seed,
@@ -215,8 +223,9 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
             for i in range(len(w["start"]))),
         wall_s=wall,
         actions_per_s=result.actions / wall if wall > 0 else None,
+        diagnostics=learning_diagnostics(c, model_out),
     )
-    return LearnOutcome(model=controller.model(), curves=c, result=result, summary=summary,
+    return LearnOutcome(model=model_out, curves=c, result=result, summary=summary,
                         state=new_state)
 
 
@@ -230,7 +239,8 @@ def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True) -> L
     if figures:
         from cnnav.draw.learning import plot_learning
 
-        made = tuple(p.name for p in plot_learning(outcome.curves, run_dir))
+        made = tuple(p.name for p in plot_learning(outcome.curves, run_dir,
+                                                   outcome.summary.diagnostics))
     summary = replace(outcome.summary, figures=made)
     atomic_write_json(run_dir / "summary.json", summary.to_json())
     return summary

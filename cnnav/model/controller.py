@@ -32,7 +32,14 @@ from cnnav.model.selection import (
     exploration_noise,
     update_baseline,
 )
-from cnnav.model.sensing import afferent_update, initial_theta, sn_outputs
+from cnnav.model.sensing import (
+    FED_SNS,
+    N_STIMULI,
+    afferent_update,
+    initial_theta,
+    lattice_inputs,
+    sn_outputs,
+)
 from cnnav.model.stimuli import scale_distance, stimuli
 from cnnav.modelfile import ModelFile, SensingState
 from cnnav.quantities import quantity, unlogged
@@ -88,7 +95,9 @@ class Controller:
              ``prev_rotation`` A_F(t-1) [deg], ``prev_reward`` RF(t-1), ``step``; from
              ``policy.model`` if it has one, else identity SNs and an empty pattern vector.
     ``learning=True`` (only for a policy that ``learns``) adds exploration noise and applies
-    the efferent and afferent updates. All randomness comes from ``rng``, the run's one
+    the efferent and afferent updates. ``sensing.inputs: two_obstacle`` feeds only the L and
+    R SN outputs to the lattice (the other stimulus cells start at 0) and perturbs only
+    those two SNs: the worst component is chosen among L and R (paper §2.3.2, Fig. 3(b)). All randomness comes from ``rng``, the run's one
     generator.
     """
 
@@ -101,6 +110,11 @@ class Controller:
         self.policy = policy
         self.learning = learning
         self.settle = settler or settler_for(config.rdcnn)
+        #: the SNs that reach the lattice, and the reward components whose SN afferent
+        #: learning may perturb (None: all)
+        self.fed = FED_SNS[config.sensing.inputs]
+        self.components = (None if len(self.fed) == N_STIMULI else
+                           tuple(c for c, k in COMPONENT_SN.items() if k in self.fed))
         model = policy.model
         if model is not None:
             self.theta = np.array(model.sensing.theta, dtype=np.float64)
@@ -128,6 +142,8 @@ class Controller:
         cfg = self.config
         st = stimuli(reading, self.prev_rotation, cfg)
         sn = sn_outputs(st, self.theta)
+        if self.components is not None:
+            sn = lattice_inputs(sn, self.fed)
         x1, x2 = initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
         res = self.settle.code(x1, x2)
         code = int(res.codes)
@@ -155,7 +171,8 @@ class Controller:
             entry.sigma = decay_sigma(entry.sigma, self.config.learning)
             entry.b = update_baseline(entry.b, drf, self.config.learning)
             if drf < 0:
-                afferent = worst_component(rw, self.prev_reward, self.config.reward)
+                afferent = worst_component(rw, self.prev_reward, self.config.reward,
+                                           self.components)
                 sn = COMPONENT_SN[afferent]
                 self.theta = afferent_update(self.theta, sn, decision.stimuli[sn], self.m,
                                              self.config.sensing, self.rng)

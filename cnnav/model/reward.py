@@ -65,9 +65,11 @@ def reward(prev_rotation_deg: float, d_scaled: tuple[float, float, float],
     return Reward(rf, rf_o, rf_a, rf_p, r_f, r_l, r_r)
 
 
-def worst_component(now: Reward, before: Reward, cfg: RewardConfig) -> str:
+def worst_component(now: Reward, before: Reward, cfg: RewardConfig,
+                    among: tuple[str, ...] | None = None) -> str:
     """The component with the largest weighted decrease, argmin_c h_c (RF_c(t) - RF_c(t-1))
-    (ties: first in o, F, L, R, p order)."""
+    (ties: first in o, F, L, R, p order); ``among``: only these components (default all)."""
     a = now.weighted_components(cfg)
     b = before.weighted_components(cfg)
-    return min(a, key=lambda c: a[c] - b[c])
+    names = [c for c in a if among is None or c in among]
+    return min(names, key=lambda c: a[c] - b[c])

@@ -16,6 +16,10 @@ from cnnav.config import SensingConfig
 
 N_STIMULI = 6
 
+#: ``sensing.inputs`` -> the SNs (stimulus indices, F L R T O P order) whose outputs reach
+#: the RD-CNN: all six, or only L and R (paper §2.3.2: C(1,4) and C(4,1), Fig. 3(b))
+FED_SNS = {"six": (0, 1, 2, 3, 4, 5), "two_obstacle": (1, 2)}
+
 
 #: inputs within this of a bin edge count as on it (so -0.8 falls in bin 1 although
 #: -0.8 + 1 is 0.19999999999999996 in floating point)
@@ -47,6 +51,12 @@ def sn_outputs(stimuli, theta: np.ndarray) -> list[float]:
     scale, last, item = bins / 2.0, bins - 1, theta.item
     return [u + item(k, min(math.floor((min(max(u, -1.0), 1.0) + 1.0) * scale + _EDGE), last))
             for k, u in enumerate(stimuli)]
+
+
+def lattice_inputs(sn: list[float], fed: tuple[int, ...]) -> list[float]:
+    """The initial conditions of the six stimulus cells [state]: the SN outputs ``sn`` of
+    the SNs in ``fed``, 0 for the others (their cells start at rest, as in paper §2.3.2)."""
+    return [v if k in fed else 0.0 for k, v in enumerate(sn)]
 
 
 def initial_theta(cfg: SensingConfig) -> np.ndarray:

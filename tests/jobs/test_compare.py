@@ -150,3 +150,30 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
         ],
     )
     assert res.exit_code == 2 and "not found" in res.stderr
+
+
+def test_compare_writes_the_learning_diagnostics_per_seed(compared):
+    _, path, summary = compared
+    rows = json.loads((path / "learning.json").read_text())
+    assert list(rows) == ["0", "1"]
+    for seed in (0, 1):
+        s = summary.learning[seed].summary
+        d = s.diagnostics
+        row = rows[str(seed)]
+        assert row["targets_found"] == s.targets_found and row["actions"] == 300
+        # 300 actions: one block, its in-contact rate is the curves' collided fraction
+        assert len(d.blocks) == 1 and d.blocks[0].actions == 300
+        assert row["in_contact_rate_last_block"] == d.blocks[0].in_contact_actions / 300
+        assert row["final_mean_sigma"] == d.blocks[0].mean_sigma
+        assert row["patterns"] == s.patterns == d.patterns
+        model = json.loads((path / "learn" / f"seed-{seed}" / "model.json").read_text())
+        uses = [p["count"] for p in model["patterns"]]
+        assert row["patterns_rare"] == sum(u < 20 for u in uses) and sum(uses) == 300
+        assert row["median_k_sum"] == d.k_sum.median
+    csv_lines = (path / "learning.csv").read_text().splitlines()
+    assert csv_lines[0].startswith("seed,actions,targets_found") and len(csv_lines) == 3
+    md = (path / "learning.md").read_text()
+    assert md.count("\n| 0 | 300 |") == 1 and md.count("\n| 1 | 300 |") == 1
+    learn_summary = json.loads((path / "learn" / "seed-0" / "summary.json").read_text())
+    assert "diagnostics.png" in learn_summary["figures"]
+    assert learn_summary["diagnostics"]["patterns"] == rows["0"]["patterns"]
