@@ -7,7 +7,8 @@ from cnnav.config import load_config
 from cnnav.jobs.learn import LearnSummary, _curves_csv, learn, run_learn
 from cnnav.modelfile import load_model, save_model
 
-LEARN_FIGURES = ["new_patterns.png", "weights.png", "reward.png", "targets_collisions.png"]
+LEARN_FIGURES = ["new_patterns.png", "weights.png", "reward.png", "targets_collisions.png",
+                 "diagnostics.png"]
 
 
 def cfg(default_config_path, tmp_path, *sets):
