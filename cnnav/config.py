@@ -82,6 +82,12 @@ class SensingConfig(Frozen):
         "C(1,4) and C(4,1), every other first-layer cell 0; afferent learning on those two "
         "SNs only)",
     )
+    monotone: bool = Field(
+        False,
+        description="keep every SN an increasing function (§2.3.4: 'an increasing function "
+        "constituted by ten variable amplitude steps'): a step change is kept only if theta "
+        "stays non-decreasing over the bins",
+    )
 
     @model_validator(mode="after")
     def _range(self) -> SensingConfig:
@@ -447,7 +453,11 @@ MODEL_SECTIONS: dict[str, frozenset[str]] = {
 
 #: fields added to a model section after model files were written -> their default: left out
 #: of the section's digest while at that default, so those files still fit the config
-DIGEST_ADDED_FIELDS: dict[str, dict[str, Any]] = {"sensing": {"inputs": "six"}}
+DIGEST_ADDED_FIELDS: dict[str, dict[str, Any]] = {
+    "sensing": {"inputs": "six", "monotone": False},
+    "learning": {"weights": "clip", "weight_sum": 1.0, "targets": "places",
+                 "target_clearance_m": 0.4},
+}
 
 
 def _sha256(obj: Any) -> str:

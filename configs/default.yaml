@@ -25,6 +25,7 @@ sensing:          # SPEC §3
   m0: 0.5
   aging: 0.999
   inputs: six       # six (F, L, R, T, O, P) or two_obstacle (only L, R into C(1,4), C(4,1): Fig. 3(b))
+  monotone: false   # true: every SN stays an increasing function of its input (§2.3.4)
 
 learning:         # SPEC §5
   sigma0: 1.0

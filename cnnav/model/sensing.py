@@ -70,13 +70,20 @@ def afferent_update(
     """Afferent learning step (§2.3.4): perturb the step of SN ``sn`` at input ``u``.
 
     ``theta_i += rnd``, rnd ~ U(-m, m), kept only if the result stays in
-    [theta_min, theta_max]. Returns a new array; ``theta`` is not modified.
+    [theta_min, theta_max] (and, with ``cfg.monotone``, between its neighbours' steps, so
+    that SN(u) = u + theta_i(u) stays increasing). Returns a new array; ``theta`` is not
+    modified.
     One uniform number is always drawn, so the generator's stream does not depend on the
     outcome.
     """
     out = np.array(theta, dtype=np.float64, copy=True)
     i = _bin(u, out.shape[-1])
     new = out[sn, i] + rng.uniform(-m, m)
-    if cfg.theta_min <= new <= cfg.theta_max:
+    lo, hi = cfg.theta_min, cfg.theta_max
+    if cfg.monotone:
+        row = out[sn]
+        lo = max(lo, row[i - 1]) if i > 0 else lo
+        hi = min(hi, row[i + 1]) if i + 1 < len(row) else hi
+    if lo <= new <= hi:
         out[sn, i] = new
     return out

@@ -50,3 +50,26 @@ def test_afferent_update_touches_only_one_step_and_stays_in_range():
     for _ in range(200):
         edge = afferent_update(edge, 0, -1.0, 0.5, cfg, rng)
         assert -3 <= edge[0, 0] <= 3
+
+
+def test_a_monotone_sn_keeps_increasing():
+    import numpy as np
+
+    from cnnav.config import SensingConfig
+    from cnnav.model.sensing import afferent_update, sn_output
+
+    cfg = SensingConfig(monotone=True)
+    rng = np.random.default_rng(1)
+    theta = np.zeros((6, 10))
+    free = SensingConfig()
+    theta_free = theta.copy()
+    for _ in range(3000):
+        u = float(rng.uniform(-1, 1))
+        theta = afferent_update(theta, 1, u, 0.5, cfg, rng)
+        theta_free = afferent_update(theta_free, 1, u, 0.5, free, np.random.default_rng(rng.integers(1 << 30)))
+    assert np.all(np.diff(theta[1]) >= 0) and np.abs(theta[1]).max() > 0.1
+    assert not np.all(np.diff(theta_free[1]) >= 0)  # the free steps do not stay ordered
+    u = np.linspace(-1, 1, 2001)
+    assert np.all(np.diff(sn_output(u, theta[1])) >= 0)
+    # the other SNs are untouched
+    assert not theta[[0, 2, 3, 4, 5]].any()
