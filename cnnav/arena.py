@@ -9,7 +9,7 @@ arena for a run with both checks. Every problem is reported as ``FILE: element: 
 e.g. ``arena.yaml: targets[2] (id 3): outside the bounds``.
 
 The shipped arenas are package data (``cnnav/arenas/*.yaml``) found by name: ``three_rooms``,
-``second_arena``, ``moving_target`` (see :func:`arena_file`); anything with a path separator or
+``second_arena``, ``third_arena``, ``moving_target`` (see :func:`arena_file`); anything with a path separator or
 a ``.yaml`` / ``.yml`` suffix is a file.
 
 Format (lengths in metres, angles in degrees CCW)::

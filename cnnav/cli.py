@@ -161,7 +161,8 @@ def learn_cmd(
     status = "interrupted, saved" if summary.stop_reason == "interrupted" else "done"
     typer.echo(
         f"learn {status}: {summary.actions} actions ({summary.stop_reason}), "
-        f"{summary.targets_found} targets, {summary.collisions} collisions, "
+        f"{summary.targets_found} targets, {summary.collisions} collisions "
+        f"({summary.contact_actions} actions in contact), "
         f"{summary.patterns} patterns, {summary.actions_per_s:.0f} actions/s -> {path}"
     )
     if summary.stop_reason == "interrupted":
@@ -274,7 +275,8 @@ def test_cmd(
     status = "finished" if r.finished else f"UNFINISHED ({r.stop_reason})"
     seq = ",".join(str(i) for i in r.spec.sequence)
     typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): {r.actions} actions, "
-               f"{r.collisions} collisions, {status} -> {path}")
+               f"{r.collisions} collisions ({r.contact_actions} actions in contact), {status} "
+               f"-> {path}")
 
 
 # compare -----------------------------------------------------------------------------------------
@@ -315,10 +317,11 @@ def compare_cmd(
     baud: BaudOpt = 9600,
     host: HostOpt = None,
 ) -> None:
-    """The paper's evaluation (Tables 2-4) over several seeds, with 95 % CIs.
+    """The paper's evaluation (Tables 2-4, and Table 5) over several seeds, with 95 % CIs.
 
     Per seed: learn (unless --model), then random / fixed / learned on P0-P3 and fixed /
-    learned from ten headings in the second arena."""
+    learned from ten headings in the second arena (Table 4) and in the third (Table 5:
+    generalisation, test.third_arena)."""
     from cnnav.jobs.compare import run_compare
 
     cfg = _config(config, set_, seed)
@@ -341,8 +344,10 @@ def _print_tables(tables, n_seeds: int) -> None:
     from rich.table import Table
 
     console = Console(width=max(120, Console().width))
+    from cnnav.jobs.report import HEADING_TABLES, TABLE4_METRICS, paper_text
+
     titles = {"table2": "Table 2: actions to retrieve all targets",
-              "table3": "Table 3: collisions"}
+              "table3": "Table 3: collisions (contact events; actions in contact beside)"}
     for key, title in titles.items():
         t = Table(title=f"{title} (ours: mean ± 95 % CI over {n_seeds} seeds; paper beside)")
         t.add_column("seq")
@@ -350,6 +355,8 @@ def _print_tables(tables, n_seeds: int) -> None:
             t.add_column(p, justify="right")
             t.add_column("impr. %", justify="right")
             t.add_column("paper", justify="right", style="dim")
+        if key == "table3":
+            t.add_column("in contact R / F / L", justify="right")
         for seq, row in getattr(tables, key).items():
             cells = [seq]
             for p in ("random", "fixed", "learned"):
@@ -362,21 +369,29 @@ def _print_tables(tables, n_seeds: int) -> None:
                 cells.append(f"{c.improvement:.1f}")
                 ref = row.paper
                 cells.append(f"{ref[p]} ({row.paper_improvement[p]:.1f}%)" if ref else "–")
+            if key == "table3":
+                ca = row.contact_actions or {}
+                cells.append(" / ".join(f"{ca[p].mean:.1f}" if p in ca else "–"
+                                        for p in ("random", "fixed", "learned")))
             t.add_row(*cells)
         console.print(t)
-    t4 = tables.table4
-    t = Table(title="Table 4: second arena, initial headings (mean ± std)")
-    for col in ("", "fixed", "learned", "paper fixed", "paper learned"):
-        t.add_column(col, justify="right")
-    for key, row in t4.items():
-        cells = [f"number of {key}"]
-        for p in ("fixed", "learned"):
-            c = row.ours.get(p)
-            cells.append("–" if c is None else f"{c.mean:.1f} ± {c.std:.1f}"
-                         + (f" [{c.unfinished} unf.]" if c.unfinished else ""))
-        cells += [f"{row.paper[p][0]:g} ± {row.paper[p][1]:g}" for p in ("fixed", "learned")]
-        t.add_row(*cells)
-    console.print(t)
+    labels = {key: label for key, _, label in TABLE4_METRICS}
+    for table in HEADING_TABLES:
+        rows = getattr(tables, table.name)
+        if rows is None:
+            continue
+        t = Table(title=f"{table.title} (mean ± std)")
+        for col in ("", "fixed", "learned", "paper fixed", "paper learned"):
+            t.add_column(col, justify="right")
+        for key, row in rows.items():
+            cells = [labels[key]]
+            for p in ("fixed", "learned"):
+                c = row.ours.get(p)
+                cells.append("–" if c is None else f"{c.mean:.1f} ± {c.std:.1f}"
+                             + (f" [{c.unfinished} unf.]" if c.unfinished else ""))
+            cells += [paper_text(row, p) for p in ("fixed", "learned")]
+            t.add_row(*cells)
+        console.print(t)
 
 
 # sweep -------------------------------------------------------------------------------------------
@@ -526,8 +541,8 @@ arena_app = typer.Typer(
 )
 app.add_typer(arena_app, name="arena")
 ArenaArg = Annotated[
-    str, typer.Argument(help="a bundled arena's name (three_rooms, second_arena, moving_target) "
-                        "or an arena file (YAML)")
+    str, typer.Argument(help="a bundled arena's name (three_rooms, second_arena, third_arena, "
+                        "moving_target) or an arena file (YAML)")
 ]
 
 

@@ -298,10 +298,16 @@ class TestPhaseConfig(Frozen):
         description="arena of the Table 4 statistics (its own target sequence): a bundled "
         "arena's name or a file (relative to the config file)",
     )
+    third_arena: str | None = Field(
+        "third_arena",
+        description="arena of Table 5 (generalisation beyond Table 4: Table 4's protocol, "
+        "headings and caps, in an arena no parameter was chosen on): a bundled arena's name "
+        "or a file (relative to the config file); null: no Table 5",
+    )
     headings_deg: tuple[float, ...] = Field(
         tuple(float(h) for h in range(0, 360, 36)),
         min_length=1,
-        description="initial headings of the Table 4 runs [deg]",
+        description="initial headings of the Table 4 (and Table 5) runs [deg]",
     )
     moving_arena: str = Field(
         "moving_target",
@@ -433,7 +439,8 @@ class ExperimentConfig(Frozen):
     seed: int = Field(0, ge=0, description="seed of the run's one numpy Generator")
     arena: str = Field(
         "three_rooms",
-        description="a bundled arena's name (three_rooms, second_arena, moving_target: no '/' "
+        description="a bundled arena's name (three_rooms, second_arena, third_arena, "
+        "moving_target: no '/' "
         "and no .yaml suffix) or an arena file; a relative path is relative to the config file",
     )
     output_dir: str = Field("runs", description="where fresh run directories are created")
@@ -566,7 +573,8 @@ def is_bundled_name(value: str | Path) -> bool:
 
 #: config values that are arenas: a file path is resolved against the config file's folder,
 #: a bundled arena's name (see :func:`is_bundled_name`) is left as it is
-PATH_KEYS = (("arena",), ("test", "second_arena"), ("test", "moving_arena"))
+PATH_KEYS = (("arena",), ("test", "second_arena"), ("test", "third_arena"),
+             ("test", "moving_arena"))
 
 
 def _resolve_paths(data: dict[str, Any], base: Path) -> None:

@@ -36,12 +36,15 @@ def loop_step(robot: Robot, controller: Controller, reading: Reading, step: int,
 class PhaseResult:
     """What a phase did. ``stop_reason``: done (every target found), max_actions (the cap),
     sigma or targets (:class:`LearningStop`), interrupted (Ctrl-C), error (``error`` ended it,
-    e.g. a lost robot link)."""
+    e.g. a lost robot link). ``collisions``: contact events (actions in which a contact began,
+    ``Reading.new_contact``, the paper's count); ``contact_actions``: actions in contact
+    (``Reading.collided``)."""
 
     actions: int = 0
     targets_found: list[int] = field(default_factory=list)
     found_at: list[int] = field(default_factory=list)
     collisions: int = 0
+    contact_actions: int = 0
     done: bool = False
     stop_reason: str = "max_actions"
     last_reading: Reading | None = None
@@ -158,7 +161,8 @@ class Phase:
             reading = rec.after
             result.actions += 1
             result.last_reading = reading
-            result.collisions += int(reading.collided)
+            result.collisions += int(reading.new_contact)
+            result.contact_actions += int(reading.collided)
             for t in reading.targets_found:
                 result.targets_found.append(t)
                 result.found_at.append(step)

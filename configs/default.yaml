@@ -70,3 +70,5 @@ test:
     P2: [1, 3, 5, 2, 4, 6]
     P3: [3, 5, 2, 4, 6, 1]
   max_actions: 2000
+  second_arena: second_arena   # Table 4: ten headings in an arena never learned in
+  third_arena: third_arena     # Table 5: the same protocol in a third one (null: none)

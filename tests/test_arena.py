@@ -22,7 +22,7 @@ from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.sim import SimRobot
 
 ROOT = Path(__file__).resolve().parents[1]
-BUNDLED = ("moving_target", "second_arena", "three_rooms")
+BUNDLED = ("moving_target", "second_arena", "third_arena", "three_rooms")
 
 
 def test_the_three_arenas_are_bundled():
@@ -63,7 +63,7 @@ def test_names_and_paths(tmp_path, monkeypatch):
         load_arena("four_rooms")
     assert err.value.problems == [
         "four_rooms: no bundled arena of that name (bundled: moving_target, second_arena, "
-        "three_rooms); a file path needs a '/' or a .yaml suffix"
+        "third_arena, three_rooms); a file path needs a '/' or a .yaml suffix"
     ]
 
 
@@ -95,6 +95,31 @@ def test_the_robot_fits_through_the_doors(pose, distance):
             robot.act(Action(0.0, 0.25))
             r = robot.sense()
             assert not r.collided and r.moved_m == pytest.approx(0.25, abs=1e-3)
+
+
+def test_the_third_arena_is_its_own_l_shaped_hall_and_the_robot_gets_everywhere():
+    third = load_arena("third_arena")
+    assert (third.bounds.width, third.bounds.height) == (8.0, 7.0)
+    assert third.default_sequence() == (1, 2, 3) and third.start_pose() == Pose(4.5, 1.0, 90.0)
+    for other in ("three_rooms", "second_arena"):
+        assert load_arena(other).walls != third.walls
+    # the L: the corner (5, 5) above the corridor and right of the arm is outside the hall
+    space, labels = world.static_space(third)
+    assert world.clearance(space, (5.0, 5.0), 3.0) > 1.5 and world.clearance(
+        space, (4.0, 2.0), 3.0) < 1.5
+    # every Table 4 heading from the start leaves the body clear of the walls
+    body = ExperimentConfig().robot.body
+    for h in ExperimentConfig().test.headings_deg:
+        assert world.body_overlaps(space, labels, body, Pose(4.5, 1.0, h)) == [], h
+    with SimRobot(ExperimentConfig(), third) as robot:  # through both partitions' gaps
+        for pose, distance in ((Pose(4.5, 2.4, 0.0), 2.5), (Pose(2.4, 4.0, 90.0), 2.25)):
+            robot.reset(rng=np.random.default_rng(0), pose=pose, targets=[])
+            for _ in range(round(distance / 0.25)):
+                robot.act(Action(0.0, 0.25))
+                r = robot.sense()
+                assert not r.collided and r.moved_m == pytest.approx(0.25, abs=1e-3), pose
+    ok = CliRunner().invoke(app, ["arena", "validate", "third_arena"])
+    assert ok.exit_code == 0 and ok.output.strip() == "third_arena: ok"
 
 
 # --------------------------------------------------------------------------- bad files

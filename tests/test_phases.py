@@ -20,7 +20,8 @@ from cnnav.robot.interface import Action, Pose, Reading, Robot
 CFG = ExperimentConfig()
 
 
-def reading(t: float = 0.0, found=(), done=False, collided=False) -> Reading:
+def reading(t: float = 0.0, found=(), done=False, collided=False, new_contact=None) -> Reading:
+    """A scripted reading; ``new_contact`` defaults to ``collided``."""
     return Reading(
         d_front=2.0,
         d_left=0.8,
@@ -34,6 +35,7 @@ def reading(t: float = 0.0, found=(), done=False, collided=False) -> Reading:
         target_xy=(2.0, 2.0),
         active_target=1,
         collided=collided,
+        new_contact=collided if new_contact is None else new_contact,
         targets_found=tuple(found),
         done=done,
         time_s=t,
@@ -256,10 +258,12 @@ def test_done_comes_before_the_stop_rule_and_the_stop_rule_sees_this_action():
 
 
 def test_counts_and_a_zero_cap():
-    robot = ScriptedRobot([reading(collided=True, found=(1, 2)), reading(), reading(found=(4,))])
+    robot = ScriptedRobot([reading(collided=True, found=(1, 2)),
+                           reading(collided=True, new_contact=False), reading(found=(4,))])
     p, _ = phase(robot, max_actions=3, first_step=10)
     result = p.run(robot.reset(rng=None))
-    assert (result.actions, result.collisions) == (3, 1)
+    # one contact event (the first action), two actions in contact
+    assert (result.actions, result.collisions, result.contact_actions) == (3, 1, 2)
     assert result.targets_found == [1, 2, 4] and result.found_at == [10, 10, 12]
     assert result.last_reading is robot.script[2] and not result.interrupted
     robot = ScriptedRobot([reading()])

@@ -55,7 +55,7 @@ def _reading(rng, pose: Pose, t: float, ring: int, active, xy, found=(), collide
         target_phase_deg=bearing if detected else None,
         target_distance_m=pose.distance_to(*xy) if detected else None,
         pose=pose, target_bearing_deg=bearing, target_xy=xy, active_target=active,
-        collided=collided, targets_found=tuple(found), done=False,
+        collided=collided, new_contact=collided, targets_found=tuple(found), done=False,
         turned_deg=0.0, moved_m=0.25, time_s=t,
     )  # fmt: skip
 

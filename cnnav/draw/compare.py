@@ -1,4 +1,5 @@
-"""Comparison figures: per sequence and policy, mean and 95 % CI over seeds; Table 4 spread."""
+"""Comparison figures: per sequence and policy, mean and 95 % CI over seeds; the spread of
+the heading tables (Tables 4 and 5)."""
 
 from __future__ import annotations
 
@@ -41,14 +42,21 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
     return save_png(fig, path)
 
 
-def plot_table4(episodes: list, path: Path) -> Path:
-    """``episodes``: :class:`~cnnav.jobs.test.EpisodeResult` (those of Table 4 are drawn)."""
-    fig = Figure(figsize=(8, 3.4))
-    axes = fig.subplots(1, 2)
-    for ax, metric in zip(axes, ("actions", "collisions"), strict=True):
+#: the heading tables' panels: the episode's metric, its label
+HEADING_PANELS = (("actions", "steps"), ("collisions", "collisions (contact events)"),
+                  ("contact_actions", "actions in contact"))
+
+
+def plot_headings(episodes: list, name: str, title: str, path: Path) -> Path:
+    """``episodes``: :class:`~cnnav.jobs.test.EpisodeResult` (those whose sequence is
+    ``name``, e.g. table4, are drawn): a box per policy of each metric, ``title`` above."""
+    fig = Figure(figsize=(11, 3.4))
+    axes = fig.subplots(1, len(HEADING_PANELS))
+    fig.suptitle(f"{title}: all headings and seeds", fontsize=9)
+    for ax, (metric, label) in zip(axes, HEADING_PANELS, strict=True):
         data, labels = [], []
         for pol in ("fixed", "learned"):
-            vals = [getattr(e, metric) for e in episodes if e.spec.sequence_name == "table4"
+            vals = [getattr(e, metric) for e in episodes if e.spec.sequence_name == name
                     and e.spec.policy == pol]
             if vals:
                 data.append(vals)
@@ -58,6 +66,6 @@ def plot_table4(episodes: list, path: Path) -> Path:
             for i, vals in enumerate(data, start=1):
                 ax.plot(np.random.default_rng(i).normal(i, 0.04, len(vals)), vals, ".",
                         color=POLICY_COLOURS[labels[i - 1]], ms=4)
-        ax.set_title(f"Table 4: {metric} (second arena, all headings and seeds)", fontsize=8)
+        ax.set_title(label, fontsize=8)
         ax.grid(alpha=0.3, axis="y")
     return save_png(fig, path)

@@ -64,8 +64,10 @@ def plot_targets_collisions(c: Curves, path: Path) -> Path:
     fig = Figure(figsize=(7, 3.2))
     ax = fig.subplots()
     x = w["start"] / 1000
-    ax.bar(x - 0.2, w["targets"], width=0.4, label="targets found", color="tab:green")
-    ax.bar(x + 0.2, w["collisions"], width=0.4, label="collisions", color="tab:red")
+    ax.bar(x - 0.27, w["targets"], width=0.27, label="targets found", color="tab:green")
+    ax.bar(x, w["collisions"], width=0.27, label="collisions (contact events)", color="tab:red")
+    ax.bar(x + 0.27, w["contact_actions"], width=0.27, label="actions in contact",
+           color="tab:orange")
     ax.set_xlabel("thousand actions")
     ax.set_ylabel("per 1,000 actions")
     ax.set_title("Targets and collisions during learning")

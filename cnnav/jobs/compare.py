@@ -2,16 +2,17 @@
 
 Per seed: a learning run (unless ``--model`` is given), then random, fixed and learned on the
 sequences P0-P3 in the learning arena (Tables 2-3) and fixed and learned from ten initial
-headings in the second arena (Table 4). Everything runs in parallel (``--jobs`` processes,
+headings in the second arena (Table 4) and, the same protocol, in the third arena
+(``test.third_arena``, Table 5: generalisation; none when it is null). Everything runs in parallel (``--jobs`` processes,
 or Ray: :mod:`cnnav.jobs.executor`); the learned tests of a seed start as soon as its learning
 ends. The tasks return their results and this process writes every file (but the learning
 logs of ``--logs``, which the workers stream into the run directory).
 
-Outputs in the run directory: ``table2.*``, ``table3.*``, ``table4.*`` (Markdown, CSV, JSON),
-``episodes.json`` (every episode), ``summary.json``, figures (``actions.png``,
-``collisions.png``: mean and 95 % CI per sequence and policy; ``fig8_P0.png`` and
-``fig9_second_arena.png``: a trajectory per policy; ``table4.png``), and ``learn/seed-N/``
-with each learning run.
+Outputs in the run directory: ``table2.*`` ... ``table5.*`` (Markdown, CSV, JSON),
+``tables.md`` (all of them), ``episodes.json`` (every episode), ``summary.json``, figures
+(``actions.png``, ``collisions.png``: mean and 95 % CI per sequence and policy;
+``fig8_P0.png``, ``fig9_second_arena.png`` and ``third_arena.png``: a trajectory per policy;
+``table4.png``, ``table5.png``), and ``learn/seed-N/`` with each learning run.
 """
 
 from __future__ import annotations
@@ -26,7 +27,13 @@ from cnnav.errors import CnnavError
 from cnnav.evaluation import POLICY_ORDER
 from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnOutcome, learn, write_learn
-from cnnav.jobs.report import TABLE4_POLICIES, CompareSummary, LearnedSeed, write_report
+from cnnav.jobs.report import (
+    TABLE4_POLICIES,
+    CompareSummary,
+    LearnedSeed,
+    heading_tables,
+    write_report,
+)
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile, load_model, resolve_model_path
@@ -63,9 +70,12 @@ def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile |
 # --------------------------------------------------------------------------- the plan
 def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
                   policies=POLICY_ORDER) -> list[EpisodeSpec]:
-    """The episodes of one seed (Tables 2-3 sequences, then Table 4 headings)."""
+    """The episodes of one seed: the Tables 2-3 sequences, then per heading table (Table 4 in
+    the second arena, Table 5 in the third: :func:`~cnnav.jobs.report.heading_tables`) the
+    arena's own sequence from every heading, its ``sequence_name`` the table's."""
     specs = []
-    arena2 = load_placed_arena(config.test.second_arena, config.robot.body)
+    tables = [(t.name, path, load_placed_arena(path, config.robot.body).default_sequence())
+              for t, path in heading_tables(config)]
     for policy in policies:
         m = model if POLICIES[policy].uses_model else None
         for name, ids in config.test.sequences.items():
@@ -73,12 +83,12 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
                                      arena=config.arena, seed=seed, model=m,
                                      max_actions=config.test.max_actions))
         if policy in TABLE4_POLICIES:
-            for h in config.test.headings_deg:
-                specs.append(EpisodeSpec(policy=policy, sequence_name="table4",
-                                         sequence=arena2.default_sequence(),
-                                         arena=config.test.second_arena, seed=seed,
-                                         heading_deg=float(h), model=m,
-                                         max_actions=config.test.max_actions))
+            for name, path, sequence in tables:
+                for h in config.test.headings_deg:
+                    specs.append(EpisodeSpec(policy=policy, sequence_name=name,
+                                             sequence=sequence, arena=path, seed=seed,
+                                             heading_deg=float(h), model=m,
+                                             max_actions=config.test.max_actions))
     return specs
 
 
@@ -133,11 +143,12 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         failure: CnnavError | None = None
         done = {"units": 0, "stopped": False}
         ex = make_executor(executor, jobs, address)
+        panelled = [t.name for t, _ in heading_tables(config)]
 
         def submit_episodes(seed, policies, m_path, m):
             for spec in episode_specs(config, seed, m_path, policies):
-                keep = figures and seed == seed_list[0] and spec.sequence_name in ("P0", "table4") and (
-                    spec.heading_deg in (None, config.test.headings_deg[0]))
+                keep = figures and seed == seed_list[0] and spec.sequence_name in (
+                    "P0", *panelled) and spec.heading_deg in (None, config.test.headings_deg[0])
                 ex.submit(("episode", seed, ep_units), episode_task,
                           config.model_copy(update={"seed": seed}), spec,
                           m if POLICIES[spec.policy].uses_model else None, keep, robot)

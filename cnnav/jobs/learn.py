@@ -36,18 +36,23 @@ STATE_FORMAT = "cnnav-learn-state"
 
 
 def _curves_csv(c: Curves) -> str:
+    """curves.csv: per 100 actions; ``collisions`` = contact events, ``contact_actions`` =
+    actions in contact (docs/collisions.md)."""
     w = c.windows(100)
-    lines = ["start,actions,new_patterns,targets,collisions,mean_rf,mean_sigma"]
+    lines = ["start,actions,new_patterns,targets,collisions,contact_actions,mean_rf,mean_sigma"]
     for i in range(len(w["start"])):
         lines.append(f"{w['start'][i]},{w['actions'][i]},{w['new_patterns'][i]},{w['targets'][i]},"
-                     f"{w['collisions'][i]},{w['mean_rf'][i]:.6g},{w['mean_sigma'][i]:.6g}")
+                     f"{w['collisions'][i]},{w['contact_actions'][i]},{w['mean_rf'][i]:.6g},"
+                     f"{w['mean_sigma'][i]:.6g}")
     return "\n".join(lines) + "\n"
 
 
 @dataclass(frozen=True)
 class LearnState:
     """Where a learn run stopped (state.json), to ``--resume`` it: the step to go on from,
-    the totals so far, the robot's pose, the active target and the generator's state."""
+    the totals so far (``collisions``: contact events; ``contact_actions``: actions in
+    contact, 0 in a state written before it was kept), the robot's pose, the active target
+    and the generator's state."""
 
     step: int
     targets_found: int
@@ -55,10 +60,12 @@ class LearnState:
     pose: Pose
     active_target: int | None
     rng: dict
+    contact_actions: int = 0
 
     def to_json(self) -> dict:
         return {"format": STATE_FORMAT, "version": 1, "step": self.step,
                 "targets_found": self.targets_found, "collisions": self.collisions,
+                "contact_actions": self.contact_actions,
                 "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
                 "active_target": self.active_target, "rng": self.rng}
 
@@ -66,12 +73,15 @@ class LearnState:
     def from_json(cls, d: dict) -> LearnState:
         return cls(step=int(d["step"]), targets_found=int(d["targets_found"]),
                    collisions=int(d["collisions"]), pose=Pose(**d["pose"]),
-                   active_target=d.get("active_target"), rng=d["rng"])
+                   active_target=d.get("active_target"), rng=d["rng"],
+                   contact_actions=int(d.get("contact_actions", 0)))
 
 
 @dataclass(frozen=True)
 class LearnWindow:
-    """One window of 1,000 actions of a learn run (the last may be short)."""
+    """One window of 1,000 actions of a learn run (the last may be short). ``collisions``:
+    contact events; ``contact_actions``: actions in contact (None in a summary written before
+    it was kept, whose ``collisions`` were actions in contact)."""
 
     start: int
     actions: int
@@ -79,12 +89,14 @@ class LearnWindow:
     collisions: int
     mean_rf: float
     new_patterns: int
+    contact_actions: int | None = None
 
 
 @dataclass(frozen=True)
 class LearnSummary:
-    """summary.json of a learn run. ``targets_found``, ``collisions``: this run's;
-    ``total_*``: with the run it resumes. ``mean_sigma_last_window``: what the sigma stop
+    """summary.json of a learn run. ``targets_found``, ``collisions`` (contact events, the
+    paper's count), ``contact_actions`` (actions in contact; None in a summary written before
+    it was kept): this run's; ``total_*``: with the run it resumes. ``mean_sigma_last_window``: what the sigma stop
     rule saw (None before any action). ``figures``: the PNGs written (empty until then)."""
 
     seed: int
@@ -100,6 +112,7 @@ class LearnSummary:
     wall_s: float
     actions_per_s: float | None
     figures: tuple[str, ...] = ()
+    contact_actions: int | None = None
 
     def to_json(self) -> dict:
         out = asdict(self)
@@ -109,7 +122,8 @@ class LearnSummary:
 
     @classmethod
     def from_json(cls, d: dict) -> LearnSummary:
-        fields = {k: d[k] for k in cls.__dataclass_fields__}
+        fields = {k: d[k] for k in cls.__dataclass_fields__ if k != "contact_actions"}
+        fields["contact_actions"] = d.get("contact_actions")
         fields["per_1000_actions"] = tuple(LearnWindow(**w) for w in d["per_1000_actions"])
         fields["figures"] = tuple(d["figures"])
         return cls(**fields)
@@ -159,11 +173,12 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
     arena = arena or load_placed_arena(config.arena, config.robot.body)
     rng = np.random.default_rng(config.seed)
-    first_step, prev_targets, prev_collisions, pose = 0, 0, 0, None
+    first_step, prev_targets, prev_collisions, prev_contact, pose = 0, 0, 0, 0, None
     if state is not None:
         rng.bit_generator.state = state.rng
         first_step, pose = state.step, state.pose
         prev_targets, prev_collisions = state.targets_found, state.collisions
+        prev_contact = state.contact_actions
     remaining = config.learning.max_actions - first_step
     opened = nullcontext(robot) if isinstance(robot, Robot) else make_robot(robot, config, arena)
     with opened as bot:
@@ -193,6 +208,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         step=first_step + result.actions,
         targets_found=prev_targets + len(result.targets_found),
         collisions=prev_collisions + result.collisions,
+        contact_actions=prev_contact + result.contact_actions,
         pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state)
     c = curves.curves()
     w = c.windows(1000)
@@ -204,6 +220,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         targets_found=len(result.targets_found),
         total_targets_found=new_state.targets_found,
         collisions=result.collisions,
+        contact_actions=result.contact_actions,
         patterns=len(controller.patterns),
         stop_reason=result.stop_reason,
         # what the sigma stop rule saw: the used patterns' sigma after their decay
@@ -211,6 +228,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         per_1000_actions=tuple(
             LearnWindow(start=int(w["start"][i]), actions=int(w["actions"][i]),
                         targets=int(w["targets"][i]), collisions=int(w["collisions"][i]),
+                        contact_actions=int(w["contact_actions"][i]),
                         mean_rf=float(w["mean_rf"][i]), new_patterns=int(w["new_patterns"][i]))
             for i in range(len(w["start"]))),
         wall_s=wall,

@@ -1,9 +1,13 @@
-"""Tables 2-4 and the comparison figures from a list of episodes (``cnnav compare``).
+"""Tables 2-5 and the comparison figures from a list of episodes (``cnnav compare``).
 
-:func:`sequence_table` and :func:`table4` compute the tables from
+:func:`sequence_table` (Tables 2-3) and :func:`heading_table` (Table 4, and Table 5: the same
+protocol in the third arena, :data:`HEADING_TABLES`) compute the tables from
 :class:`~cnnav.jobs.test.EpisodeResult` lists (the arithmetic is :mod:`cnnav.evaluation`'s);
 the ``*_markdown`` / ``*_csv`` functions format them; :func:`write_report` writes them, the
 episodes, the figures and summary.json.
+
+Collisions are contact events (an action in which a contact began, the paper's count);
+Table 3 and the heading tables also show the actions in contact (docs/collisions.md).
 """
 
 from __future__ import annotations
@@ -30,9 +34,50 @@ from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import atomic_write_json, atomic_write_text
 
 METRICS = {"table2": ("actions", PAPER_TABLE2), "table3": ("collisions", PAPER_TABLE3)}
+#: the episode metric shown beside a sequence table's own (Table 3: actions in contact)
+SECONDARY = {"table3": "contact_actions"}
 TABLE4_POLICIES = ("fixed", "learned")
-#: Table 4's rows: its name of the metric, the episode's
-TABLE4_METRICS = (("steps", "actions"), ("collisions", "collisions"))
+#: the heading tables' rows: the table's key of the metric, the episode's, the row's label
+TABLE4_METRICS = (("steps", "actions", "number of steps"),
+                  ("collisions", "collisions", "number of collisions (contact events)"),
+                  ("contact_actions", "contact_actions", "number of actions in contact"))
+
+
+@dataclass(frozen=True)
+class HeadingTable:
+    """A table of Table 4's protocol (fixed and learned from ``test.headings_deg`` in an
+    arena the robot never learned in): ``name`` is the table's and its episodes'
+    ``sequence_name``; ``arena_key`` the :class:`~cnnav.config.TestPhaseConfig` field of its
+    arena (None there: no such table); ``paper``: the paper's (mean, std) per metric and
+    policy (None: the paper has no such table); ``panel``, ``panel_title``: the trajectory
+    figure of the first heading and seed."""
+
+    name: str
+    arena_key: str
+    title: str
+    paper: dict[str, dict[str, tuple[float, float]]] | None
+    panel: str
+    panel_title: str
+
+
+HEADING_TABLES = (
+    HeadingTable("table4", "second_arena", "Table 4: second arena, initial headings",
+                 PAPER_TABLE4, "fig9_second_arena.png",
+                 "Fig. 9: second arena, first heading, first seed"),
+    HeadingTable("table5", "third_arena", "Table 5: generalisation, the third arena, initial "
+                 "headings", None, "third_arena.png", "Third arena: first heading, first seed"),
+)
+
+
+def heading_tables(config: ExperimentConfig) -> list[tuple[HeadingTable, str]]:
+    """The heading tables that ``config`` asks for, each with its arena (a bundled name or a
+    file); a table whose arena is null is left out."""
+    out = []
+    for t in HEADING_TABLES:
+        arena = getattr(config.test, t.arena_key)
+        if arena is not None:
+            out.append((t, arena))
+    return out
 
 
 @dataclass(frozen=True)
@@ -48,10 +93,12 @@ class SequenceCell:
     values: tuple[int, ...]
     improvement: float
 
-    def text(self) -> str:
-        """The Markdown cell: mean ± CI (mean alone for one run), unfinished runs."""
+    def text(self, unfinished: bool = True) -> str:
+        """The Markdown cell: mean ± CI (mean alone for one run), unfinished runs (unless not
+        ``unfinished``)."""
         text = f"{self.mean:.1f}" if self.n <= 1 else f"{self.mean:.1f} ± {self.ci95:.1f}"
-        return text + (f" ({self.unfinished}/{self.n} unfinished)" if self.unfinished else "")
+        unf = f" ({self.unfinished}/{self.n} unfinished)" if self.unfinished and unfinished else ""
+        return text + unf
 
     def to_json(self) -> dict:
         return asdict(self) | {"values": list(self.values)}
@@ -65,10 +112,15 @@ class SequenceRow:
     ours: dict[str, SequenceCell]
     paper: dict[str, int] | None
     paper_improvement: dict[str, float] | None
+    #: Table 3: the actions in contact per policy (beside the contact events); else None
+    contact_actions: dict[str, SequenceCell] | None = None
 
     def to_json(self) -> dict:
-        return {"ours": {p: c.to_json() for p, c in self.ours.items()}, "paper": self.paper,
-                "paper_improvement": self.paper_improvement}
+        out = {"ours": {p: c.to_json() for p, c in self.ours.items()}, "paper": self.paper,
+               "paper_improvement": self.paper_improvement}
+        if self.contact_actions is not None:
+            out["contact_actions"] = {p: c.to_json() for p, c in self.contact_actions.items()}
+        return out
 
 
 @dataclass(frozen=True)
@@ -93,28 +145,35 @@ class Table4Cell:
 
 @dataclass(frozen=True)
 class Table4Row:
-    """A Table 4 row (steps or collisions): ours per policy, the paper's (mean, std)."""
+    """A heading table's row (steps, collisions or actions in contact): ours per policy, the
+    paper's (mean, std) per policy (None: the paper has none)."""
 
     ours: dict[str, Table4Cell]
-    paper: dict[str, tuple[float, float]]
+    paper: dict[str, tuple[float, float]] | None
 
     def to_json(self) -> dict:
-        return {"ours": {p: c.to_json() for p, c in self.ours.items()},
-                "paper": {p: {"mean": m, "std": sd} for p, (m, sd) in self.paper.items()}}
+        paper = None if self.paper is None else {
+            p: {"mean": m, "std": sd} for p, (m, sd) in self.paper.items()}
+        return {"ours": {p: c.to_json() for p, c in self.ours.items()}, "paper": paper}
 
 
 @dataclass(frozen=True)
 class Tables:
-    """Tables 2 and 3 (rows by sequence) and Table 4 (rows ``steps``, ``collisions``)."""
+    """Tables 2 and 3 (rows by sequence), Table 4 and Table 5 (rows ``steps``,
+    ``collisions``, ``contact_actions``; Table 5 None without a third arena)."""
 
     table2: dict[str, SequenceRow]
     table3: dict[str, SequenceRow]
     table4: dict[str, Table4Row]
+    table5: dict[str, Table4Row] | None = None
 
     def to_json(self) -> dict:
-        return {"table2": {k: r.to_json() for k, r in self.table2.items()},
-                "table3": {k: r.to_json() for k, r in self.table3.items()},
-                "table4": {k: r.to_json() for k, r in self.table4.items()}}
+        out = {"table2": {k: r.to_json() for k, r in self.table2.items()},
+               "table3": {k: r.to_json() for k, r in self.table3.items()},
+               "table4": {k: r.to_json() for k, r in self.table4.items()}}
+        if self.table5 is not None:
+            out["table5"] = {k: r.to_json() for k, r in self.table5.items()}
+        return out
 
 
 @dataclass(frozen=True)
@@ -156,11 +215,25 @@ def _of(episodes: list[EpisodeResult], sequence: str, policy: str) -> list[Episo
     return [e for e in episodes if e.spec.sequence_name == sequence and e.spec.policy == policy]
 
 
+def _sequence_cells(found: dict[str, list[EpisodeResult]], metric: str
+                    ) -> dict[str, SequenceCell]:
+    """Per policy: stats over seeds of the episodes' ``metric``, unfinished runs and the
+    improvement (from means)."""
+    stats = {p: stat(getattr(e, metric) for e in eps) for p, eps in found.items()}
+    imp = improvement({p: s.mean for p, s in stats.items()})
+    return {p: SequenceCell(mean=s.mean, std=s.std, ci95=s.ci95, n=s.n,
+                            unfinished=sum(not e.finished for e in found[p]),
+                            values=tuple(getattr(e, metric) for e in found[p]),
+                            improvement=imp[p])
+            for p, s in stats.items()}
+
+
 def sequence_table(episodes: list[EpisodeResult], sequences, metric: str,
-                   paper: dict) -> dict[str, SequenceRow]:
+                   paper: dict, secondary: str | None = None) -> dict[str, SequenceRow]:
     """Per sequence and policy: stats over seeds of the episodes' ``metric`` (``actions`` or
-    ``collisions``), unfinished runs, improvement (from means). Sequences and policies
-    without episodes are left out."""
+    ``collisions``: contact events), unfinished runs, improvement (from means); with
+    ``secondary`` (``contact_actions``) that metric's too, in the rows' ``contact_actions``.
+    Sequences and policies without episodes are left out."""
     rows = {}
     for seq in sequences:
         found = {}
@@ -170,27 +243,25 @@ def sequence_table(episodes: list[EpisodeResult], sequences, metric: str,
                 found[pol] = eps
         if not found:
             continue
-        stats = {p: stat(getattr(e, metric) for e in eps) for p, eps in found.items()}
-        imp = improvement({p: s.mean for p, s in stats.items()})
-        cells = {p: SequenceCell(mean=s.mean, std=s.std, ci95=s.ci95, n=s.n,
-                                 unfinished=sum(not e.finished for e in found[p]),
-                                 values=tuple(getattr(e, metric) for e in found[p]),
-                                 improvement=imp[p])
-                 for p, s in stats.items()}
         ref = paper.get(seq)
-        rows[seq] = SequenceRow(ours=cells, paper=ref,
-                                paper_improvement=improvement(ref) if ref else None)
+        rows[seq] = SequenceRow(
+            ours=_sequence_cells(found, metric), paper=ref,
+            paper_improvement=improvement(ref) if ref else None,
+            contact_actions=_sequence_cells(found, secondary) if secondary else None)
     return rows
 
 
-def table4(episodes: list[EpisodeResult]) -> dict[str, Table4Row]:
-    """Second arena, initial headings: mean and std per policy over every run (and the 95 %
-    CI of the per-seed means)."""
+def heading_table(episodes: list[EpisodeResult], table: HeadingTable = HEADING_TABLES[0]
+                  ) -> dict[str, Table4Row]:
+    """A heading table (default Table 4: the second arena) of the episodes named
+    ``table.name``: per metric (steps, collisions = contact events, actions in contact),
+    mean and std per policy over every run (seeds x headings) and the 95 % CI of the
+    per-seed means."""
     out = {}
-    for key, metric in TABLE4_METRICS:
+    for key, metric, _ in TABLE4_METRICS:
         row = {}
         for pol in TABLE4_POLICIES:
-            eps = _of(episodes, "table4", pol)
+            eps = _of(episodes, table.name, pol)
             if not eps:
                 continue
             seeds = sorted({e.spec.seed for e in eps})
@@ -200,21 +271,29 @@ def table4(episodes: list[EpisodeResult]) -> dict[str, Table4Row]:
             row[pol] = Table4Cell(mean=s.mean, std=s.std, n=s.n,
                                   unfinished=sum(not e.finished for e in eps),
                                   seed_means_ci95=stat(per_seed).ci95, seeds=len(seeds))
-        out[key] = Table4Row(ours=row, paper=dict(PAPER_TABLE4[key]))
+        paper = table.paper.get(key) if table.paper is not None else None
+        out[key] = Table4Row(ours=row, paper=dict(paper) if paper is not None else None)
     return out
 
 
-def compare_tables(episodes: list[EpisodeResult], sequences) -> Tables:
-    """Tables 2-4 of ``episodes`` (Tables 2-3 on ``sequences``)."""
+def compare_tables(episodes: list[EpisodeResult], sequences, table5: bool = True) -> Tables:
+    """Tables 2-5 of ``episodes`` (Tables 2-3 on ``sequences``; Table 5 None if not
+    ``table5``)."""
     return Tables(table2=sequence_table(episodes, sequences, *METRICS["table2"]),
-                  table3=sequence_table(episodes, sequences, *METRICS["table3"]),
-                  table4=table4(episodes))
+                  table3=sequence_table(episodes, sequences, *METRICS["table3"],
+                                        secondary=SECONDARY["table3"]),
+                  table4=heading_table(episodes, HEADING_TABLES[0]),
+                  table5=heading_table(episodes, HEADING_TABLES[1]) if table5 else None)
 
 
 def sequence_markdown(title: str, rows: dict[str, SequenceRow]) -> str:
+    """Table 2 or 3 in Markdown; rows with ``contact_actions`` (Table 3) get a last column of
+    the actions in contact per policy."""
+    contact = any(r.contact_actions is not None for r in rows.values())
     head = ("| Sequence | Random | Fixed | Learned | Impr. random % | Impr. fixed % | "
             "Impr. learned % | Paper R / F / L | Paper impr. % R / F / L |")
-    lines = [f"### {title}", "", head, "|" + "---|" * 9]
+    head += " Actions in contact R / F / L |" if contact else ""
+    lines = [f"### {title}", "", head, "|" + "---|" * (10 if contact else 9)]
     for seq, r in rows.items():
         o = r.ours
         vals = [o[p].text() if p in o else "–" for p in POLICY_ORDER]
@@ -224,51 +303,74 @@ def sequence_markdown(title: str, rows: dict[str, SequenceRow]) -> str:
             pi = " / ".join(f"{r.paper_improvement[p]:.1f}" for p in POLICY_ORDER)
         else:
             pv = pi = "–"
-        lines.append(f"| {seq} | " + " | ".join(vals + imps + [pv, pi]) + " |")
+        extra = []
+        if contact:
+            ca = r.contact_actions or {}
+            extra = [" / ".join(ca[p].text(unfinished=False) if p in ca else "–"
+                                for p in POLICY_ORDER)]
+        lines.append(f"| {seq} | " + " | ".join(vals + imps + [pv, pi] + extra) + " |")
     return "\n".join(lines) + "\n"
 
 
 def sequence_csv(rows: dict[str, SequenceRow]) -> str:
+    """Table 2 or 3 as CSV; with ``contact_actions`` (Table 3) two more columns, their mean
+    and 95 % CI."""
+    contact = any(r.contact_actions is not None for r in rows.values())
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["sequence", "policy", "mean", "std", "ci95", "n", "unfinished", "improvement",
-                "paper", "paper_improvement"])
+                "paper", "paper_improvement"]
+               + (["contact_actions_mean", "contact_actions_ci95"] if contact else []))
     for seq, r in rows.items():
         for p, c in r.ours.items():
+            extra = []
+            if contact:
+                ca = (r.contact_actions or {}).get(p)
+                extra = [f"{ca.mean:.4g}", f"{ca.ci95:.4g}"] if ca else ["", ""]
             w.writerow([seq, p, f"{c.mean:.4g}", f"{c.std:.4g}", f"{c.ci95:.4g}", c.n,
                         c.unfinished, f"{c.improvement:.4g}",
                         r.paper[p] if r.paper else "",
-                        f"{r.paper_improvement[p]:.4g}" if r.paper else ""])
+                        f"{r.paper_improvement[p]:.4g}" if r.paper else ""] + extra)
     return buf.getvalue()
 
 
-def table4_markdown(t4: dict[str, Table4Row]) -> str:
-    lines = ["### Table 4: second arena, initial headings (mean ± std over runs)", "",
+def paper_text(r: Table4Row, policy: str) -> str:
+    """The paper's cell of a heading table's row: ``mean ± std``, or – (none)."""
+    return "–" if r.paper is None else f"{r.paper[policy][0]:g} ± {r.paper[policy][1]:g}"
+
+
+def heading_markdown(rows: dict[str, Table4Row], table: HeadingTable = HEADING_TABLES[0]
+                     ) -> str:
+    """A heading table (default Table 4) in Markdown."""
+    labels = {key: label for key, _, label in TABLE4_METRICS}
+    lines = [f"### {table.title} (mean ± std over runs)", "",
              "| | Fixed | Learned | Paper fixed | Paper learned |", "|---|---|---|---|---|"]
-    for key, r in t4.items():
+    for key, r in rows.items():
         cells = []
         for p in TABLE4_POLICIES:
             c = r.ours.get(p)
             cells.append("–" if c is None else c.text())
-        cells += [f"{r.paper[p][0]:g} ± {r.paper[p][1]:g}" for p in TABLE4_POLICIES]
-        lines.append(f"| number of {key} | " + " | ".join(cells) + " |")
+        cells += [paper_text(r, p) for p in TABLE4_POLICIES]
+        lines.append(f"| {labels[key]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def table4_csv(t4: dict[str, Table4Row]) -> str:
+def heading_csv(rows: dict[str, Table4Row]) -> str:
+    """A heading table as CSV (paper columns empty where the paper has none)."""
     buf = io.StringIO()
     w = csv.writer(buf)
     w.writerow(["metric", "policy", "mean", "std", "n", "unfinished", "seed_means_ci95",
                 "paper_mean", "paper_std"])
-    for key, r in t4.items():
+    for key, r in rows.items():
         for p, c in r.ours.items():
+            paper = r.paper[p] if r.paper is not None else ("", "")
             w.writerow([key, p, f"{c.mean:.4g}", f"{c.std:.4g}", c.n, c.unfinished,
-                        f"{c.seed_means_ci95:.4g}", r.paper[p][0], r.paper[p][1]])
+                        f"{c.seed_means_ci95:.4g}", *paper])
     return buf.getvalue()
 
 
 TITLES = {"table2": "Table 2: actions to retrieve all targets (mean ± 95 % CI over seeds)",
-          "table3": "Table 3: collisions (mean ± 95 % CI over seeds)"}
+          "table3": "Table 3: collisions, i.e. contact events (mean ± 95 % CI over seeds)"}
 
 
 def episode_order(e: EpisodeResult):
@@ -283,11 +385,13 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
     """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
     summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
     Figs. 8-9 panels."""
-    from cnnav.draw.compare import plot_metric, plot_table4
+    from cnnav.draw.compare import plot_headings, plot_metric
 
     episodes = sorted(episodes, key=episode_order)
     atomic_write_json(out / "episodes.json", [e.to_json() for e in episodes])
-    tables = compare_tables(episodes, list(config.test.sequences))
+    wanted = heading_tables(config)
+    tables = compare_tables(episodes, list(config.test.sequences),
+                            table5=any(t.name == "table5" for t, _ in wanted))
     md = []
     for name, (metric, _) in METRICS.items():
         rows = getattr(tables, name)
@@ -298,14 +402,15 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_json(out / f"{name}.json", {k: r.to_json() for k, r in rows.items()})
         if rows and figures:
             plot_metric(rows, metric, out / f"{metric}.png", len(seeds))
-    t4 = tables.table4
-    text = table4_markdown(t4)
-    md.append(text)
-    atomic_write_text(out / "table4.md", text)
-    atomic_write_text(out / "table4.csv", table4_csv(t4))
-    atomic_write_json(out / "table4.json", {k: r.to_json() for k, r in t4.items()})
-    if figures and any(r.ours for r in t4.values()):
-        plot_table4(episodes, out / "table4.png")
+    for table, _ in wanted:
+        rows = getattr(tables, table.name)
+        text = heading_markdown(rows, table)
+        md.append(text)
+        atomic_write_text(out / f"{table.name}.md", text)
+        atomic_write_text(out / f"{table.name}.csv", heading_csv(rows))
+        atomic_write_json(out / f"{table.name}.json", {k: r.to_json() for k, r in rows.items()})
+        if figures and any(r.ours for r in rows.values()):
+            plot_headings(episodes, table.name, table.title, out / f"{table.name}.png")
     atomic_write_text(out / "tables.md", "\n".join(md))
     panels = _panels(out, config, episodes, trajectories) if figures else []
     summary = CompareSummary(seeds=seeds, model=model, episodes=len(episodes), learning=learned,
@@ -321,8 +426,7 @@ def _panels(out, config, episodes: list[EpisodeResult], trajectories) -> list[st
     made = []
     for seq, arena_path, name, title in (
         ("P0", config.arena, "fig8_P0.png", "Fig. 8: sequence P0, first seed"),
-        ("table4", config.test.second_arena, "fig9_second_arena.png",
-         "Fig. 9: second arena, first heading, first seed"),
+        *((t.name, arena, t.panel, t.panel_title) for t, arena in heading_tables(config)),
     ):
         items = []
         for pol in POLICY_ORDER:

@@ -70,6 +70,12 @@ METRICS: dict[str, Metric] = {
                                         True),
     "learned_fixed_ratio": Metric("Table 2: learned / fixed actions (sums over sequences)", True),
     "targets_found": Metric("targets found while learning", False),
+    "table4_learned_contact_actions": Metric("Table 4: actions in contact of learned (mean "
+                                             "over headings)", True),
+    "table3_learned_contact_actions": Metric("Table 3: actions in contact of learned (sum "
+                                             "over sequences)", True),
+    "table5_learned_steps": Metric("Table 5 (third arena): steps of learned (mean over "
+                                   "headings; none without test.third_arena)", True),
 }
 DEFAULT_METRIC = "table4_learned_steps"
 
@@ -357,14 +363,16 @@ def read_task(path: Path) -> TaskResult | None:
 
 # --------------------------------------------------------------------------- the tables
 def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
-    """Every :data:`METRICS` value of one task."""
+    """Every :data:`METRICS` value of one task (collisions: contact events; nan for a table
+    the task has no episode of, e.g. Table 5 without a third arena)."""
     def of(policy, seq_filter):
         return [e for e in t.episodes if e.spec.policy == policy and seq_filter(e)]
 
     in_seqs = lambda e: e.spec.sequence_name in sequences  # noqa: E731
     t4 = lambda e: e.spec.sequence_name == "table4"  # noqa: E731
+    t5 = lambda e: e.spec.sequence_name == "table5"  # noqa: E731
     learned, fixed = of("learned", in_seqs), of("fixed", in_seqs)
-    l4 = of("learned", t4)
+    l4, l5 = of("learned", t4), of("learned", t5)
     l_act, f_act = sum(e.actions for e in learned), sum(e.actions for e in fixed)
     return {
         "table4_learned_steps": stat(e.actions for e in l4).mean,
@@ -373,6 +381,9 @@ def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
         "table3_learned_collisions": float(sum(e.collisions for e in learned)),
         "learned_fixed_ratio": l_act / f_act if f_act else math.nan,
         "targets_found": float(t.learn.targets_found),
+        "table4_learned_contact_actions": stat(e.contact_actions for e in l4).mean,
+        "table3_learned_contact_actions": float(sum(e.contact_actions for e in learned)),
+        "table5_learned_steps": stat(e.actions for e in l5).mean,
     }
 
 
@@ -412,7 +423,8 @@ def sweep_rows(plan: SweepPlan, results: dict[tuple[str, int], TaskResult]) -> l
         seqs = list(plan.configs[c.id].test.sequences)
         per = [task_metrics(results[(c.id, s)], seqs) for s in plan.seeds
                if (c.id, s) in results]
-        stats[c.id] = {k: stat(p[k] for p in per) for k in METRICS}
+        # a metric a task has none of (nan) is left out of its stats
+        stats[c.id] = {k: stat(p[k] for p in per if math.isfinite(p[k])) for k in METRICS}
     base = stats[plan.baseline][plan.metric]
     rows = [SweepRow(cell=c, seeds=tuple(s for s in plan.seeds if (c.id, s) in results),
                      metrics=stats[c.id], baseline=c.id == plan.baseline,
@@ -434,7 +446,10 @@ def _cell_text(s: Stat, digits: int) -> str:
 
 SHORT = {"table4_learned_steps": "T4 steps (L)", "table4_learned_collisions": "T4 coll. (L)",
          "table2_learned_actions": "T2 actions (L)", "table3_learned_collisions": "T3 coll. (L)",
-         "learned_fixed_ratio": "L/F actions", "targets_found": "targets (learn)"}
+         "learned_fixed_ratio": "L/F actions", "targets_found": "targets (learn)",
+         "table4_learned_contact_actions": "T4 in contact (L)",
+         "table3_learned_contact_actions": "T3 in contact (L)",
+         "table5_learned_steps": "T5 steps (L)"}
 
 
 def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
@@ -451,8 +466,9 @@ def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
                                         f"{len(r.seeds)}/{len(plan.seeds)}", *vals, mark]) + " |")
     lines += ["", f"*better*: the cell's 95 % CI of {SHORT[plan.metric]} lies wholly on the "
               "better side of the baseline cell's. T2/T3: sums over the sequences of the "
-              "learned policy; T4: mean over the headings; L/F: learned over fixed actions in "
-              "Table 2; targets: found while learning."]
+              "learned policy; T4, T5: mean over the headings; coll.: contact events, in contact: "
+              "actions in contact; L/F: learned over fixed actions in Table 2; targets: found "
+              "while learning."]
     return "\n".join(lines) + "\n"
 
 

@@ -61,12 +61,14 @@ class EpisodeResult:
     """What one test episode did. ``error``: the error that ended it early (a lost robot
     link; not written). ``caught`` / ``caught_at``: the moving-target scenario's (written
     only for it). ``unseen_patterns``: patterns the model had not learned (None without a
-    model)."""
+    model). ``collisions``: contact events (actions in which a contact began, the paper's
+    count); ``contact_actions``: actions in contact (docs/collisions.md)."""
 
     spec: EpisodeSpec
     arena_name: str
     actions: int
     collisions: int
+    contact_actions: int
     finished: bool
     stop_reason: str
     targets_found: tuple[int, ...]
@@ -90,6 +92,7 @@ class EpisodeResult:
             "arena_name": self.arena_name,
             "actions": self.actions,
             "collisions": self.collisions,
+            "contact_actions": self.contact_actions,
             "finished": self.finished,
             "stop_reason": self.stop_reason,
             "targets_found": list(self.targets_found),
@@ -107,8 +110,13 @@ class EpisodeResult:
 
     @classmethod
     def from_json(cls, d: dict) -> EpisodeResult:
+        """An episode of result.json / episodes.json; one written before contact events were
+        counted has ``collisions`` = actions in contact and no ``contact_actions``: both read
+        that number."""
         return cls(spec=EpisodeSpec.from_json(d), arena_name=d["arena_name"],
-                   actions=d["actions"], collisions=d["collisions"], finished=d["finished"],
+                   actions=d["actions"], collisions=d["collisions"],
+                   contact_actions=d.get("contact_actions", d["collisions"]),
+                   finished=d["finished"],
                    stop_reason=d["stop_reason"], targets_found=tuple(d["targets_found"]),
                    found_at=tuple(d["found_at"]), patterns_used=d["patterns_used"],
                    unseen_patterns=d["unseen_patterns"], path_length_m=d["path_length_m"],
@@ -211,6 +219,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         arena_name=arena.name,
         actions=result.actions,
         collisions=result.collisions,
+        contact_actions=result.contact_actions,
         finished=result.done,
         stop_reason=result.stop_reason,
         targets_found=tuple(result.targets_found),

@@ -11,7 +11,10 @@ Action ``act(Action(rotation_deg, forward_m))``:
     either gives up with a STOP when it makes no progress for ``link.stall_s`` (blocked) or after
     ``link.action_timeout_s`` plus twice its nominal duration;
     3. wait for every sonar to report again (``link.sonar_fresh_s``); the moving target steps.
-    Any STALL or BUMPER bit in a SIP during the action sets ``collided``. The active target is
+    Any STALL or BUMPER bit in a SIP during the action sets ``collided``; ``new_contact`` is
+    its rising edge (collided after an action, or a reset, without): the robot reports bumps,
+    not contacts, so two touches within one action, or a contact that ends and begins again
+    between two colliding actions, count as one. The active target is
     checked against the pose after every SIP, like the simulator's sub-steps. Any exception
     (including Ctrl-C) inside ``act`` sends STOP before it propagates.
 
@@ -108,7 +111,7 @@ class P3atRobot(Robot):
         self._rng: np.random.Generator | None = None
         self._truth = False
         self._t0 = time.monotonic()
-        self._last = (False, (), 0.0, 0.0)
+        self._last = (False, False, (), 0.0, 0.0)
         self._static = None  # pymunk space of the arena, for occlusion and the moving target
 
     # ------------------------------------------------------------------ interface
@@ -141,7 +144,7 @@ class P3atRobot(Robot):
         self._targets = TargetQueue(self.arena, seq)
         self._rng = rng
         self._t0 = time.monotonic()
-        self._last = (False, (), 0.0, 0.0)
+        self._last = (False, False, (), 0.0, 0.0)
         self.pose_log.clear()
         self._fresh_sonars(link.latest().count - 1)
         link.take_bumps()
@@ -183,7 +186,9 @@ class P3atRobot(Robot):
         pose = self._true_pose() if self._truth else None
         if pose is not None:
             tq.check(pose.x, pose.y)
-        self._last = (collided, tuple(tq.found[n_found:]), turned, moved)
+        # no contact state on the robot: a new contact is an action with bumps after one without
+        new_contact = collided and not self._last[0]
+        self._last = (collided, new_contact, tuple(tq.found[n_found:]), turned, moved)
 
     def close(self) -> None:
         if self._closed:

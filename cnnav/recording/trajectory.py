@@ -7,7 +7,8 @@ from cnnav.robot.interface import Reading
 
 
 class TrajectoryRecorder:
-    """Poses, collisions, patterns used (with their weights) and the target's positions."""
+    """Poses, collisions (where a contact began: contact events), patterns used (with their
+    weights) and the target's positions."""
 
     def __init__(self, start_reading: Reading):
         p = start_reading.pose
@@ -24,7 +25,7 @@ class TrajectoryRecorder:
         self.path.append((p.x, p.y))
         self.target_path.append(rec.after.target_xy)
         self.distance.append(_distance(rec.after))
-        if rec.after.collided:
+        if rec.after.new_contact:
             self.collisions.append((p.x, p.y))
         for t in rec.after.targets_found:
             self.found.append((rec.step, t, p.x, p.y))

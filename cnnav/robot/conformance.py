@@ -83,6 +83,9 @@ def check_reading(reading: Reading, sonar: SonarConfig, where: str = "reading") 
         )
     _expect(isinstance(reading.targets_found, tuple), f"{where}: targets_found is not a tuple")
     _expect(isinstance(reading.collided, bool), f"{where}: collided is not a bool")
+    _expect(isinstance(reading.new_contact, bool), f"{where}: new_contact is not a bool")
+    _expect(not reading.new_contact or reading.collided,
+            f"{where}: new_contact without collided (a contact began, so the body touched)")
     _expect(isinstance(reading.done, bool), f"{where}: done is not a bool")
 
 
@@ -120,7 +123,8 @@ def check_robot(
             f"reset(pose={pose}) put the robot at {r0.pose}",
         )
         _expect(
-            not r0.collided and r0.targets_found == () and not r0.done, "reset() reports an outcome"
+            not r0.collided and not r0.new_contact and r0.targets_found == () and not r0.done,
+            "reset() reports an outcome"
         )
         _expect(
             r0.active_target == targets[0], f"active target {r0.active_target}, expected {targets[0]}"
@@ -148,7 +152,8 @@ def check_robot(
             f"act(0, {forward_m}) in free space moved {along:.4f} m along and {across:.4f} m across "
             "the heading",
         )
-        _expect(not r1.collided, "act(0, forward) in free space reported a collision")
+        _expect(not r1.collided and not r1.new_contact,
+                "act(0, forward) in free space reported a collision")
         passed.append("forward moves forward_m along the heading")
 
         # -- rotation: +90 is counter-clockwise, on the spot

@@ -68,7 +68,13 @@ class Reading:
       - ``active_target``: number of the active target; None when the sequence is done.
 
     Outcome of the last action (reset: no collision, nothing found):
-      - ``collided``: the body touched a wall or an obstacle during the action.
+      - ``collided``: the body touched a wall or an obstacle during the action (an *action in
+        contact*; a robot pressed against a wall for five actions gives five).
+      - ``new_contact``: a contact began during the action: the body was out of contact at
+        some moment of it (or at its start) and then touched (a *contact event*, the paper's
+        collision, docs/collisions.md; pressed for five actions: one, on the first).
+        The simulator takes it from its physics steps; the P3-AT from its bumpers (the rising
+        edge of ``collided``).
       - ``targets_found``: numbers of the targets found during the action, in order.
       - ``done``: every target of the sequence has been found.
       - ``turned_deg`` [deg], ``moved_m`` [m]: rotation and path length actually executed.
@@ -90,6 +96,8 @@ class Reading:
     active_target: int | None = quantity("number of the active target; absent when done")
     collided: bool = quantity("the body touched a wall or obstacle during the action",
                               key="collision")
+    new_contact: bool = quantity("a contact began during the action (a contact event, the "
+                                 "paper's collision)", key="contact_event")
     targets_found: tuple[int, ...] = quantity("numbers of the targets found during the action")
     done: bool = quantity("every target of the sequence has been found")
     turned_deg: float = quantity("rotation actually executed", "deg", default=0.0)

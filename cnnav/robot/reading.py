@@ -17,7 +17,7 @@ def assemble_reading(
     pose: Pose,
     sensor_pose: Pose,
     targets: TargetQueue,
-    last: tuple[bool, tuple[int, ...], float, float],
+    last: tuple[bool, bool, tuple[int, ...], float, float],
     time_s: float,
     line_clear: Callable[[Point, Point], bool],
 ) -> Reading:
@@ -25,8 +25,8 @@ def assemble_reading(
 
     ``pose`` is the reported (true, if known) pose, from which the reward's true target bearing
     is taken; ``sensor_pose`` the pose the target sensor works from (the same in the simulator,
-    odometry on a real robot). ``last`` = (collided, targets found, turned [deg], moved [m]) of
-    the last action; ``line_clear(a, b)`` tells whether no wall cuts the segment (used only
+    odometry on a real robot). ``last`` = (collided, new contact, targets found, turned [deg],
+    moved [m]) of the last action; ``line_clear(a, b)`` tells whether no wall cuts the segment (used only
     with an occluding target sensor).
     """
     d_left, d_front, d_right = pair_ranges(ranges, robot.sonar)
@@ -37,7 +37,7 @@ def assemble_reading(
         phase, distance, detected = target_percept(sensor_pose, targets.xy, robot.target)
         if detected and robot.target.occluded:
             detected = line_clear((sensor_pose.x, sensor_pose.y), targets.xy)
-    collided, found, turned, moved = last
+    collided, new_contact, found, turned, moved = last
     return Reading(
         d_front=d_front,
         d_left=d_left,
@@ -51,6 +51,7 @@ def assemble_reading(
         target_xy=targets.xy,
         active_target=targets.active,
         collided=collided,
+        new_contact=new_contact,
         targets_found=found,
         done=targets.done,
         turned_deg=turned,

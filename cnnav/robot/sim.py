@@ -47,7 +47,9 @@ class SimRobot(Robot):
            ``sim.max_substeps``;
         3. the moving target (if the arena has one) takes its step.
         The robot's centre is checked against the active target after every physics step;
-        contacts with walls during the action set ``collided`` (``Space.on_collision``).
+        contacts with walls during the action set ``collided`` (``Space.on_collision``); a
+        physics step in contact after one out of contact (the previous action's last step
+        counts) sets ``new_contact`` (:attr:`~cnnav.robot.world.World.began`).
 
     Observation ``sense() -> Reading``:
         ``sonar``: the ring's ranges (:mod:`cnnav.robot.sonar`), [min_m, max_m] m, noise from
@@ -88,7 +90,7 @@ class SimRobot(Robot):
         self._rng: np.random.Generator | None = None
         self._closed = False
         self._time = 0.0
-        self._last = (False, (), 0.0, 0.0)  # collided, found, turned_deg, moved_m
+        self._last = (False, False, (), 0.0, 0.0)  # collided, new contact, found, turned, moved
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> SimRobot:
@@ -116,7 +118,7 @@ class SimRobot(Robot):
         seq = self.arena.default_sequence() if targets is None else targets
         self._targets = TargetQueue(self.arena, seq)
         self._time = 0.0
-        self._last = (False, (), 0.0, 0.0)
+        self._last = (False, False, (), 0.0, 0.0)
         return self.sense()
 
     def sense(self) -> Reading:
@@ -140,7 +142,7 @@ class SimRobot(Robot):
             raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")
         tq = self._targets
         n_found = len(tq.found)
-        w.touched = False
+        w.touched = w.began = False
         w.control.position = w.body.position
         w.control.angle = w.body.angle
         a0 = w.body.angle
@@ -150,7 +152,7 @@ class SimRobot(Robot):
         self._settle()
         tq.move(self._rng, self._is_free)
         tq.check(*w.body.position)
-        self._last = (w.touched, tuple(tq.found[n_found:]), turned, moved)
+        self._last = (w.touched, w.began, tuple(tq.found[n_found:]), turned, moved)
 
     def close(self) -> None:
         self._world = None

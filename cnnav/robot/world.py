@@ -150,6 +150,11 @@ class World:
 
     ``touched`` is set by the collision handler whenever the robot's body is in contact with
     a wall or an obstacle during a step; the simulator clears it at the start of each action.
+    ``in_contact``: the body was in contact in the last step; ``began`` is set by a step in
+    contact after one out of contact (a rising edge, a *contact event*: a robot pressed
+    against a wall over many steps gives one; separating and touching again, another); the
+    simulator clears it at the start of each action too. Both only observe: the physics is
+    the same with or without them.
     """
 
     space: pymunk.Space
@@ -158,6 +163,8 @@ class World:
     control: pymunk.Body
     labels: dict[int, str]
     touched: bool = False
+    in_contact: bool = False
+    began: bool = False
     #: use the Chipmunk fast path of drive() and readers (False: pymunk's public API only;
     #: the same numbers, for the tests that check so)
     fast: bool = True
@@ -205,7 +212,8 @@ class World:
         """One physics step of ``dt_s`` [s] with the control body commanded to ``v_m_s`` [m/s]
         along the body's current heading and ``omega_rad_s`` [rad/s] (CCW); the one drive of
         the simulator and the emulator. Returns True if the body touched a wall or an obstacle
-        during the step; ``touched`` collects that too (until the caller clears it).
+        during the step; ``touched`` collects that too (until the caller clears it), and
+        ``began`` a contact after a step without (see the class docstring).
 
         With ``fast`` this method is replaced, on the instance, by :meth:`_drive_cp`."""
         hx, hy = self.body.rotation_vector
@@ -215,6 +223,9 @@ class World:
         self.space.step(dt_s)
         contact = self.touched
         self.touched = before or contact
+        if contact and not self.in_contact:
+            self.began = True
+        self.in_contact = contact
         return contact
 
     def _drive_cp(self, v_m_s: float, omega_rad_s: float, dt_s: float) -> bool:
@@ -244,8 +255,11 @@ class World:
             if space._add_later or space._remove_later or space._post_step_callbacks:
                 self._finish_deferred()  # a callback deferred work: Space.step's tail
         if self.contacts > 0:  # pre_solve would have run in this step iff a pair touches
+            if not self.in_contact:
+                self.began = self.in_contact = True
             self.touched = True
             return True
+        self.in_contact = False
         return False
 
     def _finish_deferred(self) -> None:

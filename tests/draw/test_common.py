@@ -45,6 +45,7 @@ def test_drawing_never_imports_pyplot(repo, tmp_path):
             k=rng.random((n, 3)),
             rf=rng.normal(size=n),
             collided=rng.random(n) < 0.1,
+            new_contact=rng.random(n) < 0.03,
             found=(rng.random(n) < 0.01).astype(int),
             sigma=rng.random(n),
         )

@@ -20,7 +20,10 @@ COMPARE_FIGURES = [
     "fig8_P0.png",
     "fig9_second_arena.png",
     "table4.png",
+    "table5.png",
+    "third_arena.png",
 ]
+TABLES = ("table2", "table3", "table4", "table5")
 
 
 @pytest.fixture(scope="module")
@@ -33,22 +36,29 @@ def compared(tmp_path_factory, repo):
 
 def test_compare_writes_every_table_and_figure(compared):
     c, path, summary = compared
-    assert summary.episodes == 2 * (3 * 4 + 2 * 2) and not summary.interrupted
-    for name in ("table2", "table3", "table4"):
+    # per seed: 3 policies x 4 sequences, 2 policies x 2 headings in each of two arenas
+    assert summary.episodes == 2 * (3 * 4 + 2 * 2 * 2) and not summary.interrupted
+    for name in TABLES:
         for ext in ("md", "csv", "json"):
             assert (path / f"{name}.{ext}").stat().st_size > 0
     for png in COMPARE_FIGURES:
         assert (path / png).read_bytes()[:4] == b"\x89PNG"
     assert summary.figures == COMPARE_FIGURES
-    assert summary.panels == ["fig8_P0.png", "fig9_second_arena.png"]
+    assert summary.panels == ["fig8_P0.png", "fig9_second_arena.png", "third_arena.png"]
     assert sorted(summary.learning) == [0, 1]
     assert summary.learning[1].model == str(path / "learn" / "seed-1" / "model.json")
     assert (path / "learn" / "seed-1" / "model.json").exists()
     md = (path / "table2.md").read_text()
     assert "| P0 |" in md and "587 / 256 / 146" in md
     assert (path / "tables.md").read_text() == "\n".join(
-        (path / f"{t}.md").read_text() for t in ("table2", "table3", "table4")
+        (path / f"{t}.md").read_text() for t in TABLES
     )
+    t5 = (path / "table5.md").read_text()
+    assert t5.startswith("### Table 5: generalisation, the third arena")
+    assert "| number of actions in contact |" in t5 and "| – | – |" in t5
+    assert "Actions in contact R / F / L" in (path / "table3.md").read_text()
+    t5json = json.loads((path / "table5.json").read_text())
+    assert [t5json["steps"]["ours"][p]["n"] for p in ("fixed", "learned")] == [4, 4]
     assert json.loads((path / "summary.json").read_text()) == summary.to_json()
     assert json.loads((path / "summary.json").read_text())["learning"]["0"]["actions"] == 300
 
@@ -67,7 +77,7 @@ def test_written_tables_are_the_episodes_tables(compared):
     }
     tables = compare_tables(episodes, list(c.test.sequences))
     assert tables == summary.tables
-    for name in ("table2", "table3", "table4"):
+    for name in TABLES:
         rows = getattr(tables, name)
         assert json.loads((path / f"{name}.json").read_text()) == {
             k: r.to_json() for k, r in rows.items()
@@ -122,7 +132,8 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
     ]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
-    assert "Table 2" in res.stdout and "compare done: 14 episodes" in res.stdout
+    assert "Table 2" in res.stdout and "compare done: 16 episodes" in res.stdout
+    assert "Table 5: generalisation" in res.stdout and "in contact" in res.stdout
     assert not (tmp_path / "m" / "learn").exists()
     res = runner.invoke(app, [*args[:-1], str(tmp_path / "d"), "--set", "behaviours.forward_m=0.3"])
     assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
@@ -150,3 +161,25 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
         ],
     )
     assert res.exit_code == 2 and "not found" in res.stderr
+    res = runner.invoke(app, [*args[:-1], str(tmp_path / "x"), "--set", "test.third_arena=nope"])
+    assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
+    assert "nope" in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_episode_specs_run_table4s_protocol_in_the_third_arena(default_config_path):
+    c = load_config(default_config_path, ["test.headings_deg=[0,90,270]"])
+    specs = episode_specs(c, 7, "m")
+    t5 = [s for s in specs if s.sequence_name == "table5"]
+    t4 = [s for s in specs if s.sequence_name == "table4"]
+    assert [(s.policy, s.heading_deg) for s in t5] == [
+        (p, h) for p in ("fixed", "learned") for h in (0.0, 90.0, 270.0)]
+    assert {(s.arena, s.sequence, s.seed, s.max_actions) for s in t5} == {
+        ("third_arena", (1, 2, 3), 7, c.test.max_actions)}
+    assert {s.model for s in t5 if s.policy == "learned"} == {"m"}
+    assert {s.model for s in t5 if s.policy == "fixed"} == {None}
+    assert len(t4) == len(t5) and {s.arena for s in t4} == {"second_arena"}
+    off = load_config(default_config_path, ["test.third_arena=null"])
+    specs_off = episode_specs(off, 7, "m")
+    assert not any(s.sequence_name == "table5" for s in specs_off)
+    assert len(specs_off) == 3 * 4 + 2 * 10

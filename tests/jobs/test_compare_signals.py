@@ -69,7 +69,7 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
     assert all(e["stop_reason"] != "interrupted" for e in episodes)
     t2 = json.loads((out / "table2.json").read_text())
     assert sum(c["n"] for row in t2.values() for c in row["ours"].values()) == sum(
-        e["sequence_name"] != "table4" for e in episodes
+        e["sequence_name"] not in ("table4", "table5") for e in episodes
     )
     # --no-figures: tables only, in the compare run and its learning run
     assert not list(out.rglob("*.png")) and summary["figures"] == []

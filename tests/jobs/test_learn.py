@@ -42,6 +42,18 @@ def test_learning_improves_on_its_own_start_and_the_summary_adds_up(default_conf
     assert sum(w.targets for w in s.per_1000_actions) == s.targets_found
     assert sum(w.new_patterns for w in s.per_1000_actions) == s.patterns
     assert (o.state.step, o.state.collisions) == (4000, s.collisions)
+    # collisions are contact events; the actions in contact, a second count, are more
+    assert s.contact_actions == r.contact_actions == o.state.contact_actions
+    assert sum(w.contact_actions for w in s.per_1000_actions) == s.contact_actions
+    assert s.contact_actions == int(o.curves.collided.sum()) > s.collisions
+    assert s.collisions == int(o.curves.new_contact.sum()) > 0
+    assert all(w.contact_actions >= w.collisions for w in s.per_1000_actions)
+    csv = _curves_csv(o.curves).splitlines()
+    assert csv[0] == "start,actions,new_patterns,targets,collisions,contact_actions,mean_rf,mean_sigma"
+    assert sum(int(line.split(",")[4]) for line in csv[1:]) == s.collisions
+    assert sum(int(line.split(",")[5]) for line in csv[1:]) == s.contact_actions
+    old = {k: v for k, v in s.to_json().items() if k != "contact_actions"}  # an older summary
+    assert LearnSummary.from_json(old).contact_actions is None
     assert s.actions_per_s == pytest.approx(s.actions / s.wall_s)
     assert LearnSummary.from_json(json.loads(json.dumps(s.to_json()))) == s
 

@@ -68,7 +68,7 @@ def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local
     plan, local, _ = local_sweep
     cell = plan.cells[0].id
     path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray", executor="ray")
-    assert summary.episodes == 3 * 2 + 2 and summary.interrupted is None
+    assert summary.episodes == 3 * 2 + 2 * 2 and summary.interrupted is None  # + Tables 4, 5
     assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
     episodes = [
         EpisodeResult.from_json(e) for e in json.loads((path / "episodes.json").read_text())

@@ -6,15 +6,16 @@ import pytest
 
 from cnnav.evaluation import PAPER_TABLE2, PAPER_TABLE3
 from cnnav.jobs.report import (
+    HEADING_TABLES,
     SequenceCell,
     compare_tables,
     episode_order,
+    heading_csv,
+    heading_markdown,
+    heading_table,
     sequence_csv,
     sequence_markdown,
     sequence_table,
-    table4,
-    table4_csv,
-    table4_markdown,
 )
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec
 
@@ -22,7 +23,9 @@ T1 = 12.706204736174698  # t(0.975, 1)
 T2 = 4.302652729749464  # t(0.975, 2)
 
 
-def ep(policy, seq, seed, actions, collisions=0, finished=True, heading=None, **kw):
+def ep(policy, seq, seed, actions, collisions=0, finished=True, heading=None, contact=None,
+       **kw):
+    """An episode; ``contact`` (actions in contact) defaults to 3 x the collisions (events)."""
     spec = EpisodeSpec(
         policy=policy,
         sequence_name=seq,
@@ -37,6 +40,7 @@ def ep(policy, seq, seed, actions, collisions=0, finished=True, heading=None, **
         arena_name="a",
         actions=actions,
         collisions=collisions,
+        contact_actions=3 * collisions if contact is None else contact,
         finished=finished,
         stop_reason="done" if finished else "max_actions",
         targets_found=(1, 2, 3) if finished else (1,),
@@ -115,8 +119,8 @@ def test_table4_per_run_stats_and_per_seed_ci():
         ep("random", "table4", 0, 999),
         ep("fixed", "P0", 0, 999),
     ]
-    t4 = table4(eps)
-    assert list(t4) == ["steps", "collisions"]
+    t4 = heading_table(eps)
+    assert list(t4) == ["steps", "collisions", "contact_actions"]
     f, lr = t4["steps"].ours["fixed"], t4["steps"].ours["learned"]
     assert list(t4["steps"].ours) == ["fixed", "learned"]  # random is not in Table 4
     assert (f.mean, f.n, f.unfinished, f.seeds) == (25.0, 4, 0, 2)
@@ -131,16 +135,25 @@ def test_table4_per_run_stats_and_per_seed_ci():
     assert (fc.mean, fc.seed_means_ci95) == (2.5, pytest.approx(T1))
     assert t4["collisions"].ours["learned"].seed_means_ci95 == 0.0
     assert t4["steps"].paper == {"fixed": (170.0, 9.0), "learned": (62.3, 3.0)}
-    assert table4_markdown(t4).splitlines()[-2:] == [
+    ca = t4["contact_actions"].ours["fixed"]  # 3, 6, 9, 12: the second count, carried apart
+    assert (ca.mean, ca.n, ca.seed_means_ci95) == (7.5, 4, pytest.approx(3 * T1))
+    assert t4["contact_actions"].paper is None  # the paper counts contact events only
+    md = heading_markdown(t4).splitlines()
+    assert md[0] == "### Table 4: second arena, initial headings (mean ± std over runs)"
+    assert md[-3:] == [
         "| number of steps | 25.0 ± 12.9 | 10.0 ± 3.7 (1/6 unfinished) | 170 ± 9 | 62.3 ± 3 |",
-        "| number of collisions | 2.5 ± 1.3 | 0.0 ± 0.0 (1/6 unfinished) | 15.7 ± 1.5 | 2.3 ± 1 |",
+        "| number of collisions (contact events) | 2.5 ± 1.3 | 0.0 ± 0.0 (1/6 unfinished) "
+        "| 15.7 ± 1.5 | 2.3 ± 1 |",
+        "| number of actions in contact | 7.5 ± 3.9 | 0.0 ± 0.0 (1/6 unfinished) | – | – |",
     ]
-    assert table4_csv(t4).splitlines() == [
+    assert heading_csv(t4).splitlines() == [
         "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std",
         "steps,fixed,25,12.91,4,0,127.1,170.0,9.0",
         "steps,learned,10,3.742,6,1,9.937,62.3,3.0",
         "collisions,fixed,2.5,1.291,4,0,12.71,15.7,1.5",
         "collisions,learned,0,0,6,1,0,2.3,1.0",
+        "contact_actions,fixed,7.5,3.873,4,0,38.12,,",
+        "contact_actions,learned,0,0,6,1,0,,",
     ]
     assert json.loads(json.dumps(t4["steps"].to_json())) == {
         "ours": {
@@ -166,10 +179,10 @@ def test_table4_per_run_stats_and_per_seed_ci():
 
 
 def test_an_empty_table4_has_its_rows_and_dashes():
-    t4 = table4([ep("fixed", "P0", 0, 10)])
+    t4 = heading_table([ep("fixed", "P0", 0, 10)])
     assert all(r.ours == {} for r in t4.values())
-    assert "| number of steps | – | – | 170 ± 9 | 62.3 ± 3 |" in table4_markdown(t4)
-    assert table4_csv(t4).splitlines() == [
+    assert "| number of steps | – | – | 170 ± 9 | 62.3 ± 3 |" in heading_markdown(t4)
+    assert heading_csv(t4).splitlines() == [
         "metric,policy,mean,std,n,unfinished,seed_means_ci95,paper_mean,paper_std"
     ]
 
@@ -212,7 +225,9 @@ def test_cells_as_json_keep_the_tables_keys():
     ]
     assert cell.to_json()["values"] == [100, 300]
     tables = compare_tables(EPISODES, ["P0", "X"])
-    assert list(tables.to_json()) == ["table2", "table3", "table4"]
+    assert list(tables.to_json()) == ["table2", "table3", "table4", "table5"]
+    assert list(compare_tables(EPISODES, ["P0"], table5=False).to_json()) == [
+        "table2", "table3", "table4"]
     assert tables.to_json()["table2"]["X"] == {
         "ours": {
             "learned": {
@@ -246,6 +261,7 @@ def test_episode_results_as_json_and_back():
         "arena_name",
         "actions",
         "collisions",
+        "contact_actions",
         "finished",
         "stop_reason",
         "targets_found",
@@ -257,6 +273,10 @@ def test_episode_results_as_json_and_back():
     ]
     assert d["sequence"] == [1, 2, 3] and d["found_at"] == [4]
     assert EpisodeResult.from_json(d) == e
+    assert (d["collisions"], d["contact_actions"]) == (30, 90)
+    # a file from before contact events: its collisions were actions in contact
+    old = EpisodeResult.from_json({k: v for k, v in d.items() if k != "contact_actions"})
+    assert (old.collisions, old.contact_actions) == (30, 30)
     lost = ep("fixed", "P0", 0, 3, error="link lost")
     assert "error" not in lost.to_json()
     moving = EpisodeResult.from_json(
@@ -265,3 +285,43 @@ def test_episode_results_as_json_and_back():
     assert moving.moving and list(moving.to_json())[-2:] == ["caught", "caught_at"]
     assert (moving.caught, moving.caught_at) == (True, 12)
     assert sorted([e, lost], key=episode_order) == [lost, e]
+
+
+def test_table3_carries_the_actions_in_contact_beside_the_contact_events():
+    rows = sequence_table(EPISODES, ["P0", "X"], "collisions", PAPER_TABLE3,
+                          secondary="contact_actions")
+    events, contact = rows["P0"].ours, rows["P0"].contact_actions
+    assert [events[p].mean for p in events] == [20.0, 5.0, 2.0]
+    assert [contact[p].values for p in contact] == [(30, 90), (12, 18), (3, 9)]
+    assert [contact[p].mean for p in contact] == [60.0, 15.0, 6.0]
+    assert rows["X"].contact_actions["learned"].values == (0,)
+    md = sequence_markdown("Table 3", rows).splitlines()
+    assert md[2].endswith("| Actions in contact R / F / L |") and md[3] == "|" + "---|" * 10
+    assert md[4].endswith("| 60.0 ± 381.2 / 15.0 ± 38.1 / 6.0 ± 38.1 |")
+    assert md[5].endswith("| – / – / 0.0 |")
+    lines = sequence_csv(rows).split("\r\n")
+    assert lines[0].endswith(",paper_improvement,contact_actions_mean,contact_actions_ci95")
+    assert lines[2] == "P0,fixed,5,1.414,12.71,2,0,75,35,36.36,15,38.12"
+    assert rows["P0"].to_json()["contact_actions"]["fixed"]["values"] == [12, 18]
+    plain = sequence_table(EPISODES, ["P0"], "collisions", PAPER_TABLE3)  # no second count
+    assert plain["P0"].contact_actions is None and "contact_actions" not in plain["P0"].to_json()
+    assert "contact" not in sequence_csv(plain).splitlines()[0]
+
+
+def test_table5_is_table4_of_the_third_arena_with_no_paper_values():
+    t5_spec = HEADING_TABLES[1]
+    assert (t5_spec.name, t5_spec.arena_key, t5_spec.paper) == ("table5", "third_arena", None)
+    eps = [ep("fixed", "table5", 0, 40, 2, heading=0.0), ep("fixed", "table5", 1, 60, 4),
+           ep("learned", "table5", 0, 30, 1), ep("learned", "table4", 0, 999, 99)]
+    t5 = heading_table(eps, t5_spec)
+    assert (t5["steps"].ours["fixed"].mean, t5["steps"].ours["fixed"].n) == (50.0, 2)
+    assert t5["steps"].ours["learned"].n == 1  # Table 4's episode is not Table 5's
+    assert t5["contact_actions"].ours["fixed"].mean == 9.0
+    assert all(r.paper is None for r in t5.values())
+    md = heading_markdown(t5, t5_spec).splitlines()
+    assert md[0].startswith("### Table 5: generalisation, the third arena")
+    assert md[4] == "| number of steps | 50.0 ± 14.1 | 30.0 ± 0.0 | – | – |"
+    assert heading_csv(t5).splitlines()[1] == "steps,fixed,50,14.14,2,0,127.1,,"
+    tables = compare_tables(eps, ["P0"])
+    assert tables.table5 == t5 and tables.to_json()["table5"]["steps"]["paper"] is None
+    assert tables.table4["steps"].ours["learned"].mean == 999.0

@@ -25,6 +25,8 @@ from cnnav.jobs.sweep import (
     wholly_better,
 )
 
+#: the heading tables' sequence names (Tables 4 and 5)
+HEADINGS = ("table4", "table5")
 TINY = [
     "learning.max_actions=150",
     "test.max_actions=30",
@@ -154,7 +156,7 @@ def test_cell_tables_are_compares_tables_of_its_tasks(swept):
     for c in plan.cells:
         eps = [e for s in plan.seeds for e in read_task(task_path(path, c.id, s)).episodes]
         tables = compare_tables(eps, list(plan.configs[c.id].test.sequences))
-        for name in ("table2", "table3", "table4"):
+        for name in ("table2", "table3", "table4", "table5"):
             assert json.loads((path / "cells" / c.id / f"{name}.json").read_text()) == {
                 k: r.to_json() for k, r in getattr(tables, name).items()
             }
@@ -171,7 +173,7 @@ def test_cross_cell_table_by_hand(swept):
             sum(
                 e.actions
                 for e in t.episodes
-                if e.spec.policy == "learned" and e.spec.sequence_name != "table4"
+                if e.spec.policy == "learned" and e.spec.sequence_name not in HEADINGS
             )
             for t in tasks
         ]
@@ -179,7 +181,7 @@ def test_cross_cell_table_by_hand(swept):
             sum(
                 e.actions
                 for e in t.episodes
-                if e.spec.policy == "fixed" and e.spec.sequence_name != "table4"
+                if e.spec.policy == "fixed" and e.spec.sequence_name not in HEADINGS
             )
             for t in tasks
         ]
@@ -191,9 +193,27 @@ def test_cross_cell_table_by_hand(swept):
             )
             for t in tasks
         ]
+        t5 = [
+            next(
+                e.actions
+                for e in t.episodes
+                if e.spec.policy == "learned" and e.spec.sequence_name == "table5"
+            )
+            for t in tasks
+        ]
+        contact3 = [
+            sum(
+                e.contact_actions
+                for e in t.episodes
+                if e.spec.policy == "learned" and e.spec.sequence_name not in HEADINGS
+            )
+            for t in tasks
+        ]
         m = row["metrics"]
         assert m["table2_learned_actions"] == stat(l2).as_dict()
         assert m["table4_learned_steps"] == stat(t4).as_dict()
+        assert m["table5_learned_steps"] == stat(t5).as_dict()
+        assert m["table3_learned_contact_actions"] == stat(contact3).as_dict()
         assert m["learned_fixed_ratio"]["mean"] == pytest.approx(
             sum(a / b for a, b in zip(l2, f2, strict=True)) / 2
         )

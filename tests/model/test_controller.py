@@ -25,6 +25,7 @@ def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, thet
         target_xy=(2.0, 2.0),
         active_target=1,
         collided=False,
+        new_contact=False,
         targets_found=(),
         done=False,
     )

@@ -34,6 +34,7 @@ def reading(d_left=5.0):
         target_xy=(2.0, 2.0),
         active_target=1,
         collided=False,
+        new_contact=False,
         targets_found=(),
         done=False,
     )

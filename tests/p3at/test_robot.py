@@ -100,6 +100,10 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
         r = robot.sense()
         assert r.collided and r.moved_m < 1.0
         assert r.pose.x + 0.313 == pytest.approx(2.95, abs=0.02)  # the body's nose at the wall
+        assert r.new_contact  # bumps after an action without: a contact event
+        robot.act(Action(0.0, 0.25))  # pressing on: in contact again, the same contact
+        r = robot.sense()
+        assert r.collided and not r.new_contact
         robot.act(Action(180.0, 0.0))
         r = robot.sense()
         assert r.d_front > 1.5  # facing back into the room (its corners brushed the wall)

@@ -175,6 +175,7 @@ def test_metrics_validate_against_declared_schema_and_match_records(log):
         assert (m["x"], m["y"], m["theta_deg"]) == dataclasses.astuple(r.after.pose)
         assert m["stim_T"] == d.stimuli[3] and m["sn_P"] == d.sn[5]
         assert m["collision"] == r.after.collided
+        assert m["contact_event"] == r.after.new_contact
         assert m["targets_found"] == list(r.after.targets_found)
         assert m["n_found"] == len(r.after.targets_found)
         assert m["found_total"] == found_total
@@ -330,12 +331,14 @@ def test_metric_keys_and_schema_agree(config, arena):
 
 
 #: the /metrics keys Foxglove layouts and the tests read (the keys before the StepRecord was
-#: derived from its dataclasses, plus forward_m, the commanded forward move)
+#: derived from its dataclasses, plus forward_m, the commanded forward move, and contact_event,
+#: a contact that began during the action)
 METRIC_KEYS = {
     "step", "time_s", "phase", *(f"stim_{s}" for s in "FLRTOP"), *(f"sn_{s}" for s in "FLRTOP"),
     "code", "new_pattern", "settled", "settle_time", "k_o", "k_a", "k_p", "g_o", "g_a", "g_p",
     "sigma", "a_o", "a_a", "a_p", "a_f", "forward_m", "rf", "rf_o", "rf_a", "rf_p", "r_f", "r_l",
-    "r_r", "drf", "efferent", "afferent", "n_patterns", "collision", "targets_found", "n_found",
+    "r_r", "drf", "efferent", "afferent", "n_patterns", "collision", "contact_event",
+    "targets_found", "n_found",
     "found_total", "done", "x", "y", "theta_deg", "turned_deg", "moved_m", "d_front", "d_left",
     "d_right", "target_detected", "target_phase_deg", "target_distance_m", "target_bearing_deg",
     "active_target",
@@ -358,6 +361,11 @@ def test_metric_keys_are_stable():
     assert props["stim_T"]["description"] == "scaled stimulus T in [-1, 1]"
     assert props["k_a"] == {"type": "number", "description": "weight k_a used [dimensionless]"}
     assert props["code"]["type"] == "integer" and props["efferent"]["type"] == "boolean"
+    assert props["contact_event"] == {
+        "type": "boolean",
+        "description": "a contact began during the action (a contact event, the paper's "
+        "collision)",
+    }
     assert props["afferent"]["type"] == "string" and props["phase"]["type"] == "string"
     assert props["targets_found"] == {
         "type": "array",

@@ -251,3 +251,54 @@ def test_reset_accepts_a_pose_touching_a_wall(make_arena, config):
     assert r.d_front == 0.15
     robot.act(Action(0.0, 0.25))
     assert robot.sense().pose.x <= 6.95 - 0.313 + 0.005
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_pressing_on_a_wall_is_one_contact_event_and_leaving_and_touching_again_two(
+        make_arena, config, fast):
+    # wall along x = 7: 1.637 m of free run, then the nose is on it (see the test above)
+    robot = SimRobot(config, make_arena(walls=[{"points": [[7, -4], [7, 14]]}]), fast=fast)
+    robot.reset(rng=np.random.default_rng(0))
+    contact, events = [], []
+
+    def act(rotation_deg, forward_m):
+        robot.act(Action(rotation_deg, forward_m))
+        r = robot.sense()
+        contact.append(r.collided)
+        events.append(r.new_contact)
+
+    for _ in range(10):  # six free actions, then pressed against the wall for four
+        act(0.0, 0.25)
+    assert contact == [False] * 6 + [True] * 4
+    assert events == [False] * 6 + [True] + [False] * 3  # one contact, four actions in it
+    act(180.0, 0.0)  # turn away on the spot (the corners may leave and touch the wall again)
+    act(0.0, 0.5)  # away from the wall: out of contact
+    assert contact[-1] is False and events[-1] is False
+    before = sum(events)
+    act(180.0, 0.0)
+    for _ in range(5):  # back to the wall (0.81 m) and pressed on it: one more contact
+        act(0.0, 0.25)
+    back, first = contact[-5:], contact[-5:].index(True)
+    assert back == [False] * first + [True] * (5 - first) and 5 - first >= 2
+    assert events[-5:] == [False] * first + [True] + [False] * (4 - first)
+    assert sum(events) == before + 1
+    robot.close()
+
+
+def test_leaving_and_touching_again_within_one_action_is_a_new_contact(make_arena, config):
+    robot = SimRobot(config, make_arena(walls=[{"points": [[7, -4], [7, 14]]}]))
+    robot.reset(rng=np.random.default_rng(0), pose=Pose(6.95 - 0.313, 5.0, 0.0))
+    robot.act(Action(0.0, 0.1))  # placed touching: pressed on, the first contact
+    first = robot.sense()
+    assert first.collided and first.new_contact
+    robot.act(Action(0.0, 0.1))  # still pressed: no new contact
+    assert robot.sense().collided and not robot.sense().new_contact
+    w = robot.world
+    # one action's physics steps: back off out of contact, then drive into the wall again
+    w.touched = w.began = False
+    for _ in range(10):
+        w.drive(-0.5, 0.0, config.sim.substep_s)
+    assert not w.in_contact and not w.began
+    for _ in range(25):
+        w.drive(0.5, 0.0, config.sim.substep_s)
+    assert w.in_contact and w.began and w.touched
