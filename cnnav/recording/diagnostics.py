@@ -39,6 +39,7 @@ class Block:
     in_contact_actions : actions that ended in contact with a wall or obstacle [count]
     in_contact_rate    : in_contact_actions / actions [fraction]
     mean_sigma         : mean exploration std of the patterns used, at their use [weight]
+    contact_events     : new contacts, the paper's collisions (docs/collisions.md) [count]
     """
 
     start: int
@@ -47,6 +48,7 @@ class Block:
     in_contact_actions: int
     in_contact_rate: float
     mean_sigma: float
+    contact_events: int | None = None
 
 
 @dataclass(frozen=True)
@@ -141,7 +143,8 @@ def blocks(c: Curves, width: int = 1000) -> tuple[Block, ...]:
         contact = int(np.count_nonzero(c.collided[sl]))
         out.append(Block(start=int(c.step[i]), actions=n, targets=int(c.found[sl].sum()),
                          in_contact_actions=contact, in_contact_rate=contact / n,
-                         mean_sigma=float(np.mean(c.sigma[sl]))))
+                         mean_sigma=float(np.mean(c.sigma[sl])),
+                         contact_events=int(np.count_nonzero(c.new_contact[sl]))))
     return tuple(out)
 
 

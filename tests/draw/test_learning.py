@@ -13,6 +13,7 @@ def small_run(n=2500):
     curves = Curves(step=np.arange(n), code=rng.integers(0, 5, n),
                     new_pattern=np.zeros(n, dtype=bool), k=rng.uniform(0, 1, (n, 3)),
                     rf=rng.normal(size=n), collided=rng.uniform(size=n) < 0.2,
+                    new_contact=rng.uniform(size=n) < 0.05,
                     found=(rng.uniform(size=n) < 0.01).astype(np.int64),
                     sigma=np.linspace(1, 0.1, n))
     model = ModelFile(sensing=SensingState(theta=((0.0,) * 10,) * 6),

@@ -22,7 +22,7 @@ def reading(rng) -> Reading:
         d_right=float(rng.uniform(0.2, 5)), sonar=(5.0,) * 8, target_detected=True,
         target_phase_deg=phase, target_distance_m=float(rng.uniform(0.2, 3)),
         pose=Pose(1.0, 1.0, 0.0), target_bearing_deg=phase, target_xy=(2.0, 2.0),
-        active_target=1, collided=False, targets_found=(), done=False)
+        active_target=1, collided=False, new_contact=False, targets_found=(), done=False)
 
 
 class Spy:
@@ -85,11 +85,20 @@ def test_six_inputs_digest_is_the_one_of_models_written_before_the_option():
     import hashlib
     import json
 
-    dump = SIX.sensing.model_dump(mode="json", exclude={"inputs"})
-    old = hashlib.sha256(json.dumps(dump, sort_keys=True, separators=(",", ":")).encode())
-    assert SIX.model_digest()["sensing"] == old.hexdigest()
-    assert TWO.model_digest()["sensing"] != old.hexdigest()
-    assert TWO.model_digest()["rdcnn"] == SIX.model_digest()["rdcnn"]
+    from cnnav.config import DIGEST_ADDED_FIELDS
+
+    # every option added since (at its default) leaves the digest of older model files
+    for section, added in DIGEST_ADDED_FIELDS.items():
+        dump = getattr(SIX, section).model_dump(mode="json", exclude=set(added))
+        old = hashlib.sha256(json.dumps(dump, sort_keys=True, separators=(",", ":")).encode())
+        assert SIX.model_digest()[section] == old.hexdigest()
+    old = SIX.model_digest()
+    assert TWO.model_digest()["sensing"] != old["sensing"]
+    assert TWO.model_digest()["rdcnn"] == old["rdcnn"]
+    mono = ExperimentConfig.model_validate({"sensing": {"monotone": True}})
+    simplex = ExperimentConfig.model_validate({"learning": {"weights": "simplex"}})
+    assert mono.model_digest()["sensing"] != old["sensing"]
+    assert simplex.model_digest()["learning"] != old["learning"]
 
 
 def test_basins_with_all_zero_theta_are_the_untrained_map():

@@ -25,6 +25,7 @@ def hand_curves() -> Curves:
         k=np.zeros((n, 3)),
         rf=np.zeros(n),
         collided=np.array([1, 0, 1, 0, 0, 0, 1], dtype=bool),
+        new_contact=np.array([1, 0, 1, 0, 0, 0, 0], dtype=bool),
         found=np.array([0, 1, 0, 2, 0, 1, 0]),
         sigma=np.array([1.0, 0.5, 0.3, 0.2, 0.4, 0.6, 0.1]),
     )
@@ -44,11 +45,11 @@ def test_blocks_by_hand():
     b = blocks(hand_curves(), 3)
     assert b == (
         Block(start=10, actions=3, targets=1, in_contact_actions=2, in_contact_rate=2 / 3,
-              mean_sigma=pytest.approx(0.6)),
+              mean_sigma=pytest.approx(0.6), contact_events=2),
         Block(start=13, actions=3, targets=3, in_contact_actions=0, in_contact_rate=0.0,
-              mean_sigma=pytest.approx(0.4)),
+              mean_sigma=pytest.approx(0.4), contact_events=0),
         Block(start=16, actions=1, targets=0, in_contact_actions=1, in_contact_rate=1.0,
-              mean_sigma=pytest.approx(0.1)),
+              mean_sigma=pytest.approx(0.1), contact_events=0),
     )
     assert blocks(hand_curves(), 1000)[0].actions == 7
     with pytest.raises(ValueError):
