@@ -85,11 +85,12 @@ def test_six_inputs_digest_is_the_one_of_models_written_before_the_option():
     import hashlib
     import json
 
-    from cnnav.config import DIGEST_ADDED_FIELDS
+    from cnnav.config import DIGEST_ADDED_FIELDS, MODEL_SECTIONS
 
     # every option added since (at its default) leaves the digest of older model files
     for section, added in DIGEST_ADDED_FIELDS.items():
-        dump = getattr(SIX, section).model_dump(mode="json", exclude=set(added))
+        skip = set(MODEL_SECTIONS[section]) | set(added)
+        dump = getattr(SIX, section).model_dump(mode="json", exclude=skip)
         old = hashlib.sha256(json.dumps(dump, sort_keys=True, separators=(",", ":")).encode())
         assert SIX.model_digest()[section] == old.hexdigest()
     old = SIX.model_digest()
