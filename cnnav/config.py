@@ -100,7 +100,9 @@ class SensingConfig(Frozen):
 class LearningConfig(Frozen):
     """Selection network (pattern vector) and motor-map learning, with the stop rules."""
 
-    sigma0: float = Field(1.0, gt=0, description="initial exploration std of a pattern [weight]")
+    sigma0: float = Field(
+        0.3, gt=0, description="initial exploration std of a pattern [weight] (docs/reproduction.md)"
+    )
     lam: float = Field(0.99, gt=0, le=1, description="sigma <- lam * sigma at every use [dimensionless]")
     eps: float = Field(0.1, gt=0, description="motor-map learning rate epsilon (Eq. 5) [dimensionless]")
     beta: float = Field(0.1, gt=0, le=1, description="rate of the DRF baseline b_q [dimensionless]")

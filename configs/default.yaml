@@ -28,7 +28,7 @@ sensing:          # SPEC §3
   monotone: false   # true: every SN stays an increasing function of its input (§2.3.4)
 
 learning:         # SPEC §5
-  sigma0: 1.0
+  sigma0: 0.3          # SPEC §5 had 1.0; chosen on validation seeds 100-109 (docs/reproduction.md)
   lam: 0.99
   eps: 0.1
   beta: 0.1
