@@ -12,8 +12,12 @@ from cnnav.jobs.test import run_episode
 
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
-#: enough learning for the learned policy to beat the random one
-SHORT = ["learning.max_actions=3000", "test.max_actions=600"]
+#: enough learning for the learned policy to beat the random one: with SPEC's exploration
+#: sigma0 = 1, 3,000 actions do it on both seeds. With the default sigma0 = 0.3 the learned
+#: policy passes random later (after 3,000-8,000 actions it still needs more actions than
+#: random here; at 15,000 it beats random on every sequence: docs/reproduction.md), too slow
+#: for this suite
+SHORT = ["learning.max_actions=3000", "test.max_actions=600", "learning.sigma0=1.0"]
 
 
 @pytest.fixture(scope="module")
@@ -24,7 +28,7 @@ def learned_and_random(repo):
         c = load_config(repo / "configs" / "default.yaml", [*SHORT, f"seed={seed}"])
         model = learn(c).model
         for spec in episode_specs(c, seed, "in memory", ("random", "learned")):
-            if spec.sequence_name != "table4":
+            if spec.sequence_name in c.test.sequences:
                 episodes.append(run_episode(c, spec, model=model)[0])
     return c, episodes
 

@@ -72,7 +72,7 @@ def test_m_ages_every_action_and_sigma_decays_per_use():
         c.observe(d, reading())
     assert c.m == pytest.approx(0.5 * 0.999**10)
     e = c.patterns.get(d.code)
-    assert e.sigma == pytest.approx(0.99**e.count)
+    assert e.sigma == pytest.approx(CFG.learning.sigma0 * 0.99**e.count)
 
 
 def test_learning_noise_only_while_learning():
