@@ -30,7 +30,8 @@ def test_diagnostics_figure_is_a_png_and_joins_the_learning_figures(tmp_path):
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = struct.unpack(">II", data[16:24])
     assert width > 1000 and height > 600  # three panels above two histograms
+    # plot_learning adds it to the four learning figures when it has the diagnostics (the
+    # four alone, without them: tests/draw/test_common.py)
     names = [p.name for p in plot_learning(curves, tmp_path, d)]
     assert names[-1] == "diagnostics.png" and len(names) == 5
     assert (tmp_path / "diagnostics.png").read_bytes()[:4] == b"\x89PNG"
-    assert "diagnostics.png" not in [p.name for p in plot_learning(curves, tmp_path / "..")]
