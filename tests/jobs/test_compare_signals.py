@@ -9,7 +9,7 @@ import signal
 import time
 
 import pytest
-from procs import none_alive, pids, start, wait_for
+from procs import compare_args, none_alive, pids, start, wait_for
 
 from cnnav.modelfile import load_model
 
@@ -22,26 +22,8 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
 ):
     out, pid_file = tmp_path / "cmp", tmp_path / "pids"
     proc = start(
-        [
-            "compare",
-            "-c",
-            str(default_config_path),
-            "--quiet",
-            "--seeds",
-            "1",
-            "--jobs",
-            "2",
-            "--out",
-            str(out),
-            "--logs",
-            "--no-figures",
-            "--set",
-            "learning.max_actions=200000",
-            "--set",
-            "test.max_actions=30",
-            "--set",
-            "test.headings_deg=[0]",
-        ],
+        compare_args(default_config_path, out, "learning.max_actions=200000",
+                     "test.max_actions=30", "test.headings_deg=[0]"),
         pid_file,
     )
     # the learning run is under way in one worker, episodes finish in the other

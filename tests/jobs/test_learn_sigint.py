@@ -8,6 +8,7 @@ import sys
 import time
 
 import pytest
+from procs import compare_args
 
 from cnnav.modelfile import load_model
 from cnnav.recording.inspect import log_info
@@ -57,27 +58,9 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
 
 def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     out = tmp_path / "cmp"
-    cmd = [
-        sys.executable,
-        "-m",
-        "cnnav",
-        "compare",
-        "-c",
-        str(default_config_path),
-        "--quiet",
-        "--seeds",
-        "1",
-        "--jobs",
-        "2",
-        "--out",
-        str(out),
-        "--logs",
-        "--no-figures",
-        "--set",
-        "learning.max_actions=200000",
-        "--set",
-        "test.headings_deg=[0]",
-    ]
+    cmd = [sys.executable, "-m", "cnnav",
+           *compare_args(default_config_path, out, "learning.max_actions=200000",
+                         "test.headings_deg=[0]")]
     # a terminal's Ctrl-C signals the whole process group: the workers too
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
