@@ -64,6 +64,8 @@ _BITS = (1 << np.arange(N_CELLS - 1, -1, -1)).astype(np.uint32)
 #: the ETD factors the ``euler`` integrator passes to the kernels: none (it never reads them)
 _NO_ETD = np.empty((0, N_SIDE, N_SIDE, 2, 2))
 _NO_COEF = np.empty((0, 12))
+_F64 = np.dtype(np.float64)
+_SHAPE = (N_SIDE, N_SIDE)
 
 
 @dataclass(frozen=True)
@@ -89,6 +91,10 @@ class SettleCode(NamedTuple):
     codes: int
     settled: bool
     time: float
+
+
+#: a SettleCode from a (codes, settled, time) tuple, without the keyword handling of SettleCode()
+_new_code = functools.partial(tuple.__new__, SettleCode)
 
 
 # --------------------------------------------------------------------------- pure helpers
@@ -377,9 +383,22 @@ def _converged16(x1, x2, a, s, c, d1, d2, tol):
     return True
 
 
+@nb.njit(cache=True, inline="always")
+def _any_unsaturated16(x1):
+    """Some |x1| <= 1, the first test of :func:`_converged16` (which is then False), without a
+    branch per cell (SIMD; an early exit at an unpredictable cell costs more than the test)."""
+    out = False
+    for m in range(16):
+        out |= abs(x1[m]) <= 1.0
+    return out
+
+
 @nb.njit(cache=True)
 def _etd2_one(x1, x2, a, s, c, d1, d2, cf, nmax, check_every, tol, w):
-    """ETD2RK in the DCT basis with the linear-region dynamics exact, in place.
+    """ETD2RK in the DCT basis with the linear-region dynamics exact, in place: the reference
+    (straightforward) kernel; the fast paths (:func:`_etd2_fast`, the SIMD lanes) perform its
+    operations in its order on every value, and ``tests/model/test_rdcnn_fast.py`` checks them
+    against it bit for bit.
 
     x1, x2 : flat (16,) row-major states; cf : :func:`etd_coefficients`; w : (10, 16) scratch.
     Per mode, u' = M u + R(x) with M the 2x2 linear operator (decay, diffusion, and the
@@ -420,16 +439,92 @@ def _etd2_one(x1, x2, a, s, c, d1, d2, cf, nmax, check_every, tol, w):
     return nmax, False
 
 
+@nb.njit(cache=True, inline="always")
+def _to_modes_t(x, out, t):
+    """:func:`_to_modes16` with the row pass's results stored transposed in the scratch t
+    (t[4 k + i] = row i's coefficient k), so that each pass's stores are one operation across
+    four rows / columns (SIMD) -- the same operations on the same values."""
+    for i in range(4):
+        r = 4 * i
+        t[i], t[4 + i], t[8 + i], t[12 + i] = _dct4(x[r], x[r + 1], x[r + 2], x[r + 3])
+    for j in range(4):
+        r = 4 * j
+        out[j], out[4 + j], out[8 + j], out[12 + j] = _dct4(t[r], t[r + 1], t[r + 2], t[r + 3])
+
+
+@nb.njit(cache=True, inline="always")
+def _from_modes_t(xh, out, t):
+    """:func:`_from_modes16` the way :func:`_to_modes_t` does it."""
+    for i in range(4):
+        r = 4 * i
+        t[i], t[4 + i], t[8 + i], t[12 + i] = _idct4(xh[r], xh[r + 1], xh[r + 2], xh[r + 3])
+    for j in range(4):
+        r = 4 * j
+        out[j], out[4 + j], out[8 + j], out[12 + j] = _idct4(t[r], t[r + 1], t[r + 2], t[r + 3])
+
+
 @nb.njit(cache=True)
-def _settle_code(x1, x2, pf, cf):
+def _etd2_fast(x1, x2, a, s, c, d1, d2, ct, nmax, check_every, tol, w):
+    """:func:`_etd2_one` (the same operations in the same order on every value, so the same
+    bits), laid out for SIMD within one lattice: ct is :func:`etd_coefficients` transposed,
+    (12, 16), one row per coefficient (so the predictor and corrector are SIMD over modes);
+    w : (11, 16) or larger scratch. Returns (steps, settled).
+    """
+    h1 = w[0]
+    h2 = w[1]
+    n1 = w[2]
+    n2 = w[3]
+    g1 = w[4]
+    g2 = w[5]
+    k1 = w[6]
+    k2 = w[7]
+    r1 = w[8]
+    r2 = w[9]
+    t = w[10]
+    _to_modes_t(x1, h1, t)
+    _to_modes_t(x2, h2, t)
+    for n in range(1, nmax + 1):
+        _remainder16(x1, x2, a, s, c, n1, n2)
+        _to_modes_t(n1, g1, t)
+        _to_modes_t(n2, g2, t)
+        for m in range(16):  # the predictor, as _predict
+            a1 = h1[m]
+            a2 = h2[m]
+            b1 = g1[m]
+            b2 = g2[m]
+            k1[m] = ct[0, m] * a1 + ct[1, m] * a2 + ct[4, m] * b1 + ct[5, m] * b2
+            k2[m] = ct[2, m] * a1 + ct[3, m] * a2 + ct[6, m] * b1 + ct[7, m] * b2
+        _from_modes_t(k1, x1, t)
+        _from_modes_t(k2, x2, t)
+        _remainder16(x1, x2, a, s, c, n1, n2)
+        _to_modes_t(n1, r1, t)
+        _to_modes_t(n2, r2, t)
+        for m in range(16):  # the corrector, as the difference then _correct
+            a1 = k1[m]
+            a2 = k2[m]
+            b1 = r1[m] - g1[m]
+            b2 = r2[m] - g2[m]
+            h1[m] = a1 + 0.0 * a2 + ct[8, m] * b1 + ct[9, m] * b2
+            h2[m] = 0.0 * a1 + a2 + ct[10, m] * b1 + ct[11, m] * b2
+        _from_modes_t(h1, x1, t)
+        _from_modes_t(h2, x2, t)
+        if (n % check_every == 0 and not _any_unsaturated16(x1)
+                and _converged16(x1, x2, a, s, c, d1, d2, tol)):
+            return n, True
+    return nmax, False
+
+
+@nb.njit(cache=True)
+def _settle_code(x1, x2, pf, ct):
     """One lattice, the controller's hot path: settle copies of x1, x2 (4, 4) with ETD2RK.
 
-    pf = [a, s, c, d1, d2, deriv_tol, nmax, check_every] (see :meth:`Settler.code`).
+    pf = [a, s, c, d1, d2, deriv_tol, nmax, check_every] (see :meth:`Settler.code`); ct the
+    transposed :func:`etd_coefficients` (12, 16).
     Returns (pattern code of sign(x1), steps, settled); steps = -1 if a start is not finite.
     """
-    w = np.empty((12, 16))
-    y1 = w[10]
-    y2 = w[11]
+    w = np.empty((13, 16))
+    y1 = w[11]
+    y2 = w[12]
     for i in range(4):
         for j in range(4):
             y1[4 * i + j] = x1[i, j]
@@ -437,8 +532,8 @@ def _settle_code(x1, x2, pf, cf):
     for m in range(16):
         if not (np.isfinite(y1[m]) and np.isfinite(y2[m])):
             return 0, -1, False
-    n, done = _etd2_one(y1, y2, pf[0], pf[1], pf[2], pf[3], pf[4], cf, int(pf[6]),
-                        int(pf[7]), pf[5], w)
+    n, done = _etd2_fast(y1, y2, pf[0], pf[1], pf[2], pf[3], pf[4], ct, int(pf[6]),
+                         int(pf[7]), pf[5], w)
     code = 0
     for m in range(16):
         code = 2 * code + (1 if y1[m] > 0 else 0)
@@ -448,7 +543,9 @@ def _settle_code(x1, x2, pf, cf):
 # ETD2RK over a batch, lanes of lattices side by side: the state is (16, LANES), a cell's values
 # for LANES lattices contiguous, so every operation of one step runs as SIMD over lattices (the
 # same scalar operations per lattice, so the same results as :func:`_etd2_one`). A lane whose
-# lattice settles (or reaches t_max) takes the next lattice of its range at once.
+# lattice settles (or reaches t_max) takes the next lattice of its range at once. The
+# element-wise loops run over the lanes innermost (contiguous), so they compile to SIMD over
+# lattices (with the cells outermost they were strided: half the speed).
 LANES = 16
 
 
@@ -485,8 +582,8 @@ def _from_modes_l(xh, out):
 
 @nb.njit(cache=True, inline="always")
 def _remainder_l(x1, x2, a, s, c, n1, n2):
-    for v in range(LANES):
-        for m in range(16):
+    for m in range(16):
+        for v in range(LANES):
             u1 = _clip(x1[m, v]) - x1[m, v]
             u2 = _clip(x2[m, v]) - x2[m, v]
             n1[m, v] = a * u1 - s * u2
@@ -494,32 +591,32 @@ def _remainder_l(x1, x2, a, s, c, n1, n2):
 
 
 @nb.njit(cache=True, inline="always")
-def _predict_l(cf, h1, h2, g1, g2, o1, o2):
-    for v in range(LANES):
-        for m in range(16):
+def _predict_l(ct, h1, h2, g1, g2, o1, o2):
+    for m in range(16):
+        for v in range(LANES):
             a1 = h1[m, v]
             a2 = h2[m, v]
             b1 = g1[m, v]
             b2 = g2[m, v]
-            o1[m, v] = cf[m, 0] * a1 + cf[m, 1] * a2 + cf[m, 4] * b1 + cf[m, 5] * b2
-            o2[m, v] = cf[m, 2] * a1 + cf[m, 3] * a2 + cf[m, 6] * b1 + cf[m, 7] * b2
+            o1[m, v] = ct[0, m] * a1 + ct[1, m] * a2 + ct[4, m] * b1 + ct[5, m] * b2
+            o2[m, v] = ct[2, m] * a1 + ct[3, m] * a2 + ct[6, m] * b1 + ct[7, m] * b2
 
 
 @nb.njit(cache=True, inline="always")
-def _correct_l(cf, k1, k2, r1, r2, g1, g2, o1, o2):
+def _correct_l(ct, k1, k2, r1, r2, g1, g2, o1, o2):
     """o = I k + P (r - g) per mode, r - g formed first (as :func:`_etd2_one` does)."""
-    for v in range(LANES):
-        for m in range(16):
+    for m in range(16):
+        for v in range(LANES):
             a1 = k1[m, v]
             a2 = k2[m, v]
             b1 = r1[m, v] - g1[m, v]
             b2 = r2[m, v] - g2[m, v]
-            o1[m, v] = a1 + 0.0 * a2 + cf[m, 8] * b1 + cf[m, 9] * b2
-            o2[m, v] = 0.0 * a1 + a2 + cf[m, 10] * b1 + cf[m, 11] * b2
+            o1[m, v] = a1 + 0.0 * a2 + ct[8, m] * b1 + ct[9, m] * b2
+            o2[m, v] = 0.0 * a1 + a2 + ct[10, m] * b1 + ct[11, m] * b2
 
 
 @nb.njit(cache=True)
-def _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, cf, nmax, check_every, tol, steps, ok):
+def _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, ct, nmax, check_every, tol, steps, ok):
     """Settle lattices lo..hi-1 of the (B, 4, 4) batch in place, LANES at a time."""
     w = np.zeros((12, 16, LANES))
     s1, s2, h1, h2, n1, n2 = w[0], w[1], w[2], w[3], w[4], w[5]
@@ -539,13 +636,13 @@ def _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, cf, nmax, check_every, tol, ste
         _remainder_l(s1, s2, a, s, c, n1, n2)
         _to_modes_l(n1, g1)
         _to_modes_l(n2, g2)
-        _predict_l(cf, h1, h2, g1, g2, k1, k2)
+        _predict_l(ct, h1, h2, g1, g2, k1, k2)
         _from_modes_l(k1, s1)
         _from_modes_l(k2, s2)
         _remainder_l(s1, s2, a, s, c, n1, n2)
         _to_modes_l(n1, r1)
         _to_modes_l(n2, r2)
-        _correct_l(cf, k1, k2, r1, r2, g1, g2, h1, h2)
+        _correct_l(ct, k1, k2, r1, r2, g1, g2, h1, h2)
         _from_modes_l(h1, s1)
         _from_modes_l(h2, s2)
         for v in range(LANES):
@@ -556,10 +653,14 @@ def _etd2_lanes(x1, x2, lo, hi, a, s, c, d1, d2, cf, nmax, check_every, tol, ste
             n = nst[v]
             done = False
             if n % check_every == 0:
+                lin = False  # the first test of _converged16, without a branch per cell
                 for m in range(16):
-                    t[0, m] = s1[m, v]
-                    t[1, m] = s2[m, v]
-                done = _converged16(t[0], t[1], a, s, c, d1, d2, tol)
+                    lin |= abs(s1[m, v]) <= 1.0
+                if not lin:
+                    for m in range(16):
+                        t[0, m] = s1[m, v]
+                        t[1, m] = s2[m, v]
+                    done = _converged16(t[0], t[1], a, s, c, d1, d2, tol)
             if done or n >= nmax:
                 for m in range(16):
                     x1[b, m // 4, m % 4] = s1[m, v]
@@ -595,21 +696,21 @@ def _load_lane(x1, x2, b, v, s1, s2, h1, h2, t):
 def _settle_serial(x1, x2, method, a, s, c, d1, d2, dt, nmax, check_every, tol,
                    mats, steps, ok):
     """Settle every lattice of the (B, 4, 4) batch in place on one thread (``mats``: the
-    :func:`etd_coefficients` for ETD2RK, unused by Euler)."""
+    :func:`etd_coefficients` transposed, (12, 16), for ETD2RK; unused by Euler)."""
     if method == 0 and x1.shape[0] >= LANES:
         _etd2_lanes(x1, x2, 0, x1.shape[0], a, s, c, d1, d2, mats, nmax, check_every, tol,
                     steps, ok)
     elif method == 0:  # fewer lattices than lanes: one at a time
-        w = np.empty((12, 16))
+        w = np.empty((13, 16))
         for b in range(x1.shape[0]):
             for m in range(16):
-                w[10, m] = x1[b, m // 4, m % 4]
-                w[11, m] = x2[b, m // 4, m % 4]
-            steps[b], ok[b] = _etd2_one(w[10], w[11], a, s, c, d1, d2, mats, nmax,
-                                        check_every, tol, w)
+                w[11, m] = x1[b, m // 4, m % 4]
+                w[12, m] = x2[b, m // 4, m % 4]
+            steps[b], ok[b] = _etd2_fast(w[11], w[12], a, s, c, d1, d2, mats, nmax,
+                                         check_every, tol, w)
             for m in range(16):
-                x1[b, m // 4, m % 4] = w[10, m]
-                x2[b, m // 4, m % 4] = w[11, m]
+                x1[b, m // 4, m % 4] = w[11, m]
+                x2[b, m // 4, m % 4] = w[12, m]
     else:
         for b in range(x1.shape[0]):
             steps[b], ok[b] = _euler_one(x1[b], x2[b], a, s, c, d1, d2, dt, nmax, check_every,
@@ -655,9 +756,12 @@ class Settler:
         self._a = 1.0 + p.mu + p.eps
         self._c = 1.0 + p.mu - p.eps
         self._method = 0 if p.integrator == "etd2" else 1
+        self._dt = p.dt
         self._nmax = max(1, int(math.ceil(p.t_max / p.dt - 1e-9)))
         self._mats = etd_matrices(p) if p.integrator == "etd2" else _NO_ETD
         self._cf = etd_coefficients(self._mats) if p.integrator == "etd2" else _NO_COEF
+        #: the kernels' layout: one row per coefficient, (12, 16)
+        self._ct = np.ascontiguousarray(self._cf.T)
         self._pf = np.array([self._a, p.s, self._c, p.d1, p.d2, p.deriv_tol, self._nmax,
                              p.check_every], dtype=np.float64)
 
@@ -677,7 +781,7 @@ class Settler:
         p = self.params
         kernel = _settle_batch if (parallel if parallel is not None else b >= self.PARALLEL_MIN) else _settle_serial
         kernel(s1, s2, self._method, self._a, p.s, self._c, p.d1, p.d2, p.dt, self._nmax,
-               p.check_every, p.deriv_tol, self._cf, steps, ok)
+               p.check_every, p.deriv_tol, self._ct, steps, ok)
         y1 = np.where(s1 > 0, 1, -1).astype(np.int8)
         codes = pattern_code(y1)
         time = steps * p.dt
@@ -693,15 +797,17 @@ class Settler:
         (4, 4) float64 starts under ETD2RK (anything else goes through ``self(x1, x2)``).
         x1, x2 are not modified.
         """
-        if (self._method != 0 or not isinstance(x1, np.ndarray) or not isinstance(x2, np.ndarray)
-                or x1.shape != (N_SIDE, N_SIDE) or x2.shape != (N_SIDE, N_SIDE)
-                or x1.dtype != np.float64 or x2.dtype != np.float64):
-            r = self(x1, x2)
-            return SettleCode(int(r.codes), bool(r.settled), float(r.time))
-        code, n, done = _settle_code(x1, x2, self._pf, self._cf)
-        if n < 0:
-            raise ValueError("initial conditions must be finite")
-        return SettleCode(code, done, n * self.params.dt)
+        # plain ndarrays only, dtype by identity (a dtype equal to float64 but another object
+        # takes the general path: the same values, only slower)
+        if (type(x1) is np.ndarray and type(x2) is np.ndarray and x1.dtype is _F64
+                and x2.dtype is _F64 and x1.shape == _SHAPE and x2.shape == _SHAPE
+                and self._method == 0):
+            code, n, done = _settle_code(x1, x2, self._pf, self._ct)
+            if n < 0:
+                raise ValueError("initial conditions must be finite")
+            return _new_code((code, done, n * self._dt))
+        r = self(x1, x2)
+        return SettleCode(int(r.codes), bool(r.settled), float(r.time))
 
 
 @functools.lru_cache(maxsize=16)

@@ -106,7 +106,7 @@ def test_batch_final_states_equal_the_scalar_kernel():
     s = Settler()
     x1, x2 = _starts(21, 2 * rdcnn.LANES + 3)
     p = s.params
-    args = (0, s._a, p.s, s._c, p.d1, p.d2, p.dt, s._nmax, p.check_every, p.deriv_tol, s._cf)
+    args = (0, s._a, p.s, s._c, p.d1, p.d2, p.dt, s._nmax, p.check_every, p.deriv_tol, s._ct)
     a1, a2 = x1.copy(), x2.copy()
     st_a, ok_a = np.zeros(len(x1), np.int64), np.zeros(len(x1), np.bool_)
     rdcnn._settle_serial(a1, a2, *args, st_a, ok_a)  # lanes
@@ -131,3 +131,70 @@ def test_etd_coefficients_layout():
     bad[2, 0, 0, 0, 1] = 0.5
     with pytest.raises(ValueError):
         etd_coefficients(bad)
+
+
+def _reference(s, x1, x2):
+    """Every lattice settled alone by :func:`rdcnn._etd2_one`, the straightforward scalar
+    kernel (the one before the SIMD rewrites, kept as the reference): codes, steps, settled
+    flags and the final states, as arrays."""
+    p = s.params
+    n = len(x1)
+    codes, steps = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    ok = np.zeros(n, np.bool_)
+    f1, f2 = np.zeros((n, 16)), np.zeros((n, 16))
+    w = np.empty((12, 16))
+    for k in range(n):
+        y1, y2 = x1[k].ravel().copy(), x2[k].ravel().copy()
+        steps[k], ok[k] = rdcnn._etd2_one(y1, y2, s._a, p.s, s._c, p.d1, p.d2, s._cf, s._nmax,
+                                          p.check_every, p.deriv_tol, w)
+        codes[k] = int("".join("1" if v > 0 else "0" for v in y1), 2)
+        f1[k], f2[k] = y1, y2
+    return codes, steps, ok, f1, f2
+
+
+def _two_corner_starts(seed, n):
+    # the basins map's starts: C(1,4) and C(4,1) set, every other x1 = 0
+    rng = np.random.default_rng(seed)
+    x1 = np.zeros((n, 4, 4))
+    x1[:, 0, 3] = rng.uniform(-1.0, 1.0, n)
+    x1[:, 3, 0] = rng.uniform(-1.0, 1.0, n)
+    return x1, rng.uniform(-0.005, 0.005, (n, 4, 4))
+
+
+@pytest.mark.parametrize(
+    "params", [RDCNNConfig(), RDCNNConfig(t_max=20.0), RDCNNConfig(dt=0.1, check_every=3)]
+)
+def test_fast_kernels_bitwise_equal_the_reference_kernel(params):
+    # thousands of random starts, six-input and two-corner (t_max = 20 leaves most unsettled):
+    # Settler.code, the scalar fast kernel, the SIMD lanes (serial and parallel) must give
+    # exactly the reference kernel's codes, settle steps, flags and final states (bit patterns,
+    # signed zeros included)
+    s = Settler(params)
+    a1, a2 = _starts(31, 1500, spread=1.5)
+    b1, b2 = _two_corner_starts(32, 1500)
+    x1, x2 = np.concatenate([a1, b1]), np.concatenate([a2, b2])
+    codes, steps, ok, f1, f2 = _reference(s, x1, x2)
+    if params.t_max == 20.0:
+        assert 0 < ok.sum() < len(ok) / 2
+    else:
+        assert ok.all()
+    got = [s.code(x1[k], x2[k]) for k in range(len(x1))]
+    assert [g.codes for g in got] == codes.tolist()
+    assert [g.settled for g in got] == ok.tolist()
+    assert [g.time for g in got] == (steps * params.dt).tolist()
+    for parallel in (False, True):
+        r = s(x1, x2, parallel=parallel)
+        np.testing.assert_array_equal(r.codes, codes)
+        np.testing.assert_array_equal(r.settled, ok)
+        np.testing.assert_array_equal(r.time, steps * params.dt)
+    p = s.params
+    args = (0, s._a, p.s, s._c, p.d1, p.d2, p.dt, s._nmax, p.check_every, p.deriv_tol, s._ct)
+    for kernel, lo, hi in ((rdcnn._settle_serial, 0, len(x1)), (rdcnn._settle_batch, 0, len(x1)),
+                           (rdcnn._settle_serial, 7, 7 + rdcnn.LANES - 1)):  # lanes; scalar
+        c1, c2 = x1[lo:hi].copy(), x2[lo:hi].copy()
+        st, fl = np.zeros(hi - lo, np.int64), np.zeros(hi - lo, np.bool_)
+        kernel(c1, c2, *args, st, fl)
+        np.testing.assert_array_equal(st, steps[lo:hi])
+        np.testing.assert_array_equal(fl, ok[lo:hi])
+        assert c1.reshape(-1, 16).view(np.int64).tolist() == f1[lo:hi].view(np.int64).tolist()
+        assert c2.reshape(-1, 16).view(np.int64).tolist() == f2[lo:hi].view(np.int64).tolist()
