@@ -23,7 +23,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, final_action
 from cnnav.model.policies import Policy
 from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions, settler_for
-from cnnav.model.reward import COMPONENT_SN, Reward, reward, worst_component
+from cnnav.model.reward import COMPONENT_SN, Reward, reading_reward, worst_component
 from cnnav.model.selection import (
     PatternState,
     PatternVector,
@@ -40,7 +40,7 @@ from cnnav.model.sensing import (
     lattice_inputs,
     sn_outputs,
 )
-from cnnav.model.stimuli import scale_distance, stimuli
+from cnnav.model.stimuli import stimuli
 from cnnav.modelfile import ModelFile, SensingState
 from cnnav.quantities import quantity, unlogged
 from cnnav.robot.interface import Action, Reading
@@ -186,11 +186,7 @@ class Controller:
 
     # -- helpers ----------------------------------------------------------------------------
     def _reward(self, rotation_deg: float, reading: Reading) -> Reward:
-        s = self.config.robot.sonar
-        d = tuple(scale_distance(v, s.min_m, s.max_m)
-                  for v in (reading.d_front, reading.d_left, reading.d_right))
-        return reward(rotation_deg, d, reading.target_bearing_deg,
-                      self.config.behaviours.max_turn_deg, self.config.reward)
+        return reading_reward(rotation_deg, reading, self.config)
 
     def model(self) -> ModelFile:
         """The learned state as a model file."""

@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from cnnav.config import RewardConfig
+from cnnav.config import ExperimentConfig, RewardConfig
 from cnnav.model.rdcnn import STIMULUS_NAMES
+from cnnav.model.stimuli import scale_distance
 from cnnav.quantities import quantity
 
 #: the afferent components (§2.3.4) and the index of the stimulus (SN) each one trains:
@@ -63,6 +64,17 @@ def reward(prev_rotation_deg: float, d_scaled: tuple[float, float, float],
     rf_p = -abs(target_bearing_deg) / 180.0 if target_bearing_deg is not None else 0.0
     rf = cfg.h_o * rf_o + cfg.h_a * rf_a + cfg.h_p * rf_p
     return Reward(rf, rf_o, rf_a, rf_p, r_f, r_l, r_r)
+
+
+def reading_reward(rotation_deg: float, reading, config: ExperimentConfig) -> Reward:
+    """RF(t) of a robot ``reading`` taken after the rotation ``rotation_deg`` [deg] (A_F(t-1)
+    from the new step's view): the sonar pairs scaled as the stimuli, the true bearing of the
+    active target. What the controller and the Gymnasium environment reward."""
+    s = config.robot.sonar
+    d = tuple(scale_distance(v, s.min_m, s.max_m)
+              for v in (reading.d_front, reading.d_left, reading.d_right))
+    return reward(rotation_deg, d, reading.target_bearing_deg,
+                  config.behaviours.max_turn_deg, config.reward)
 
 
 def worst_component(now: Reward, before: Reward, cfg: RewardConfig,
