@@ -337,21 +337,36 @@ def compare_cmd(
     port: PortOpt = None,
     baud: BaudOpt = 9600,
     host: HostOpt = None,
+    baselines: Annotated[
+        list[str] | None,
+        typer.Option("--baselines", help="add a deep-RL baseline column, trained per seed: ppo "
+                     "(needs pip install 'cnnav[rl]'; repeatable or comma-separated)"),
+    ] = None,
+    baseline_steps: Annotated[
+        int | None,
+        typer.Option("--baseline-steps", help="the baseline's training budget [actions] "
+                     "(default baseline.steps, else learning.max_actions)"),
+    ] = None,
 ) -> None:
     """The paper's evaluation (Tables 2-4, and Table 5) over several seeds, with 95 % CIs.
 
     Per seed: learn (unless --model), then random / fixed / learned on P0-P3 and fixed /
     learned from ten headings in the second arena (Table 4) and in the third (Table 5:
-    generalisation, test.third_arena)."""
+    generalisation, test.third_arena); --baselines ppo adds PPO, trained per seed."""
     from cnnav.jobs.compare import run_compare
 
+    names = tuple(n.strip() for v in baselines or [] for n in v.split(",") if n.strip())
     cfg = _config(config, set_, seed)
     bot = _robot(robot, port, baud, host)
     with _progress("compare", quiet=quiet) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
                                     progress=bar, robot=bot, executor=executor,
-                                    address=address, figures=figures)
+                                    address=address, figures=figures, baselines=names,
+                                    baseline_steps=baseline_steps)
     _print_tables(summary.tables, len(summary.seeds))
+    for name, runs in summary.baselines.items():
+        walls = ", ".join(f"seed {s}: {r['training_wall_s']:.0f} s" for s, r in sorted(runs.items()))
+        typer.echo(f"{name} training wall time: {walls}")
     state = "interrupted, partial results" if summary.interrupted else "done"
     typer.echo(f"compare {state}: {summary.episodes} episodes over seeds "
                f"{summary.seeds} -> {path}")
@@ -369,10 +384,13 @@ def _print_tables(tables, n_seeds: int) -> None:
 
     titles = {"table2": "Table 2: actions to retrieve all targets",
               "table3": "Table 3: collisions (contact events; actions in contact beside)"}
+    from cnnav.jobs.report import columns
+
     for key, title in titles.items():
         t = Table(title=f"{title} (ours: mean ± 95 % CI over {n_seeds} seeds; paper beside)")
         t.add_column("seq")
-        for p in ("random", "fixed", "learned"):
+        pols = columns(getattr(tables, key))
+        for p in pols:
             t.add_column(p, justify="right")
             t.add_column("impr. %", justify="right")
             t.add_column("paper", justify="right", style="dim")
@@ -380,7 +398,7 @@ def _print_tables(tables, n_seeds: int) -> None:
             t.add_column("in contact R / F / L", justify="right")
         for seq, row in getattr(tables, key).items():
             cells = [seq]
-            for p in ("random", "fixed", "learned"):
+            for p in pols:
                 c = row.ours.get(p)
                 if c is None:
                     cells += ["–", "–", "–"]
@@ -389,11 +407,12 @@ def _print_tables(tables, n_seeds: int) -> None:
                 cells.append(f"{c.mean:.1f} ± {c.ci95:.1f}{unf}")
                 cells.append(f"{c.improvement:.1f}")
                 ref = row.paper
-                cells.append(f"{ref[p]} ({row.paper_improvement[p]:.1f}%)" if ref else "–")
+                cells.append(f"{ref[p]} ({row.paper_improvement[p]:.1f}%)"
+                             if ref and p in ref else "–")
             if key == "table3":
                 ca = row.contact_actions or {}
                 cells.append(" / ".join(f"{ca[p].mean:.1f}" if p in ca else "–"
-                                        for p in ("random", "fixed", "learned")))
+                                        for p in pols))
             t.add_row(*cells)
         console.print(t)
     labels = {key: label for key, _, label in TABLE4_METRICS}
@@ -402,17 +421,54 @@ def _print_tables(tables, n_seeds: int) -> None:
         if rows is None:
             continue
         t = Table(title=f"{table.title} (mean ± std)")
-        for col in ("", "fixed", "learned", "paper fixed", "paper learned"):
+        pols = ("fixed", "learned") + tuple(
+            b for b in ("ppo",) if any(b in r.ours for r in rows.values()))
+        for col in ("", *pols, "paper fixed", "paper learned"):
             t.add_column(col, justify="right")
         for key, row in rows.items():
             cells = [labels[key]]
-            for p in ("fixed", "learned"):
+            for p in pols:
                 c = row.ours.get(p)
                 cells.append("–" if c is None else f"{c.mean:.1f} ± {c.std:.1f}"
                              + (f" [{c.unfinished} unf.]" if c.unfinished else ""))
             cells += [paper_text(row, p) for p in ("fixed", "learned")]
             t.add_row(*cells)
         console.print(t)
+
+
+# baseline ----------------------------------------------------------------------------------------
+baseline_app = typer.Typer(help="Deep-RL baselines on the Gymnasium environment "
+                           "(pip install 'cnnav[rl]').", no_args_is_help=True)
+app.add_typer(baseline_app, name="baseline")
+
+
+@baseline_app.command("train")
+def baseline_train_cmd(
+    name: Annotated[str, typer.Argument(help="the baseline: ppo")],
+    steps: Annotated[
+        int | None,
+        typer.Option("--steps", help="training budget [actions] (default baseline.steps, else "
+                     "learning.max_actions: the motor map's)"),
+    ] = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    quiet: QuietOpt = False,
+) -> None:
+    """Train a baseline in the learning arena, one seeded run: model.zip, curves.json,
+    curves.png, summary.json (with the training wall time)."""
+    from cnnav.jobs.baseline import run_baseline_train
+    from cnnav.rl.baseline import check_baselines
+
+    check_baselines([name])
+    cfg = _config(config, set_, seed)
+    with _progress(f"{name} training", quiet=quiet) as bar:
+        path, s = run_baseline_train(
+            cfg, name, steps, out, progress=lambda n, total: bar(n, total, "actions"))
+    typer.echo(f"{name} trained: {s['actions']} actions, {s['episodes']} episodes, "
+               f"{s['targets_found']} targets, {s['collisions']} contact events while "
+               f"training, {s['training_wall_s']:.1f} s -> {path}")
 
 
 # sweep -------------------------------------------------------------------------------------------

@@ -352,6 +352,28 @@ class TestPhaseConfig(Frozen):
 
 
 # --------------------------------------------------------------------------- P3-AT link (SPEC §9)
+class BaselineConfig(Frozen):
+    """The deep-RL baseline (``cnnav baseline train ppo``, ``cnnav compare --baselines ppo``):
+    PPO of Stable-Baselines3 on the Gymnasium environment (:mod:`cnnav.rl.env`) in the
+    learning arena, on the learning phase's targets. The PPO hyperparameters are SB3's
+    defaults."""
+
+    steps: int | None = Field(
+        None, ge=1, description="training budget [actions]; null: learning.max_actions, the "
+        "motor map's budget")
+    reward: Literal["drf", "rf"] = Field(
+        "drf", description="the environment's reward: DRF = RF(t) - RF(t-1), what the motor map "
+        "learns from, or RF itself (cnnav/rl/env.py)")
+    episode_actions: int | None = Field(
+        None, ge=1, description="a training episode is truncated after this many actions "
+        "[count]; null: test.max_actions")
+    n_steps: int = Field(2048, ge=2, description="PPO: actions per rollout [count]")
+    batch_size: int = Field(64, ge=2, description="PPO: minibatch size [count]")
+    n_epochs: int = Field(10, ge=1, description="PPO: epochs per rollout [count]")
+    learning_rate: float = Field(3e-4, gt=0, description="PPO: Adam step size [dimensionless]")
+    gamma: float = Field(0.99, gt=0, le=1, description="PPO: discount per action [dimensionless]")
+
+
 class LinkConfig(Frozen):
     """The link to a real Pioneer P3-AT (serial) or MobileSim (TCP): handshake, keep-alive,
     how an action is driven and judged complete, and where the target sensor comes from."""
@@ -494,6 +516,7 @@ class ExperimentConfig(Frozen):
     sim: SimConfig = SimConfig()
     test: TestPhaseConfig = TestPhaseConfig()
     link: LinkConfig = LinkConfig()
+    baseline: BaselineConfig = BaselineConfig()
 
     def digest(self) -> str:
         """sha256 of the canonical JSON of the whole config (what logs record)."""

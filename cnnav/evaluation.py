@@ -13,6 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 POLICY_ORDER = ("random", "fixed", "learned")
+#: the deep-RL baselines a compare may add (``--baselines``), after the paper's policies
+BASELINE_ORDER = ("ppo",)
+#: every policy a compare table may hold, in column order
+COMPARED_ORDER = POLICY_ORDER + BASELINE_ORDER
 
 #: the paper's Tables 2-4 (simulation) for side-by-side display
 PAPER_TABLE2 = {  # actions to retrieve all six targets
@@ -33,9 +37,12 @@ PAPER_TABLE4 = {  # second arena, ten initial headings: (mean, std)
 }
 
 
-def improvement(values: dict[str, float]) -> dict[str, float]:
-    """Improvement [%] of each policy with respect to the worst (largest) value."""
-    worst = max(values.values())
+def improvement(values: dict[str, float], reference=None) -> dict[str, float]:
+    """Improvement [%] of each policy with respect to the worst (largest) value among the
+    ``reference`` policies present (default: all), so that a baseline added to a table
+    leaves the paper's policies' improvements as they were (its own may be negative)."""
+    ref = [v for k, v in values.items() if reference is None or k in reference]
+    worst = max(ref or values.values())
     if worst <= 0:
         return {k: 0.0 for k in values}
     return {k: 100.0 * (worst - v) / worst for k, v in values.items()}

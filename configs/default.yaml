@@ -78,3 +78,13 @@ test:
   max_actions: 2000
   second_arena: second_arena   # Table 4: ten headings in an arena never learned in
   third_arena: third_arena     # Table 5: the same protocol in a third one (null: none)
+
+baseline:         # the deep-RL baseline: PPO (Stable-Baselines3) on cnnav/NavArena-v0, pip install 'cnnav[rl]'
+  steps: null          # training budget [actions]; null: learning.max_actions (the motor map's)
+  reward: drf          # drf (RF(t) - RF(t-1), what the motor map learns from) | rf
+  episode_actions: null  # a training episode's cap; null: test.max_actions
+  n_steps: 2048        # PPO hyperparameters: SB3's defaults
+  batch_size: 64
+  n_epochs: 10
+  learning_rate: 3.0e-4
+  gamma: 0.99

@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from cnnav.draw.common import save_png
 from cnnav.draw.trajectory import POLICY_COLOURS
-from cnnav.evaluation import POLICY_ORDER
+from cnnav.evaluation import BASELINE_ORDER, COMPARED_ORDER, POLICY_ORDER
 
 
 def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
@@ -18,9 +18,11 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
     seqs = list(rows)
     fig = Figure(figsize=(1.9 * len(seqs) + 2, 3.8))
     ax = fig.subplots()
-    width = 0.26
-    for j, pol in enumerate(POLICY_ORDER):
-        x = np.arange(len(seqs)) + (j - 1) * width
+    pols = [p for p in COMPARED_ORDER if p in POLICY_ORDER
+            or any(p in rows[s].ours for s in seqs)]
+    width = 0.78 / len(pols)
+    for j, pol in enumerate(pols):
+        x = np.arange(len(seqs)) + (j - (len(pols) - 1) / 2) * width
         cells = [rows[s].ours.get(pol) for s in seqs]
         means = [c.mean if c else np.nan for c in cells]
         cis = [c.ci95 if c else 0 for c in cells]
@@ -30,7 +32,8 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
         for xi, c in zip(x, cells, strict=True):
             if c:
                 ax.plot(np.full(len(c.values), xi), c.values, ".", color="black", ms=3)
-        paper = [rows[s].paper[pol] if rows[s].paper else np.nan for s in seqs]
+        paper = [rows[s].paper[pol] if rows[s].paper and pol in rows[s].paper else np.nan
+                 for s in seqs]
         ax.plot(x, paper, "D", color="white", mec="black", ms=6,
                 label="paper" if j == 0 else None, zorder=5)
     ax.set_xticks(np.arange(len(seqs)), seqs)
@@ -55,7 +58,7 @@ def plot_headings(episodes: list, name: str, title: str, path: Path) -> Path:
     fig.suptitle(f"{title}: all headings and seeds", fontsize=9)
     for ax, (metric, label) in zip(axes, HEADING_PANELS, strict=True):
         data, labels = [], []
-        for pol in ("fixed", "learned"):
+        for pol in ("fixed", "learned", *BASELINE_ORDER):
             vals = [getattr(e, metric) for e in episodes if e.spec.sequence_name == name
                     and e.spec.policy == pol]
             if vals:

@@ -12,7 +12,8 @@ from matplotlib.figure import Figure
 from cnnav.draw.arena import draw_arena
 from cnnav.draw.common import draw_pattern, save_png
 
-POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue"}
+POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue",
+                  "ppo": "tab:green"}
 
 
 def draw_path(ax, arena, traj, result, colour=None) -> None:

@@ -14,6 +14,11 @@ Outputs in the run directory: ``table2.*`` ... ``table5.*`` (Markdown, CSV, JSON
 ``fig8_P0.png``, ``fig9_second_arena.png`` and ``third_arena.png``: a trajectory per policy;
 ``table4.png``, ``table5.png``), ``learning.*`` (the learning runs' diagnostics, one row per
 seed) and ``learn/seed-N/`` with each learning run.
+
+``--baselines ppo`` adds, per seed, a PPO training run in the learning arena with the motor
+map's budget (``baseline/ppo-seed-N/``, :mod:`cnnav.jobs.baseline`) and a PPO column to
+Tables 2-5 and the figures: the same episodes, seeds, caps and CIs; ``baselines.md`` reports
+the training wall times beside the tables.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from pathlib import Path
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
-from cnnav.evaluation import POLICY_ORDER
+from cnnav.evaluation import BASELINE_ORDER, POLICY_ORDER
 from cnnav.jobs.diagnostics import write_learning_table
 from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnOutcome, learn, write_learn
@@ -58,6 +63,22 @@ def learn_task(config: ExperimentConfig, log_path: str | None,
                  log_meta={"phase": "learn", "robot": (robot or RobotSpec()).kind})
 
 
+def baseline_task(config: ExperimentConfig, name: str, steps: int | None):
+    """A seed's baseline training run (:func:`cnnav.rl.baseline.train_ppo`); returns its
+    :class:`~cnnav.rl.baseline.PPOOutcome` (the parent writes its files)."""
+    from cnnav.rl.baseline import train_ppo
+
+    return train_ppo(config, steps)
+
+
+def baseline_episode_task(config: ExperimentConfig, spec: EpisodeSpec, model_zip: bytes,
+                          keep_traj: bool) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
+    """A baseline's episode (:func:`cnnav.rl.baseline.ppo_episode`)."""
+    from cnnav.rl.baseline import ppo_episode
+
+    return ppo_episode(config, spec, model_zip, keep_traj)
+
+
 def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile | None,
                  keep_traj: bool, robot: RobotSpec | None
                  ) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
@@ -79,12 +100,12 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
     tables = [(t.name, path, load_placed_arena(path, config.robot.body).default_sequence())
               for t, path in heading_tables(config)]
     for policy in policies:
-        m = model if POLICIES[policy].uses_model else None
+        m = model if policy in POLICIES and POLICIES[policy].uses_model else None
         for name, ids in config.test.sequences.items():
             specs.append(EpisodeSpec(policy=policy, sequence_name=name, sequence=ids,
                                      arena=config.arena, seed=seed, model=m,
                                      max_actions=config.test.max_actions))
-        if policy in TABLE4_POLICIES:
+        if policy in TABLE4_POLICIES or policy in BASELINE_ORDER:
             for name, path, sequence in tables:
                 for h in config.test.headings_deg:
                     specs.append(EpisodeSpec(policy=policy, sequence_name=name,
@@ -102,12 +123,16 @@ GRACE_S = 20.0
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
                 progress=None, robot: RobotSpec | None = None, executor: str = "local",
-                address: str | None = None, figures: bool = True) -> tuple[Path, CompareSummary]:
+                address: str | None = None, figures: bool = True, baselines=(),
+                baseline_steps: int | None = None) -> tuple[Path, CompareSummary]:
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
 
     ``executor``: local (``jobs`` processes), inline or ray (see
     :mod:`cnnav.jobs.executor`); with a real robot (p3at, mobilesim), or local with ``jobs``
-    1, everything runs one after the other in this process. ``figures``: False writes the
+    1, everything runs one after the other in this process. ``baselines``: names of
+    :data:`~cnnav.evaluation.BASELINE_ORDER` to train per seed (``baseline_steps`` actions,
+    default ``baseline.steps``, else ``learning.max_actions``) and test beside the policies
+    (simulator only). ``figures``: False writes the
     tables and no PNG (nor the learning runs' figures). SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
     if seeds < 1:
@@ -122,6 +147,13 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     elif executor == "local" and jobs == 1:
         executor = "inline"
     check_executor(executor, jobs, address)
+    if baselines:
+        from cnnav.rl.baseline import budget, check_baselines
+
+        baselines = check_baselines(baselines)
+        if robot is not None and not robot.simulated:
+            raise CnnavError(f"--baselines: the simulator only (not --robot {robot.kind})")
+        b_units = budget(config, baseline_steps)
     if executor == "ray" and log:
         raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
                          "on their own disks)")
@@ -136,12 +168,18 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     kind = (robot or RobotSpec()).kind
     n_eps = len(episode_specs(config, seed_list[0], model_path))
     total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
+    if baselines:
+        n_b = len(episode_specs(config, seed_list[0], None, baselines))
+        total += len(seed_list) * (n_b * ep_units + b_units)
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
-                    robot=kind, executor=executor) as run, stop_signals() as got:
+                    robot=kind, executor=executor, baselines=list(baselines),
+                    baseline_steps=baseline_steps) as run, stop_signals() as got:
         episodes: list[EpisodeResult] = []
         trajectories: dict[tuple[str, str], TrajectoryRecorder] = {}
         learned: dict[int, LearnedSeed] = {}
         learn_runs: dict[int, Run] = {}
+        baseline_runs: dict[tuple[str, int], Run] = {}
+        trained: dict[str, dict[int, dict]] = {b: {} for b in baselines}
         failure: CnnavError | None = None
         done = {"units": 0, "stopped": False}
         ex = make_executor(executor, jobs, address)
@@ -155,12 +193,30 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                           config.model_copy(update={"seed": seed}), spec,
                           m if POLICIES[spec.policy].uses_model else None, keep, robot)
 
+        def submit_baseline_episodes(seed, name, model_zip):
+            for spec in episode_specs(config, seed, None, (name,)):
+                keep = figures and seed == seed_list[0] and spec.sequence_name in (
+                    "P0", *panelled) and spec.heading_deg in (None, config.test.headings_deg[0])
+                ex.submit(("episode", seed, ep_units), baseline_episode_task,
+                          config.model_copy(update={"seed": seed}), spec, model_zip, keep)
+
         def take(key, res, late=False):
             """One finished task; returns False when it was interrupted."""
-            what, seed, units = key
+            what, seed, units = key[:3]
             done["units"] += units
             if progress:
                 progress(done["units"], total, f"{what} seed {seed}")
+            if what == "baseline":
+                from cnnav.jobs.baseline import write_baseline
+
+                name = key[3]
+                brun = baseline_runs.pop((name, seed))
+                cfg = config.model_copy(update={"seed": seed})
+                trained[name][seed] = write_baseline(brun.path, cfg, res, figures)
+                brun.write_manifest("complete", ended=now())
+                if not late:
+                    submit_baseline_episodes(seed, name, res.model_zip)
+                return True
             if what == "learn":
                 lrun = learn_runs.pop(seed)
                 summary = write_learn(lrun.path, res, figures)
@@ -196,6 +252,14 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                             submit_episodes(seed, FRESH_POLICIES, None, None)
                         else:
                             submit_episodes(seed, POLICY_ORDER, model_path, model_file)
+                        for name in baselines:
+                            cfg = config.model_copy(update={"seed": seed})
+                            brun = Run.create(cfg, "baseline",
+                                              run.path / "baseline" / f"{name}-seed-{seed}",
+                                              baseline=name, steps=b_units)
+                            baseline_runs[(name, seed)] = brun
+                            ex.submit(("baseline", seed, b_units, name), baseline_task, cfg,
+                                      name, baseline_steps)
                     for key, res in ex.as_completed():
                         if not take(key, res):
                             raise Interrupted(got["signal"] or signal.SIGINT)
@@ -207,10 +271,10 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                     ex.cancel()
                     run.status, failure = "failed", exc
         finally:
-            for lrun in learn_runs.values():  # learning runs that never came back
+            for lrun in [*learn_runs.values(), *baseline_runs.values()]:  # never came back
                 lrun.write_manifest(run.status or "failed", ended=now())
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
-                               model_path, figures=figures)
+                               model_path, figures=figures, baselines=trained)
         write_learning_table(run.path, {s: x.summary for s, x in learned.items()})
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)

@@ -15,11 +15,13 @@ from __future__ import annotations
 import csv
 import io
 import signal
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from cnnav.config import ExperimentConfig
 from cnnav.evaluation import (
+    BASELINE_ORDER,
+    COMPARED_ORDER,
     PAPER_TABLE2,
     PAPER_TABLE3,
     PAPER_TABLE4,
@@ -37,6 +39,14 @@ METRICS = {"table2": ("actions", PAPER_TABLE2), "table3": ("collisions", PAPER_T
 #: the episode metric shown beside a sequence table's own (Table 3: actions in contact)
 SECONDARY = {"table3": "contact_actions"}
 TABLE4_POLICIES = ("fixed", "learned")
+#: column titles of the policies and baselines
+LABELS = {"random": "Random", "fixed": "Fixed", "learned": "Learned", "ppo": "PPO"}
+
+
+def columns(rows) -> tuple[str, ...]:
+    """The policy columns of a Table 2-3: the paper's three, then each baseline with a cell."""
+    return POLICY_ORDER + tuple(b for b in BASELINE_ORDER
+                                if any(b in r.ours for r in rows.values()))
 #: the heading tables' rows: the table's key of the metric, the episode's, the row's label
 TABLE4_METRICS = (("steps", "actions", "number of steps"),
                   ("collisions", "collisions", "number of collisions (contact events)"),
@@ -197,6 +207,9 @@ class CompareSummary:
     figures: list[str]
     panels: list[str]
     interrupted: signal.Signals | None = None
+    #: per baseline (``--baselines``) and seed, its training run's summary (budget, actions,
+    #: training wall time, ...)
+    baselines: dict[str, dict[int, dict]] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {
@@ -208,6 +221,7 @@ class CompareSummary:
             "tables": self.tables.to_json(),
             "figures": self.figures,
             "panels": self.panels,
+            "baselines": {b: {str(s): v[s] for s in sorted(v)} for b, v in self.baselines.items()},
         }
 
 
@@ -220,7 +234,7 @@ def _sequence_cells(found: dict[str, list[EpisodeResult]], metric: str
     """Per policy: stats over seeds of the episodes' ``metric``, unfinished runs and the
     improvement (from means)."""
     stats = {p: stat(getattr(e, metric) for e in eps) for p, eps in found.items()}
-    imp = improvement({p: s.mean for p, s in stats.items()})
+    imp = improvement({p: s.mean for p, s in stats.items()}, POLICY_ORDER)
     return {p: SequenceCell(mean=s.mean, std=s.std, ci95=s.ci95, n=s.n,
                             unfinished=sum(not e.finished for e in found[p]),
                             values=tuple(getattr(e, metric) for e in found[p]),
@@ -237,7 +251,7 @@ def sequence_table(episodes: list[EpisodeResult], sequences, metric: str,
     rows = {}
     for seq in sequences:
         found = {}
-        for pol in POLICY_ORDER:
+        for pol in COMPARED_ORDER:
             eps = _of(episodes, seq, pol)
             if eps:
                 found[pol] = eps
@@ -260,7 +274,7 @@ def heading_table(episodes: list[EpisodeResult], table: HeadingTable = HEADING_T
     out = {}
     for key, metric, _ in TABLE4_METRICS:
         row = {}
-        for pol in TABLE4_POLICIES:
+        for pol in TABLE4_POLICIES + BASELINE_ORDER:
             eps = _of(episodes, table.name, pol)
             if not eps:
                 continue
@@ -290,14 +304,17 @@ def sequence_markdown(title: str, rows: dict[str, SequenceRow]) -> str:
     """Table 2 or 3 in Markdown; rows with ``contact_actions`` (Table 3) get a last column of
     the actions in contact per policy."""
     contact = any(r.contact_actions is not None for r in rows.values())
-    head = ("| Sequence | Random | Fixed | Learned | Impr. random % | Impr. fixed % | "
-            "Impr. learned % | Paper R / F / L | Paper impr. % R / F / L |")
-    head += " Actions in contact R / F / L |" if contact else ""
-    lines = [f"### {title}", "", head, "|" + "---|" * (10 if contact else 9)]
+    pols = columns(rows)
+    short = "/".join(p[0].upper() if p in POLICY_ORDER else p.upper() for p in pols)
+    head = ("| Sequence | " + " | ".join(LABELS[p] for p in pols) + " | "
+            + " | ".join(f"Impr. {p} %" for p in pols)
+            + " | Paper R / F / L | Paper impr. % R / F / L |")
+    head += f" Actions in contact {short.replace('/', ' / ')} |" if contact else ""
+    lines = [f"### {title}", "", head, "|" + "---|" * (2 * len(pols) + 3 + contact)]
     for seq, r in rows.items():
         o = r.ours
-        vals = [o[p].text() if p in o else "–" for p in POLICY_ORDER]
-        imps = [f"{o[p].improvement:.1f}" if p in o else "–" for p in POLICY_ORDER]
+        vals = [o[p].text() if p in o else "–" for p in pols]
+        imps = [f"{o[p].improvement:.1f}" if p in o else "–" for p in pols]
         if r.paper:
             pv = " / ".join(str(r.paper[p]) for p in POLICY_ORDER)
             pi = " / ".join(f"{r.paper_improvement[p]:.1f}" for p in POLICY_ORDER)
@@ -307,7 +324,7 @@ def sequence_markdown(title: str, rows: dict[str, SequenceRow]) -> str:
         if contact:
             ca = r.contact_actions or {}
             extra = [" / ".join(ca[p].text(unfinished=False) if p in ca else "–"
-                                for p in POLICY_ORDER)]
+                                for p in pols)]
         lines.append(f"| {seq} | " + " | ".join(vals + imps + [pv, pi] + extra) + " |")
     return "\n".join(lines) + "\n"
 
@@ -329,8 +346,9 @@ def sequence_csv(rows: dict[str, SequenceRow]) -> str:
                 extra = [f"{ca.mean:.4g}", f"{ca.ci95:.4g}"] if ca else ["", ""]
             w.writerow([seq, p, f"{c.mean:.4g}", f"{c.std:.4g}", f"{c.ci95:.4g}", c.n,
                         c.unfinished, f"{c.improvement:.4g}",
-                        r.paper[p] if r.paper else "",
-                        f"{r.paper_improvement[p]:.4g}" if r.paper else ""] + extra)
+                        r.paper[p] if r.paper and p in r.paper else "",
+                        f"{r.paper_improvement[p]:.4g}" if r.paper and p in r.paper else ""]
+                       + extra)
     return buf.getvalue()
 
 
@@ -343,11 +361,14 @@ def heading_markdown(rows: dict[str, Table4Row], table: HeadingTable = HEADING_T
                      ) -> str:
     """A heading table (default Table 4) in Markdown."""
     labels = {key: label for key, _, label in TABLE4_METRICS}
+    pols = TABLE4_POLICIES + tuple(b for b in BASELINE_ORDER
+                                   if any(b in r.ours for r in rows.values()))
     lines = [f"### {table.title} (mean ± std over runs)", "",
-             "| | Fixed | Learned | Paper fixed | Paper learned |", "|---|---|---|---|---|"]
+             "| | " + " | ".join(LABELS[p] for p in pols) + " | Paper fixed | Paper learned |",
+             "|---|" + "---|" * (len(pols) + 2)]
     for key, r in rows.items():
         cells = []
-        for p in TABLE4_POLICIES:
+        for p in pols:
             c = r.ours.get(p)
             cells.append("–" if c is None else c.text())
         cells += [paper_text(r, p) for p in TABLE4_POLICIES]
@@ -363,7 +384,7 @@ def heading_csv(rows: dict[str, Table4Row]) -> str:
                 "paper_mean", "paper_std"])
     for key, r in rows.items():
         for p, c in r.ours.items():
-            paper = r.paper[p] if r.paper is not None else ("", "")
+            paper = r.paper[p] if r.paper is not None and p in r.paper else ("", "")
             w.writerow([key, p, f"{c.mean:.4g}", f"{c.std:.4g}", c.n, c.unfinished,
                         f"{c.seed_means_ci95:.4g}", *paper])
     return buf.getvalue()
@@ -381,7 +402,8 @@ def episode_order(e: EpisodeResult):
 def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResult],
                  trajectories: dict[tuple[str, str], TrajectoryRecorder],
                  learned: dict[int, LearnedSeed], seeds: list[int],
-                 model: str | None, figures: bool = True) -> CompareSummary:
+                 model: str | None, figures: bool = True,
+                 baselines: dict[str, dict[int, dict]] | None = None) -> CompareSummary:
     """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
     summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
     Figs. 8-9 panels."""
@@ -411,13 +433,38 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_json(out / f"{table.name}.json", {k: r.to_json() for k, r in rows.items()})
         if figures and any(r.ours for r in rows.values()):
             plot_headings(episodes, table.name, table.title, out / f"{table.name}.png")
+    baselines = baselines or {}
+    if baselines:
+        text = baselines_markdown(baselines)
+        md.append(text)
+        atomic_write_text(out / "baselines.md", text)
     atomic_write_text(out / "tables.md", "\n".join(md))
     panels = _panels(out, config, episodes, trajectories) if figures else []
     summary = CompareSummary(seeds=seeds, model=model, episodes=len(episodes), learning=learned,
                              tables=tables, figures=sorted(p.name for p in out.glob("*.png")),
-                             panels=panels)
+                             panels=panels, baselines=baselines)
     atomic_write_json(out / "summary.json", summary.to_json())
     return summary
+
+
+def baselines_markdown(baselines: dict[str, dict[int, dict]]) -> str:
+    """The baselines' training runs beside the tables: per baseline and seed, the budget, the
+    actions taken, targets and contact events while training, the training wall time."""
+    lines = ["### Baselines: training runs (learning arena; the motor map learns for learning.max_actions)", "",
+             "| Baseline | Seed | Budget [actions] | Reward | Targets while training | "
+             "Contact events while training | Training wall time [s] |",
+             "|---|---|---|---|---|---|---|"]
+    for name, runs in baselines.items():
+        for seed in sorted(runs):
+            r = runs[seed]
+            lines.append(f"| {LABELS.get(name, name)} | {seed} | {r['budget_actions']} | "
+                         f"{r['reward']} | {r['targets_found']} | {r['collisions']} | "
+                         f"{r['training_wall_s']:.1f} |")
+        walls = [runs[s]["training_wall_s"] for s in runs]
+        if walls:
+            lines.append(f"| {LABELS.get(name, name)} | mean | | | | | "
+                         f"{sum(walls) / len(walls):.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 def _panels(out, config, episodes: list[EpisodeResult], trajectories) -> list[str]:
@@ -429,7 +476,7 @@ def _panels(out, config, episodes: list[EpisodeResult], trajectories) -> list[st
         *((t.name, arena, t.panel, t.panel_title) for t, arena in heading_tables(config)),
     ):
         items = []
-        for pol in POLICY_ORDER:
+        for pol in COMPARED_ORDER:
             t = trajectories.get((pol, seq))
             if t is None:
                 continue

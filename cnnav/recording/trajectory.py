@@ -21,16 +21,21 @@ class TrajectoryRecorder:
         self.distance: list[float | None] = [_distance(start_reading)]
 
     def record(self, rec: StepRecord) -> None:
-        p = rec.after.pose
-        self.path.append((p.x, p.y))
-        self.target_path.append(rec.after.target_xy)
-        self.distance.append(_distance(rec.after))
-        if rec.after.new_contact:
-            self.collisions.append((p.x, p.y))
-        for t in rec.after.targets_found:
-            self.found.append((rec.step, t, p.x, p.y))
+        self.record_reading(rec.step, rec.after)
         self.codes.append(rec.decision.code)
         self.k.append(rec.decision.k)
+
+    def record_reading(self, step: int, after: Reading) -> None:
+        """The pose, target, contact and targets found of the reading after action ``step``
+        (what a policy without patterns, e.g. the PPO baseline, records)."""
+        p = after.pose
+        self.path.append((p.x, p.y))
+        self.target_path.append(after.target_xy)
+        self.distance.append(_distance(after))
+        if after.new_contact:
+            self.collisions.append((p.x, p.y))
+        for t in after.targets_found:
+            self.found.append((step, t, p.x, p.y))
 
     def close(self) -> None:
         pass

@@ -83,6 +83,7 @@ class NavArenaEnv(gymnasium.Env):
         ``collisions`` contact events so far (actions in which a contact began, the paper's
         count, docs/collisions.md), ``contact_actions`` actions in contact so far,
         ``collided`` / ``new_contact`` of this action, ``targets_found`` (numbers, in order),
+        ``found_now`` (those found during this action),
         ``active_target`` (None when done), ``pose`` (x [m], y [m], heading [deg]),
         ``actions``, ``rf``, ``drf``.
 
@@ -177,7 +178,7 @@ class NavArenaEnv(gymnasium.Env):
         truncated = not terminated and c["actions"] >= self.max_actions
         r = drf if self.reward_kind == "drf" else rf
         return (self._observation(reading), float(r), terminated, truncated,
-                self._info(reading, rf, drf))
+                self._info(reading, rf, drf, reading.targets_found))
 
     def render(self):
         if self.render_mode != "rgb_array":
@@ -208,11 +209,13 @@ class NavArenaEnv(gymnasium.Env):
         low, high = self.observation_space.low, self.observation_space.high
         return np.clip(np.asarray(obs, dtype=np.float32), low, high)
 
-    def _info(self, reading: Reading, rf: float, drf: float) -> dict[str, Any]:
+    def _info(self, reading: Reading, rf: float, drf: float,
+              found_now: tuple[int, ...] = ()) -> dict[str, Any]:
         p = reading.pose
         return {**self._counts, "collided": bool(reading.collided),
                 "new_contact": bool(reading.new_contact),
                 "targets_found": tuple(int(t) for t in self._found),
+                "found_now": tuple(int(t) for t in found_now),
                 "active_target": reading.active_target,
                 "pose": (float(p.x), float(p.y), float(p.theta_deg)),
                 "rf": float(rf), "drf": float(drf)}
