@@ -210,3 +210,24 @@ def test_bad_arguments_give_one_clear_line(kwargs, message):
 def test_step_before_reset_is_refused():
     with pytest.raises(gymnasium.error.ResetNeeded):
         NavArenaEnv().step(np.zeros(1, np.float32))
+
+
+def test_the_readme_example_runs(repo):
+    text = (repo / "README.md").read_text()
+    block = text.split("<!-- env example")[1].split("```python\n")[1].split("```")[0]
+    assert len(block.strip().splitlines()) == 5
+    out = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True,
+                         timeout=120, cwd=repo)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("(6,) 0 () (")
+
+
+def test_vectorised_like_any_gymnasium_env():
+    v = gymnasium.make_vec(ENV_ID, num_envs=2, vectorization_mode="sync", sequence=[4])
+    obs, info = v.reset(seed=[0, 1])
+    assert obs.shape == (2, 6) and list(info["active_target"]) == [4, 4]
+    obs, r, term, trunc, info = v.step(np.zeros((2, 1), np.float32))
+    assert r.shape == (2,) and not term.any() and not trunc.any()
+    single = NavArenaEnv(sequence=[4])
+    single.reset(seed=1)
+    np.testing.assert_array_equal(obs[1], single.step(np.zeros(1, np.float32))[0])
