@@ -25,7 +25,7 @@ def compared(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("compare_ppo")
     c = load_config(None, [f"output_dir={tmp}", *TINY])
     path, summary = run_compare(c, seeds=2, jobs=1, out=tmp / "run", baselines=("ppo",),
-                                baseline_steps=128)
+                                baseline_steps=128, figures=False)  # figures: below
     episodes = json.loads((path / "episodes.json").read_text())
     return c, path, summary, episodes
 
@@ -74,7 +74,19 @@ def test_training_runs_and_wall_times_beside_the_tables(compared):
     assert md in (path / "tables.md").read_text()
     saved = json.loads((path / "summary.json").read_text())["baselines"]["ppo"]
     assert saved["1"]["training_wall_s"] == summary.baselines["ppo"][1]["training_wall_s"]
-    assert {"actions.png", "fig8_P0.png", "table4.png"} <= set(summary.figures)
+    assert not (path / "baseline" / "ppo-seed-0" / "curves.png").exists()  # --no-figures
+
+
+def test_the_figures_draw_the_ppo_column(compared, tmp_path):
+    from cnnav.jobs.report import write_report
+    from cnnav.jobs.test import EpisodeResult
+
+    c, path, summary, episodes = compared
+    eps = [EpisodeResult.from_json(e) for e in episodes]
+    again = write_report(tmp_path, c, eps, {}, summary.learning, summary.seeds, None,
+                         figures=True, baselines=summary.baselines)
+    assert again.figures == ["actions.png", "collisions.png", "table4.png", "table5.png"]
+    assert again.tables == summary.tables
 
 
 def test_a_compare_episode_is_what_the_saved_model_plays(compared):
