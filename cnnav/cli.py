@@ -344,7 +344,7 @@ def compare_cmd(
     ] = None,
     baseline_steps: Annotated[
         int | None,
-        typer.Option("--baseline-steps", help="the baseline's training budget [actions] "
+        typer.Option("--baseline-steps", help="the baseline's training budget, in actions "
                      "(default baseline.steps, else learning.max_actions)"),
     ] = None,
 ) -> None:
@@ -447,7 +447,7 @@ def baseline_train_cmd(
     name: Annotated[str, typer.Argument(help="the baseline: ppo")],
     steps: Annotated[
         int | None,
-        typer.Option("--steps", help="training budget [actions] (default baseline.steps, else "
+        typer.Option("--steps", help="training budget, in actions (default baseline.steps, else "
                      "learning.max_actions: the motor map's)"),
     ] = None,
     config: ConfigOpt = None,
