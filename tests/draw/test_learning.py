@@ -8,7 +8,7 @@ from cnnav.recording.curves import Curves
 from cnnav.recording.diagnostics import learning_diagnostics
 
 
-def small_run(n=2500):
+def small_run(n=1200):
     rng = np.random.default_rng(0)
     curves = Curves(step=np.arange(n), code=rng.integers(0, 5, n),
                     new_pattern=np.zeros(n, dtype=bool), k=rng.uniform(0, 1, (n, 3)),

@@ -28,9 +28,17 @@ TABLES = ("table2", "table3", "table4", "table5")
 
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory, repo):
+    """Every file of a compare run; the learning runs' figures are drawn by a stand-in that
+    names them (they are tested in tests/draw: twenty PNGs here would cost a few seconds)."""
+    import cnnav.draw.learning as learning
+
     tmp = tmp_path_factory.mktemp("compare")
     c = load_config(repo / "configs" / "default.yaml", [f"output_dir={tmp}", *TINY])
-    path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(learning, "plot_learning", lambda curves, out, diagnostics=None: [
+            out / n for n in ("new_patterns.png", "weights.png", "reward.png",
+                              "targets_collisions.png", "diagnostics.png")])
+        path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
     return c, path, summary
 
 
@@ -123,6 +131,7 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
         "--jobs",
         "1",
         "--quiet",
+        "--no-figures",  # the figures: the fixture's run
         "--set",
         "test.max_actions=50",
         "--set",
@@ -134,7 +143,7 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
     assert res.exit_code == 0, res.output
     assert "Table 2" in res.stdout and "compare done: 16 episodes" in res.stdout
     assert "Table 5: generalisation" in res.stdout and "in contact" in res.stdout
-    assert not (tmp_path / "m" / "learn").exists()
+    assert not (tmp_path / "m" / "learn").exists() and not list((tmp_path / "m").glob("*.png"))
     res = runner.invoke(app, [*args[:-1], str(tmp_path / "d"), "--set", "behaviours.forward_m=0.3"])
     assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
     assert res.stderr == (

@@ -3,11 +3,15 @@ seeds and caps; the training runs and their wall times beside the tables."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 
 import pytest
 
-pytest.importorskip("stable_baselines3")
+# find_spec, not importorskip: importing SB3 (and torch, 1.5 s) at collection would cost every
+# xdist worker that time; the tests import it when they run
+if importlib.util.find_spec("stable_baselines3") is None:
+    pytest.skip("needs the rl extra: pip install 'cnnav[rl]'", allow_module_level=True)
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
 from cnnav.config import load_config  # noqa: E402

@@ -23,7 +23,8 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
     out, pid_file = tmp_path / "cmp", tmp_path / "pids"
     proc = start(
         compare_args(default_config_path, out, "learning.max_actions=200000",
-                     "test.max_actions=30", "test.headings_deg=[0]"),
+                     "test.max_actions=30", "test.headings_deg=[0]",
+                     "test.third_arena=null"),
         pid_file,
     )
     # the learning run is under way in one worker, episodes finish in the other

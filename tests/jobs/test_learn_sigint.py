@@ -60,7 +60,8 @@ def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     out = tmp_path / "cmp"
     cmd = [sys.executable, "-m", "cnnav",
            *compare_args(default_config_path, out, "learning.max_actions=200000",
-                         "test.headings_deg=[0]")]
+                         "test.headings_deg=[0]", "test.max_actions=30",
+                         "test.third_arena=null")]
     # a terminal's Ctrl-C signals the whole process group: the workers too
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True

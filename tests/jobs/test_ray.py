@@ -25,6 +25,7 @@ SETS = [
     "test.max_actions=40",
     "test.headings_deg=[0]",
     "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}",
+    "test.third_arena=null",  # the executors, not the tables, are tested here
 ]
 
 
@@ -68,7 +69,7 @@ def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local
     plan, local, _ = local_sweep
     cell = plan.cells[0].id
     path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray", executor="ray")
-    assert summary.episodes == 3 * 2 + 2 * 2 and summary.interrupted is None  # + Tables 4, 5
+    assert summary.episodes == 3 * 2 + 2 and summary.interrupted is None  # + Table 4
     assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
     episodes = [
         EpisodeResult.from_json(e) for e in json.loads((path / "episodes.json").read_text())

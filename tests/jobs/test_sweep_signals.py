@@ -21,6 +21,7 @@ SETS = [
     "test.max_actions=20",
     "test.headings_deg=[0]",
     "test.sequences={P0: [1, 2]}",
+    "test.third_arena=null",  # signals, not tables, are tested here
 ]
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import subprocess
 import sys
@@ -10,7 +11,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-pytest.importorskip("stable_baselines3")
+# find_spec, not importorskip: importing SB3 (and torch, 1.5 s) at collection would cost every
+# xdist worker that time; the tests import it when they run
+if importlib.util.find_spec("stable_baselines3") is None:
+    pytest.skip("needs the rl extra: pip install 'cnnav[rl]'", allow_module_level=True)
 
 from cnnav.cli import app  # noqa: E402
 from cnnav.config import ExperimentConfig, load_config  # noqa: E402
