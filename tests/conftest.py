@@ -23,6 +23,27 @@ from cnnav.config import ExperimentConfig  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
+def pytest_configure(config):
+    """Compile the numba kernels once, here, before the xdist workers start (a no-op once
+    numba's cache holds them): in a fresh clone the workers and the `python -m cnnav` runs of
+    the signal tests otherwise all compiled the same kernels at the same time (a fresh clone's
+    first run: 97 s instead of 55 s)."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    import numpy as np
+
+    from cnnav.config import RDCNNConfig
+    from cnnav.model.rdcnn import settle, settler_for
+
+    rng = np.random.default_rng(0)
+    for params in (RDCNNConfig(), RDCNNConfig(integrator="euler", dt=0.01)):
+        for n in (1, 40, 2000):  # one lattice, the serial batch, the parallel batch
+            x1 = rng.uniform(-1, 1, (n, 4, 4))
+            x2 = rng.uniform(-0.005, 0.005, (n, 4, 4))
+            settle(x1[0] if n == 1 else x1, x2[0] if n == 1 else x2, params)
+        settler_for(params).code(x1[0], x2[0])
+
+
 def pytest_collection_modifyitems(config, items):
     """The files marked ``slow`` (subprocess chains, a real Ray, the link's timeouts) first:
     with --dist loadfile --no-loadscope-reorder a worker takes whole files in this order
