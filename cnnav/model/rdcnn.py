@@ -559,25 +559,27 @@ def _cols_l(f, r0, r1, r2, r3, out, v):
 
 
 @nb.njit(cache=True, inline="always")
-def _to_modes_l(x, out):
-    """:func:`_to_modes16` of every lane (rows, then columns: the same operations)."""
+def _transform_l(f, x, out):
+    """The 2-D transform ``f`` (:func:`_dct4` or :func:`_idct4`) of every lane: rows, then
+    columns, the operations of :func:`_to_modes16` / :func:`_from_modes16`."""
     for v in range(LANES):
-        r0 = _dct4(x[0, v], x[1, v], x[2, v], x[3, v])
-        r1 = _dct4(x[4, v], x[5, v], x[6, v], x[7, v])
-        r2 = _dct4(x[8, v], x[9, v], x[10, v], x[11, v])
-        r3 = _dct4(x[12, v], x[13, v], x[14, v], x[15, v])
-        _cols_l(_dct4, r0, r1, r2, r3, out, v)
+        r0 = f(x[0, v], x[1, v], x[2, v], x[3, v])
+        r1 = f(x[4, v], x[5, v], x[6, v], x[7, v])
+        r2 = f(x[8, v], x[9, v], x[10, v], x[11, v])
+        r3 = f(x[12, v], x[13, v], x[14, v], x[15, v])
+        _cols_l(f, r0, r1, r2, r3, out, v)
+
+
+@nb.njit(cache=True, inline="always")
+def _to_modes_l(x, out):
+    """:func:`_to_modes16` of every lane."""
+    _transform_l(_dct4, x, out)
 
 
 @nb.njit(cache=True, inline="always")
 def _from_modes_l(xh, out):
     """:func:`_from_modes16` of every lane."""
-    for v in range(LANES):
-        r0 = _idct4(xh[0, v], xh[1, v], xh[2, v], xh[3, v])
-        r1 = _idct4(xh[4, v], xh[5, v], xh[6, v], xh[7, v])
-        r2 = _idct4(xh[8, v], xh[9, v], xh[10, v], xh[11, v])
-        r3 = _idct4(xh[12, v], xh[13, v], xh[14, v], xh[15, v])
-        _cols_l(_idct4, r0, r1, r2, r3, out, v)
+    _transform_l(_idct4, xh, out)
 
 
 @nb.njit(cache=True, inline="always")
