@@ -136,16 +136,13 @@ def blocks(c: Curves, width: int = 1000) -> tuple[Block, ...]:
     """The curves in consecutive blocks of ``width`` actions (the last may be short)."""
     if width < 1:
         raise ValueError("a block needs at least one action")
-    out = []
-    for i in range(0, len(c.step), width):
-        sl = slice(i, i + width)
-        n = len(c.step[sl])
-        contact = int(np.count_nonzero(c.collided[sl]))
-        out.append(Block(start=int(c.step[i]), actions=n, targets=int(c.found[sl].sum()),
-                         in_contact_actions=contact, in_contact_rate=contact / n,
-                         mean_sigma=float(np.mean(c.sigma[sl])),
-                         contact_events=int(np.count_nonzero(c.new_contact[sl]))))
-    return tuple(out)
+    w = c.windows(width)
+    return tuple(
+        Block(start=int(w["start"][i]), actions=int(w["actions"][i]),
+              targets=int(w["targets"][i]), in_contact_actions=int(w["contact_actions"][i]),
+              in_contact_rate=int(w["contact_actions"][i]) / int(w["actions"][i]),
+              mean_sigma=float(w["mean_sigma"][i]), contact_events=int(w["collisions"][i]))
+        for i in range(len(w["start"])))
 
 
 def distribution(values, edges, weights=None) -> Distribution:
