@@ -226,7 +226,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         found_at=tuple(result.found_at),
         patterns_used=len(set(codes)),
         unseen_patterns=len(set(codes) - known) if policy.uses_model else None,
-        path_length_m=float(np.sum(np.hypot(*np.diff(np.array(traj.path), axis=0).T))),
+        path_length_m=traj.path_length_m(),
         wall_s=time.perf_counter() - t0,
         error=str(result.error) if result.error is not None else None,
         caught=result.done if moving else None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from cnnav.records import StepRecord
 from cnnav.robot.interface import Reading
 
@@ -39,6 +41,10 @@ class TrajectoryRecorder:
 
     def close(self) -> None:
         pass
+
+    def path_length_m(self) -> float:
+        """Length of the path driven [m]: the sum of the straight legs between the poses."""
+        return float(np.sum(np.hypot(*np.diff(np.array(self.path), axis=0).T)))
 
     def pattern_runs(self) -> list[dict]:
         """Consecutive uses of one pattern: code, first step, length, weights (Fig. 11)."""

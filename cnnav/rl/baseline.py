@@ -220,12 +220,11 @@ def ppo_episode(config: ExperimentConfig, spec, model_zip: bytes, keep_traj: boo
             done = terminated
             break
     env.close()
-    path = np.array(traj.path)
     result = EpisodeResult(
         spec=spec, arena_name=env.arena.name, actions=info["actions"],
         collisions=info["collisions"], contact_actions=info["contact_actions"], finished=done,
         stop_reason="done" if done else "max_actions", targets_found=info["targets_found"],
         found_at=tuple(found_at), patterns_used=0, unseen_patterns=None,
-        path_length_m=float(np.sum(np.hypot(*np.diff(path, axis=0).T))),
+        path_length_m=traj.path_length_m(),
         wall_s=time.perf_counter() - t0)
     return result, traj if keep_traj else None
