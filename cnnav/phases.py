@@ -85,11 +85,27 @@ class LearningStop:
         return self._sum / len(self._sigmas) if self._sigmas else float("nan")
 
 
+class StopRequest:
+    """The SIGINT handler of a process whose owner decides when it stops (a pool worker of
+    :mod:`cnnav.jobs.executor`): a Ctrl-C only records that a stop was asked for. A phase
+    loop that runs, or starts, afterwards in this process stops after its current action
+    (before its first one if it starts later), and a repeated Ctrl-C does not interrupt it at
+    once: the owner does that, by ending the process."""
+
+    def __init__(self):
+        self.requested = False
+
+    def __call__(self, signum, frame):
+        self.requested = True
+
+
 class _DeferredInterrupt:
     """The first Ctrl-C (SIGINT) only asks the loop to stop after the current action, so the
     model, the log and the summary agree on what was done; a second one interrupts at once.
     Installed only in the main thread (signal handlers live there), and not for a real robot
-    (``robot.defer_interrupts`` False), which Ctrl-C must stop at once."""
+    (``robot.defer_interrupts`` False), which Ctrl-C must stop at once. Under a
+    :class:`StopRequest` (a pool worker) it takes over a request made before the loop started
+    and never interrupts at once."""
 
     def __init__(self, enabled: bool = True):
         self.enabled = enabled
@@ -97,6 +113,9 @@ class _DeferredInterrupt:
         self._previous = None
 
     def _handler(self, signum, frame):
+        if isinstance(self._previous, StopRequest):
+            self._previous.requested = self.requested = True
+            return
         if self.requested:
             raise KeyboardInterrupt
         self.requested = True
@@ -105,6 +124,8 @@ class _DeferredInterrupt:
     def __enter__(self):
         if self.enabled and threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, self._handler)
+            if isinstance(self._previous, StopRequest):
+                self.requested = self._previous.requested
         return self
 
     def __exit__(self, *exc):

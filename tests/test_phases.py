@@ -324,3 +324,41 @@ def test_a_real_robot_is_interrupted_at_once():
     finally:
         signal.signal(signal.SIGINT, previous)
     assert (result.stop_reason, result.actions, after) == ("interrupted", 2, [])
+
+
+def test_under_a_stop_request_a_worker_stops_after_the_action_and_keeps_a_late_loop_short():
+    """A pool worker (cnnav.jobs.executor) records Ctrl-C in a StopRequest: two Ctrl-Cs in a
+    phase (a terminal's and the parent's forwarded one) stop it after the action, never at
+    once; a request made before a loop starts stops that loop before its first action."""
+    from cnnav.phases import StopRequest
+
+    request = StopRequest()
+    previous = signal.signal(signal.SIGINT, request)
+    try:
+        said: list[str] = []
+
+        def twice(rec, res):
+            os.kill(os.getpid(), signal.SIGINT)
+            said.append("first deferred")
+            os.kill(os.getpid(), signal.SIGINT)
+            said.append("second deferred")
+
+        robot = ScriptedRobot([reading()] * 5)
+        p, keep = phase(robot, max_actions=5, progress=twice)
+        result = p.run(robot.reset(rng=None))
+        assert (result.stop_reason, result.actions, len(keep.recs)) == ("interrupted", 1, 1)
+        assert said == ["first deferred", "second deferred"]
+        assert signal.getsignal(signal.SIGINT) is request and request.requested
+        # the request outlives the phase: a loop started after it does not act
+        robot = ScriptedRobot([reading()] * 5)
+        p, keep = phase(robot, max_actions=5)
+        result = p.run(robot.reset(rng=None))
+        assert (result.stop_reason, result.actions, keep.recs) == ("interrupted", 0, [])
+        assert robot.actions == []
+        # without a request, a loop in a worker runs to its end
+        signal.signal(signal.SIGINT, StopRequest())
+        robot = ScriptedRobot([reading()] * 5)
+        p, _ = phase(robot, max_actions=3)
+        assert p.run(robot.reset(rng=None)).stop_reason == "max_actions"
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -138,10 +138,14 @@ class InlineExecutor(Executor):
 
 
 def _worker_init() -> None:
-    """Local workers ignore Ctrl-C except inside a phase loop (which then stops after its
-    current action, so a worker is never broken while it computes results); the parent
+    """Local workers only record a Ctrl-C (:class:`cnnav.phases.StopRequest`): a phase loop
+    then stops after its current action, also one that had not started when the signal came
+    (a terminal's Ctrl-C and the parent's forwarded one can both arrive before a learning
+    run's first action), so a worker is never broken while it computes results; the parent
     decides. On Linux they die with the parent, even a SIGKILLed one (PR_SET_PDEATHSIG)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from cnnav.phases import StopRequest
+
+    signal.signal(signal.SIGINT, StopRequest())
     if sys.platform.startswith("linux"):
         import ctypes
 
