@@ -124,11 +124,12 @@ class SimRobot(Robot):
     def sense(self) -> Reading:
         w = self._require_world()
         cfg = self.config.robot
-        x, y = w.body.position
-        angle = w.body.angle
+        rd = w.readers
+        p = rd.position(rd.handle)
+        x, y = p.x, p.y
+        angle = rd.angle(rd.handle)
         pose = Pose(x, y, wrap_deg(math.degrees(angle)))
-        ranges, echo = self._ring.ranges(w.space, x, y, angle)  # falls back by itself
-        ranges = self._ring.add_noise(ranges, echo, cfg.sonar, self._rng)
+        ranges = self._ring.read(w.space, x, y, angle, cfg.sonar, self._rng)  # falls back by itself
         return assemble_reading(
             ranges=ranges, robot=cfg, pose=pose, sensor_pose=pose,
             targets=self._targets, last=self._last, time_s=self._time,
@@ -143,15 +144,16 @@ class SimRobot(Robot):
         tq = self._targets
         n_found = len(tq.found)
         w.touched = w.began = False
-        w.control.position = w.body.position
-        w.control.angle = w.body.angle
-        a0 = w.body.angle
+        w.sync_control()
+        rd = w.readers
+        a0 = rd.angle(rd.handle)
         self._rotate(a0 + math.radians(rotation_deg))
-        turned = math.degrees(w.body.angle - a0)
+        turned = math.degrees(rd.angle(rd.handle) - a0)
         moved = self._drive(forward_m)
         self._settle()
         tq.move(self._rng, self._is_free)
-        tq.check(*w.body.position)
+        p = rd.position(rd.handle)
+        tq.check(p.x, p.y)
         self._last = (w.touched, w.began, tuple(tq.found[n_found:]), turned, moved)
 
     def close(self) -> None:

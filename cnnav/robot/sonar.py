@@ -15,6 +15,7 @@ import numpy as np
 import pymunk
 
 from cnnav.config import SonarConfig
+from cnnav.robot import raycast
 
 
 def beam_layout(sonar: SonarConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -132,6 +133,12 @@ class RingCaster:
                 self._sonars.append((ox[i], oy[i], rays))
             else:  # pragma: no cover - a layout whose rays start apart: one ray at a time
                 self._sonars.extend((ox[j], oy[j], 1) for j in range(i, i + rays))
+        self._sonar_xy = np.array([(sx, sy) for sx, sy, _ in self._sonars], dtype=np.float64)
+        self._sonar_rays = np.array([n for _, _, n in self._sonars], dtype=np.int64)
+        self._out = np.empty(len(self._sonars))
+        self._no_noise = np.empty(0)
+        self._space: pymunk.Space | None = None
+        self._geometry: raycast.StaticGeometry | None = None
         try:
             from pymunk._chipmunk import ffi, lib
         except ImportError:  # pragma: no cover - another pymunk layout
@@ -141,13 +148,45 @@ class RingCaster:
         self._flt = ffi.new("cpShapeFilter *", tuple(shape_filter))
         self._info = ffi.new("cpSegmentQueryInfo *")
 
+    def _geometry_of(self, space: pymunk.Space) -> raycast.StaticGeometry | None:
+        if space is not self._space:  # a new world: read its static shapes once
+            self._space = space
+            self._geometry = raycast.static_geometry(space, self.shape_filter)
+        return self._geometry
+
+    def read(self, space: pymunk.Space, x: float, y: float, theta_rad: float,
+             sonar: SonarConfig, rng: np.random.Generator | None) -> list[float]:
+        """The ring's noisy ranges [m] at the pose: :meth:`ranges` then :meth:`add_noise` (the
+        same draws and numbers), in one compiled call where the space allows."""
+        geometry = self._geometry_of(space)
+        if geometry is None:
+            return self.add_noise(*self.ranges(space, x, y, theta_rad), sonar, rng)
+        noise = (rng.normal(0.0, sonar.noise_m, (len(self._sonars),)) if sonar.noise_m > 0
+                 else self._no_noise)
+        out = self._out
+        raycast.ring_ranges(x, y, theta_rad, self._sonar_xy, self._sonar_rays, self.angles,
+                            self.min_m, self.max_m, noise, *geometry, out)
+        return out.tolist()
+
     def nearest(self, space: pymunk.Space, x: float, y: float, theta_rad: float) -> list[float]:
         """Per sonar, the smallest hit fraction of its rays (1.0: no echo within max_m)."""
+        if self._geometry_of(space) is not None:  # every ray in one compiled call
+            out = self._out
+            raycast.ring_nearest(x, y, theta_rad, self._sonar_xy, self._sonar_rays,
+                                 self.angles, self.max_m, *self._geometry, out)
+            return out.tolist()
         lib = self._lib
         if lib is None or not hasattr(space, "_space"):  # pragma: no cover
             starts, ends = ray_segments(x, y, theta_rad, self.origins, self.angles, self.max_m)
             f = cast_rays(space, starts, ends, self.shape_filter)
             return f.reshape(-1, self.rays).min(axis=1).tolist()
+        return self._nearest_cp(space, x, y, theta_rad)
+
+    def _nearest_cp(self, space: pymunk.Space, x: float, y: float,
+                    theta_rad: float) -> list[float]:
+        """:meth:`nearest` through Chipmunk's ``cpSpaceSegmentQueryFirst``, one ray at a time
+        (a space with shapes :func:`raycast.static_geometry` does not cover)."""
+        lib = self._lib
         c, s = math.cos(theta_rad), math.sin(theta_rad)
         a = self.angles + theta_rad
         length = self.max_m

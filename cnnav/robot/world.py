@@ -203,6 +203,15 @@ class World:
             b.angular_velocity = 0.0
         self.space.reindex_shapes_for_body(self.body)
 
+    def sync_control(self) -> None:
+        """Put the control body on the robot body (position and angle), as an action starts."""
+        if self._cp_ok:  # the calls of pymunk's position and angle properties
+            _cp.cpBodySetPosition(self.cp_control, _cp.cpBodyGetPosition(self.cp_body))
+            _cp.cpBodySetAngle(self.cp_control, _cp.cpBodyGetAngle(self.cp_body))
+        else:
+            self.control.position = self.body.position
+            self.control.angle = self.body.angle
+
     def pose(self) -> Pose:
         """The robot's true pose."""
         x, y = self.body.position

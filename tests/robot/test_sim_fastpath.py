@@ -57,6 +57,13 @@ def test_ring_caster_equals_the_straightforward_casts(name, max_m):
         a, b = np.random.default_rng(1), np.random.default_rng(1)
         assert ring.add_noise(got_r, got_e, s, a) == sonar.add_noise(want_r, want_e, s, b).tolist()
         assert a.bit_generator.state == b.bit_generator.state
+        noisy = s.model_copy(update={"noise_m": 0.05})
+        a, b = np.random.default_rng(2), np.random.default_rng(2)
+        want_noisy = sonar.add_noise(want_r, want_e, noisy, b).tolist()
+        assert ring.read(space, p.x, p.y, th, noisy, a) == want_noisy  # the compiled chain
+        assert a.bit_generator.state == b.bit_generator.state
+        quiet = s.model_copy(update={"noise_m": 0.0})
+        assert ring.read(space, p.x, p.y, th, quiet, None) == want_r.tolist()
     if max_m < 2:
         assert 0 < echoes < len(poses) * len(s.ring)  # both hits and misses were compared
     else:
