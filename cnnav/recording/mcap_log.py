@@ -66,14 +66,15 @@ from __future__ import annotations
 
 import functools
 import math
+import struct
 import time
 from collections.abc import Callable
-from operator import attrgetter
 from pathlib import Path
 from types import TracebackType
 
 import orjson
 import yaml
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from cnnav import __version__
@@ -99,19 +100,35 @@ def _dumps(obj) -> bytes:
 
 
 @functools.cache
-def _metrics_plan(record: type) -> tuple[tuple[Callable, str | tuple[str, ...]], ...]:
-    """(getter, key) per scalar and (getter, keys) per tuple of named elements, in the order of
-    :func:`~cnnav.recording.schemas.metric_quantities` (without the log's counts)."""
-    plan: list[tuple[Callable, str | tuple[str, ...]]] = []
+def _metrics_builder(record: type) -> Callable[[StepRecord], dict]:
+    """A function ``rec -> dict`` with the ``/metrics`` keys of
+    :func:`~cnnav.recording.schemas.metric_quantities` (without the log's counts), in their
+    order, None values left out: generated once per record type from its flat quantities (the
+    way :mod:`dataclasses` writes ``__init__``), one attribute chain per key, so that an
+    action costs no loop over getters (~3 us instead of ~8)."""
+    lines = ["def build(rec):", "    msg = {}"]
+    groups: list[tuple[tuple[str, ...], list[str], bool]] = []  # path, keys, element-wise
     for q in flat_quantities(record):
-        get = attrgetter(".".join(q.path))
-        if q.index is None:
-            plan.append((get, q.key))
-        elif q.index == 0:
-            plan.append((get, (q.key,)))
+        if q.index is None or q.index == 0:
+            groups.append((q.path, [q.key], q.index is not None))
         else:
-            plan[-1] = (plan[-1][0], (*plan[-1][1], q.key))
-    return tuple(plan)
+            groups[-1][1].append(q.key)
+    for n, (path, keys, elements) in enumerate(groups):
+        for name in path:
+            if not name.isidentifier():  # pragma: no cover - dataclass fields are identifiers
+                raise TypeError(f"{record.__name__}: field {name!r}")
+        lines.append(f"    v{n} = rec.{'.'.join(path)}")
+        lines.append(f"    if v{n} is not None:")
+        if not elements:
+            lines.append(f"        msg[{keys[0]!r}] = v{n}")
+        else:
+            names = ", ".join(f"e{n}_{i}" for i in range(len(keys)))
+            lines.append(f"        {names}, = v{n}")  # as many elements as keys, or an error
+            lines.extend(f"        msg[{k!r}] = e{n}_{i}" for i, k in enumerate(keys))
+    lines.append("    return msg")
+    namespace: dict = {}
+    exec("\n".join(lines), namespace)  # noqa: S102 - source built above from field names
+    return namespace["build"]
 
 
 def metrics_message(rec: StepRecord, found_total: int) -> dict:
@@ -119,15 +136,7 @@ def metrics_message(rec: StepRecord, found_total: int) -> dict:
 
     Optional values that are None are left out: Foxglove's JSON Schema support has no null.
     """
-    msg: dict = {}
-    for get, key in _metrics_plan(type(rec)):
-        value = get(rec)
-        if value is None:
-            continue
-        if isinstance(key, tuple):
-            msg.update(zip(key, value, strict=True))
-        else:
-            msg[key] = value
+    msg = _metrics_builder(type(rec))(rec)
     msg["n_found"] = len(rec.after.targets_found)
     msg["found_total"] = found_total
     return msg
@@ -185,6 +194,72 @@ def encode_metrics(msg: dict) -> bytes:
     return data
 
 
+#: a Message record's head: opcode, record length, channel id, sequence, log and publish time
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+_MESSAGE_OPCODE = 0x05
+_MESSAGE_FIXED = 22  # bytes of a Message record's content before its data
+
+
+class MessageAdder:
+    """``Writer.add_message(channel, t, data, t)`` of mcap 1.x's chunked writer, faster: the
+    same Message record (packed in one call instead of six writes through a RecordBuilder),
+    the same chunk index entry, chunk and file statistics, and the same check for a full
+    chunk; the file's bytes are those ``add_message`` writes (tests/recording/test_mcap_log.py
+    compares them). It reaches into the writer's private state, so :meth:`of` returns None
+    for a writer laid out otherwise (another mcap version), and the caller uses add_message.
+    Measured: 2-3 us per message instead of ~10 (the log's three messages of an action)."""
+
+    def __init__(self, writer: Writer):
+        self._writer = writer
+        self._stats = writer._Writer__statistics
+        self._chunk = writer._Writer__chunk_builder
+        self._chunk_size = writer._Writer__chunk_size
+        self._finalize = writer._Writer__maybe_finalize_chunk
+
+    @classmethod
+    def of(cls, writer: Writer) -> MessageAdder | None:
+        try:
+            adder = cls(writer)
+            chunk = adder._chunk
+            ok = (chunk is not None and hasattr(chunk.record_writer, "_buffer")
+                  and isinstance(chunk.message_indices, dict)
+                  and all(hasattr(chunk, a) for a in ("num_messages", "message_start_time",
+                                                       "message_end_time"))
+                  and all(hasattr(adder._stats, a) for a in (
+                      "message_count", "message_start_time", "message_end_time",
+                      "channel_message_counts")))
+        except AttributeError:
+            return None
+        return adder if ok else None
+
+    def __call__(self, channel_id: int, t_ns: int, data: bytes) -> None:
+        st = self._stats
+        if st.message_count == 0 or t_ns < st.message_start_time:
+            st.message_start_time = t_ns
+        if t_ns > st.message_end_time:
+            st.message_end_time = t_ns
+        st.channel_message_counts[channel_id] += 1
+        st.message_count += 1
+        chunk = self._chunk
+        if chunk.num_messages == 0 or t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        buf = chunk.record_writer._buffer
+        offset = buf.tell()
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                     records=[])
+        index.records.append((t_ns, offset))
+        chunk.num_messages += 1
+        buf.write(_MESSAGE_HEAD.pack(_MESSAGE_OPCODE, _MESSAGE_FIXED + len(data), channel_id, 0,
+                                     t_ns, t_ns))
+        buf.write(data)
+        if buf.tell() > self._chunk_size:
+            self._finalize()
+
+
 class McapRecorder:
     """Writes a run's MCAP log (see the module docstring); a :class:`cnnav.records.Recorder`.
 
@@ -193,7 +268,8 @@ class McapRecorder:
     ``metadata``: extra key/value strings for the ``cnnav`` metadata record;
     ``flush_interval_s`` [s, wall clock] and ``flush_records`` [actions]: finish the chunk and
     flush the file when either has passed since the last flush (bounds the loss on SIGKILL);
-    ``compression``: "zstd", "lz4" or "none" for the chunks.
+    ``compression``: "zstd", "lz4" or "none" for the chunks; ``fast``: messages through
+    :class:`MessageAdder` (False: mcap's ``Writer.add_message``; the same bytes).
 
     ``record(rec)`` once per action, ``close()`` once at the end (idempotent; also on leaving a
     ``with`` block) writes the summary and footer.
@@ -209,6 +285,7 @@ class McapRecorder:
         flush_interval_s: float = 0.5,
         flush_records: int = 500,
         compression: str = "zstd",
+        fast: bool = True,
     ):
         self.path = Path(path)
         self.flush_interval_s = float(flush_interval_s)
@@ -225,6 +302,8 @@ class McapRecorder:
         self._closed = False
         try:
             self._w = Writer(self._fh, chunk_size=8 * 1024 * 1024, compression=kinds[compression])
+            adder = MessageAdder.of(self._w) if fast else None
+            self._add = adder or (lambda ch, t, data: self._w.add_message(ch, t, data, t))
             self._start(config, arena, metadata or {})
         except BaseException:
             self._fh.close()
@@ -275,15 +354,14 @@ class McapRecorder:
 
     # ----------------------------------------------------------------------- writing
     def _write(self, channel: int, t_ns: int, msg: dict) -> None:
-        self._w.add_message(channel, t_ns, _dumps(msg), t_ns)
+        self._add(channel, t_ns, _dumps(msg))
 
     def _write_tf_sonar(self, t_ns: int, reading: Reading) -> None:
         """``/tf`` and ``/sonar`` of ``reading`` (``/sonar``: the bytes of
         :meth:`scene.SonarBeams.update`, spliced from a template)."""
-        add = self._w.add_message
-        add(self._ch_tf, t_ns, _dumps(scene.frame_transform(t_ns, reading.pose)), t_ns)
-        add(self._ch_sonar, t_ns,
-            self._sonar_json.encode(self._sonar.values(t_ns, reading.sonar)), t_ns)
+        add = self._add
+        add(self._ch_tf, t_ns, _dumps(scene.frame_transform(t_ns, reading.pose)))
+        add(self._ch_sonar, t_ns, self._sonar_json.encode(self._sonar.values(t_ns, reading.sonar)))
 
     def _flush(self) -> None:
         self._w.flush()
@@ -326,7 +404,7 @@ class McapRecorder:
             self._write(self._ch_targets, t, self._targets_msg(t))
         self._found_total += len(a.targets_found)
         data = encode_metrics(metrics_message(rec, self._found_total))
-        self._w.add_message(self._ch_metrics, t, data, t)
+        self._add(self._ch_metrics, t, data)
         self._last_t = t
         self._since_flush += 1
         if (

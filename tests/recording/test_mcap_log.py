@@ -588,3 +588,22 @@ def test_template_handles_values_out_of_order_and_refuses_missing_ones():
         assert tmpl.encode(vals) == _dumps(build(*vals))
     with pytest.raises(ValueError, match="placed 2 of its 3"):
         JsonTemplate(lambda a, b, c: {"a": a, "b": b}, 3)
+
+
+def test_fast_message_adder_writes_the_bytes_of_add_message(write_log, config, arena):
+    """MessageAdder reaches into mcap's writer: the file must be the one Writer.add_message
+    writes, chunk for chunk (flushes by count only, so both files chunk alike); a moving target
+    adds /targets messages between the per-action ones."""
+    from cnnav.bench.mcap import bench_arena
+
+    recs = synthetic_records(config, arena, 700, seed=5)
+    kw = {"flush_interval_s": 1e9, "flush_records": 130}
+    fast, _ = write_log(0, "fast.mcap", records=recs, fast=True, **kw)
+    slow, _ = write_log(0, "slow.mcap", records=recs, fast=False, **kw)
+    assert fast.read_bytes() == slow.read_bytes()
+    with McapRecorder(fast.with_name("probe.mcap"), config, bench_arena()) as rec:
+        assert type(rec._add).__name__ == "MessageAdder"  # the fast path is in use
+    msgs, _, summary, _, _ = read_all(fast)
+    assert summary.statistics.message_count == sum(len(v) for v in msgs.values())
+    # the static scene, then a chunk per 130 actions
+    assert len(msgs["/metrics"]) == 700 and summary.statistics.chunk_count == 1 + 6
