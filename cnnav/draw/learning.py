@@ -16,21 +16,38 @@ WEIGHT_NAMES = ("k_o (optomotor)", "k_a (avoidance)", "k_p (phonotaxis)")
 WEIGHT_COLOURS = ("tab:blue", "tab:red", "tab:green")
 
 
+def _single_axes() -> tuple[Figure, object]:
+    """A 7 x 3.2 in figure with one axes and fixed margins for a title and axis labels."""
+    fig = Figure(figsize=(7, 3.2))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.16, top=0.9)
+    return fig, fig.subplots()
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    """The learning figures are laid out by hand (fixed margins): saved at their size, without
+    the second drawing pass with which ``bbox_inches="tight"`` crops (0.8 -> 0.5 s for the
+    five of a run, which a compare draws for every seed)."""
+    return save_png(fig, path, bbox_inches=None)
+
+
 def plot_new_patterns(c: Curves, path: Path) -> Path:
     w = c.windows(100)
-    fig = Figure(figsize=(7, 3.2))
-    ax = fig.subplots()
+    fig, ax = _single_axes()
     ax.bar(w["start"] + 50, w["new_patterns"], width=90, color="tab:purple")
     ax.set_xlabel("action")
     ax.set_ylabel("new patterns per 100 actions")
     ax.set_title(f"Fig. 4: new patterns during learning ({len(np.unique(c.code))} in all)")
     ax.grid(alpha=0.3)
-    return save_png(fig, path)
+    return _save(fig, path)
 
 
 def plot_weights(c: Curves, path: Path, n: int = 4) -> Path:
     codes = c.most_used(n)
-    fig = Figure(figsize=(8, 2.0 * max(1, len(codes))))
+    rows = max(1, len(codes))
+    height = 2.0 * rows + 0.9  # 0.9 in above the rows for the title and the legend
+    fig = Figure(figsize=(8, height))
+    fig.subplots_adjust(left=0.1, right=0.97, bottom=0.45 / height, top=1 - 0.9 / height,
+                        hspace=0.25, wspace=0.08)
     axes = fig.subplots(len(codes), 2, gridspec_kw={"width_ratios": [6, 1]}, squeeze=False)
     for row, code in enumerate(codes):
         ax = axes[row, 0]
@@ -42,28 +59,26 @@ def plot_weights(c: Curves, path: Path, n: int = 4) -> Path:
         ax.set_ylabel(f"k of {code}\n({sel.sum()} uses)", fontsize=8)
         ax.grid(alpha=0.3)
         draw_pattern(axes[row, 1], code)
-    axes[0, 0].legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(0, 1.35))
+    fig.legend(fontsize=7, ncol=3, loc="upper left", bbox_to_anchor=(0.1, 1 - 0.45 / height))
     axes[-1, 0].set_xlabel("action")
-    fig.suptitle("Fig. 7: weights of the most used patterns", y=1.02)
-    return save_png(fig, path)
+    fig.suptitle("Fig. 7: weights of the most used patterns", y=1 - 0.08 / height)
+    return _save(fig, path)
 
 
 def plot_reward(c: Curves, path: Path) -> Path:
     w = c.windows(100)
-    fig = Figure(figsize=(7, 3.2))
-    ax = fig.subplots()
+    fig, ax = _single_axes()
     ax.plot(w["start"] + 50, w["mean_rf"], color="tab:orange")
     ax.set_xlabel("action")
     ax.set_ylabel("mean RF per 100 actions")
     ax.set_title("Reward during learning")
     ax.grid(alpha=0.3)
-    return save_png(fig, path)
+    return _save(fig, path)
 
 
 def plot_targets_collisions(c: Curves, path: Path) -> Path:
     w = c.windows(1000)
-    fig = Figure(figsize=(7, 3.2))
-    ax = fig.subplots()
+    fig, ax = _single_axes()
     x = w["start"] / 1000
     ax.bar(x - 0.27, w["targets"], width=0.27, label="targets found", color="tab:green")
     ax.bar(x, w["collisions"], width=0.27, label="collisions (contact events)", color="tab:red")
@@ -74,7 +89,7 @@ def plot_targets_collisions(c: Curves, path: Path) -> Path:
     ax.set_title("Targets and collisions during learning")
     ax.legend()
     ax.grid(alpha=0.3, axis="y")
-    return save_png(fig, path)
+    return _save(fig, path)
 
 
 def plot_learning(c: Curves, out: Path,
@@ -95,8 +110,9 @@ def plot_learning(c: Curves, out: Path,
 def plot_diagnostics(d: LearningDiagnostics, path: Path) -> Path:
     """Learning diagnostics: per block targets, in-contact rate and mean sigma; histograms
     of the k sums (over uses) and of the pattern use counts."""
-    fig = Figure(figsize=(11, 6.4), layout="constrained")
-    grid = fig.add_gridspec(2, 6)
+    fig = Figure(figsize=(11, 6.4))
+    grid = fig.add_gridspec(2, 6, left=0.07, right=0.98, bottom=0.15, top=0.9, wspace=1.4,
+                            hspace=0.5)
     x = np.array([b.start for b in d.blocks], dtype=float) / 1000
     per_block = (
         ([b.targets for b in d.blocks], "targets found", "tab:green"),
@@ -131,4 +147,4 @@ def plot_diagnostics(d: LearningDiagnostics, path: Path) -> Path:
     ax.set_title(f"{d.patterns} patterns, {d.patterns_rare} used < {d.rare} times", fontsize=9)
     ax.grid(alpha=0.3, axis="y")
     fig.suptitle(f"Learning diagnostics: {d.actions} actions, {d.targets} targets")
-    return save_png(fig, path)
+    return _save(fig, path)
