@@ -23,9 +23,12 @@ DEFAULT_CONFIG = Path("configs/default.yaml")
 
 
 class Frozen(BaseModel):
-    """Base of every config section: immutable, unknown keys rejected."""
+    """Base of every config section (and of arena files): immutable, unknown keys rejected,
+    every number finite (``.inf`` and ``.nan`` are rejected where they are read, not met
+    later as an OverflowError or a run that "succeeds" with NaN poses)."""
 
-    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True,
+                              allow_inf_nan=False)
 
 
 # --------------------------------------------------------------------------- RD-CNN (SPEC §4)
@@ -566,7 +569,9 @@ def _read_yaml(path: Path) -> dict[str, Any]:
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[str, Any], list[str]]:
     """Apply ``key.path=value`` overrides (values parsed as YAML) to a copy of ``data``.
 
-    Returns the new mapping and the list of overridden key paths.
+    Returns the new mapping and the list of overridden key paths, with the sections that an
+    override created (``--set nosuch.key=1``: ``nosuch`` too), so that a problem found there
+    is reported as one of ``--set``, not of the config file.
     """
     out = json.loads(json.dumps(data, default=str))
     paths = []
@@ -587,6 +592,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[st
             nxt = node.get(part)
             if nxt is None:
                 nxt = node[part] = {}
+                paths.append(".".join(parts[: i + 1]))
             if not isinstance(nxt, dict):
                 raise ConfigError(
                     located("--set", ".".join(parts[: i + 1]), "is a value, not a section")
@@ -628,6 +634,42 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     data, overridden = apply_overrides(data, list(overrides or []))
     _resolve_paths(data, p.parent)
     return validate_config(data, p, overridden)
+
+
+def check_runnable(config: ExperimentConfig, source: str | Path) -> None:
+    """What a run checks beyond the config's own values, for ``cnnav config validate``: every
+    arena of :data:`PATH_KEYS` loads and fits the robot's body, the named sequences' targets
+    are in the learning arena, the moving-target arena has its ``moving`` section. Raises
+    ConfigError, one ``SOURCE: key: problem`` line per problem."""
+    from cnnav.robot.placement import load_placed_arena
+
+    problems, arenas = [], {}
+    for key in PATH_KEYS:
+        value = config
+        for part in key:
+            value = getattr(value, part)
+        if value is None:
+            continue
+        name = ".".join(key)
+        try:
+            arenas[name] = load_placed_arena(value, config.robot.body)
+        except ConfigError as exc:
+            problems += [located(source, name, p) for p in exc.problems]
+    learning = arenas.get("arena")
+    if learning is not None:
+        known = {t.id for t in learning.targets}
+        for seq, ids in config.test.sequences.items():
+            if missing := [i for i in ids if i not in known]:
+                problems.append(located(source, f"test.sequences.{seq}", f"targets {missing} "
+                                        f"are not in the arena {learning.name!r} (it has "
+                                        f"{sorted(known)})"))
+    moving = arenas.get("test.moving_arena")
+    if moving is not None and moving.moving is None:
+        problems.append(located(source, "test.moving_arena", f"{config.test.moving_arena}: "
+                                "the moving-target scenario needs an arena with a `moving` "
+                                "section"))
+    if problems:
+        raise ConfigError(*problems)
 
 
 def is_bundled_name(value: str | Path) -> bool:

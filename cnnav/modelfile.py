@@ -35,7 +35,8 @@ MODEL_VERSION = 2
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid")
+    #: every number finite: JSON has no NaN, but Python's json reads a bare ``NaN``
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
 class PatternEntry(_Strict):
@@ -126,23 +127,23 @@ def check_model(model: ModelFile, config: ExperimentConfig, path: str | Path,
     """
     p = Path(path)
     problems = []
+    bins = len(model.sensing.theta[0])
+    if bins != config.sensing.bins:
+        problems.append(f"sensing.theta: the model has {bins} SN bins, this config "
+                        f"{config.sensing.bins} (sensing.bins)")
     if model.config_digest is not None:
         ours = config.model_digest()
         differ = [name for name, digest in ours.items() if model.config_digest.get(name) != digest]
         if differ:
             names = ", ".join(differ)
             which = f"sections {names} differ" if len(differ) > 1 else f"section {names} differs"
-            run_config = p.parent / "config.yaml"
-            if hint is None and run_config.is_file():
-                hint = f"rerun with --config {run_config}"
-            problems.append(f"{p}: learned with a different config ({which} from this config)"
-                            + (f"; {hint}" if hint else ""))
-    bins = len(model.sensing.theta[0])
-    if bins != config.sensing.bins:
-        problems.append(located(p, "sensing.theta", f"the model has {bins} SN bins, this config "
-                                f"{config.sensing.bins} (sensing.bins)"))
+            problems.append(f"learned with a different config ({which} from this config)")
     if problems:
-        raise ConfigError(*problems)
+        run_config = p.parent / "config.yaml"
+        if hint is None and run_config.is_file():
+            hint = f"rerun with --config {run_config}"
+        # one line: the SN bins (when they differ) are what the digest's difference means
+        raise ConfigError(located(p, None, "; ".join(problems + ([hint] if hint else []))))
 
 
 def _read_model(p: Path) -> ModelFile:

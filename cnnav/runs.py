@@ -7,6 +7,7 @@ non-empty directory is never written into.
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
@@ -21,8 +22,17 @@ from cnnav import __version__
 from cnnav.errors import CnnavError
 
 
+def file_mode() -> int:
+    """The mode of a new file under the process's umask (0666 & ~umask): what ``open`` gives,
+    and what the atomic writers give their temporary files (``mkstemp`` makes them 0600)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace`` (never half a file)."""
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace`` (never half a
+    file), with the mode of a new file under the umask (:func:`file_mode`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -30,6 +40,7 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
             fh.flush()
+            os.fchmod(fh.fileno(), file_mode())
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
@@ -42,8 +53,17 @@ def atomic_write_text(path: Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode())
 
 
+def strict_json(obj: Any, **kw) -> str:
+    """``obj`` as strict JSON: a NaN or an infinity (which JSON cannot carry; ``json`` would
+    write a bare ``NaN``) raises ValueError instead of making a file no JSON parser reads."""
+    try:
+        return json.dumps(obj, allow_nan=False, **kw)
+    except ValueError as exc:
+        raise ValueError(f"{exc}: a NaN or infinity reached a JSON writer") from None
+
+
 def atomic_write_json(path: Path, obj: Any) -> Path:
-    return atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    return atomic_write_text(path, strict_json(obj, indent=2, sort_keys=False) + "\n")
 
 
 def now() -> str:
@@ -82,11 +102,23 @@ def fresh_run_dir(base: Path | str, command: str, out: Path | str | None = None)
                 f"--out {path}: exists and is not empty; cnnav never overwrites a run "
                 "(choose another directory or remove it)"
             )
-        path.mkdir(parents=True, exist_ok=True)
+        made = [p for p in (path, *path.parents) if not p.exists()]
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            for p in made:  # the parents it made before it failed, deepest first
+                with contextlib.suppress(OSError):
+                    p.rmdir()
+            raise CnnavError(f"--out {path}: cannot create the directory: "
+                             f"{exc.strerror or exc}") from None
         return path
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
     base = Path(base)
-    base.mkdir(parents=True, exist_ok=True)
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CnnavError(f"output_dir {base}: cannot create the directory: "
+                         f"{exc.strerror or exc}") from None
     for i in range(1, 10_000):
         path = base / (f"{stamp}-{command}" + (f"-{i}" if i > 1 else ""))
         try:

@@ -178,10 +178,10 @@ def test_a_model_of_another_config_is_a_user_error(default_config_path, tmp_path
     assert not (tmp_path / "a").exists()
     res = runner.invoke(app, [*common, "--set", "sensing.bins=12", "--out", str(tmp_path / "b")])
     assert res.exit_code == 2 and "Traceback" not in res.output
-    assert (
+    assert res.stderr.startswith(
         f"error: {run / 'model.json'}: sensing.theta: the model has 10 SN bins, this "
-        "config 12 (sensing.bins)"
-    ) in res.stderr.splitlines()
+        "config 12 (sensing.bins); learned with a different config")
+    assert len(res.stderr.splitlines()) == 1
     res = runner.invoke(
         app,
         [
