@@ -6,20 +6,104 @@ printed as one line per problem on stderr and the exit code is 2, without a trac
 
 from __future__ import annotations
 
-import json
+import enum
+import math
+import os
 import sys
 from pathlib import Path
 from typing import Annotated
 
 import typer
-from typer.core import TyperGroup
+from typer.core import TyperArgument, TyperGroup, TyperOption
 
-from cnnav.config import config_schema, is_bundled_name, load_config
+from cnnav import __version__
+from cnnav.config import check_runnable, config_schema, is_bundled_name, load_config
 from cnnav.errors import CnnavError
+from cnnav.quantities import counted
+from cnnav.runs import strict_json
+
+try:  # typer >= 0.2x carries its own copy of click
+    from typer._click import Context as _Context
+    from typer._click.exceptions import UsageError
+except ImportError:  # pragma: no cover - typer on the click package
+    from click import Context as _Context
+    from click.exceptions import UsageError
+
+#: the help options of every command
+HELP_OPTIONS = ["-h", "--help"]
+
+
+class _Flag(TyperOption):
+    """A flag: shown in the help without a ``<bool>`` placeholder (it takes no value)."""
+
+    def display_type_rich(self, ctx):
+        return None if self.is_flag else super().display_type_rich(ctx)
+
+
+class _Argument(TyperArgument):
+    """An argument shown as ``FILE`` (``[FILE]`` when optional), not ``{file}``."""
+
+    def _usage_display_name(self) -> str:
+        name = self.display_name_raw if self.required else f"[{self.display_name_raw}]"
+        return name + ("..." if self.nargs != 1 else "")
+
+
+def _conventional(cmd) -> None:
+    """``cmd``'s help, and its subcommands', as peers show it: flags without a placeholder,
+    arguments in capitals, help texts as plain text (``[deg]``, ``cnnav[rl]`` are not rich
+    markup); the help options are made here, once, with :data:`HELP_OPTIONS`."""
+    from rich.markup import escape
+
+    help_option = getattr(cmd, "get_help_option", None)
+    if help_option is not None:
+        help_option(_Context(cmd, help_option_names=HELP_OPTIONS))
+    if cmd.help:
+        cmd.help = escape(cmd.help)
+    for param in [*cmd.params, getattr(cmd, "_help_option", None)]:
+        if getattr(param, "help", None):
+            param.help = escape(param.help)
+        _conventional_param(param)
+    for sub in getattr(cmd, "commands", {}).values():
+        _conventional(sub)
+
+
+def _conventional_param(param) -> None:
+    if type(param) is TyperOption and param.is_flag:
+        param.__class__ = _Flag
+    elif type(param) is TyperArgument:
+        param.__class__ = _Argument
+        param.metavar = param.metavar or param.name.upper()
+
+
+def _usage_error(exc: UsageError):
+    """A click usage error (a bad choice, a number out of range, an unknown option) as the one
+    ``error:`` line of every other user error, exit 2."""
+    msg = " ".join(exc.format_message().replace("Value error, ", "").split())
+    where = f" (see {exc.ctx.command_path} -h)" if exc.ctx is not None else ""
+    typer.echo(f"error: {msg}{where}", err=True)
+    raise typer.Exit(2) from None
 
 
 class _Group(TyperGroup):
-    """Top-level group that reports :class:`CnnavError` as ``error: ...`` lines and exit 2."""
+    """Top-level group that reports :class:`CnnavError` and usage errors as ``error: ...``
+    lines and exit 2, and gives every command's help the conventions of :func:`_conventional`."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        _conventional(self)
+
+    def get_params(self, ctx):
+        for param in self.params:  # typer adds the completion options after __init__
+            _conventional_param(param)
+        return super().get_params(ctx)
+
+    def make_context(self, *args, **kwargs):
+        try:
+            return super().make_context(*args, **kwargs)
+        except UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                raise
+            _usage_error(exc)
 
     def invoke(self, ctx):
         try:
@@ -28,6 +112,10 @@ class _Group(TyperGroup):
             for line in exc.problems:
                 typer.echo(f"error: {line}", err=True)
             raise typer.Exit(exc.exit_code) from None
+        except UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                raise
+            _usage_error(exc)
 
 
 app = typer.Typer(
@@ -36,10 +124,109 @@ app = typer.Typer(
     "(Arena et al., Neural Networks 2009).",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
-    add_completion=False,
+    context_settings={"help_option_names": HELP_OPTIONS},
 )
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"cnnav {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True,
+                           help="print the version and exit")
+    ] = False,
+) -> None:
+    """Turing-pattern perception and motor-map learning for robot navigation (Arena et al.,
+    Neural Networks 2009)."""
+
+
 config_app = typer.Typer(help="Validate, show and describe experiment configs.", no_args_is_help=True)
 app.add_typer(config_app, name="config")
+
+
+# Choices ---------------------------------------------------------------------------------------
+class Policy(enum.StrEnum):
+    """``cnnav test --policy`` (cnnav.model.policies.POLICIES)."""
+
+    learned = "learned"
+    fixed = "fixed"
+    random = "random"
+
+
+class RobotKind(enum.StrEnum):
+    """``--robot`` (cnnav.connect.ROBOT_KINDS)."""
+
+    sim = "sim"
+    p3at = "p3at"
+    mobilesim = "mobilesim"
+
+
+class Scenario(enum.StrEnum):
+    """``cnnav test --scenario`` (cnnav.jobs.test.SCENARIOS)."""
+
+    sequence = "sequence"
+    moving_target = "moving-target"
+
+
+class Executor(enum.StrEnum):
+    """``--executor`` (cnnav.jobs.executor.EXECUTORS)."""
+
+    local = "local"
+    inline = "inline"
+    ray = "ray"
+
+
+def _finite(value: float | None) -> float | None:
+    """Callback of float options: NaN and infinities are no numbers for them."""
+    if value is not None and not math.isfinite(value):
+        raise typer.BadParameter(f"{value} is not a finite number")
+    return value
+
+
+def _config_keys(model, prefix: str = "") -> list[str]:
+    """Every ``key.path=`` of the config, and ``key.path=CHOICE`` for choices and booleans."""
+    import typing
+
+    from pydantic import BaseModel
+
+    out = []
+    for name, field in model.model_fields.items():
+        key = prefix + name
+        tp = field.annotation
+        if isinstance(tp, type) and issubclass(tp, BaseModel):
+            out += _config_keys(tp, key + ".")
+            continue
+        args = typing.get_args(tp)
+        if typing.get_origin(tp) is typing.Literal:
+            out += [f"{key}={a}" for a in args]
+        elif tp is bool:
+            out += [f"{key}=true", f"{key}=false"]
+        else:
+            out.append(f"{key}=")
+    return out
+
+
+def _complete_set(incomplete: str) -> list[str]:
+    """Shell completion of ``--set``: the config's keys, with the choices of each choice
+    (``rdcnn.integrator=etd2``, ``rdcnn.integrator=euler``, ...)."""
+    from cnnav.config import ExperimentConfig
+
+    return [k for k in _config_keys(ExperimentConfig) if k.startswith(incomplete)]
+
+
+def _complete_sequence(incomplete: str) -> list[str]:
+    """Shell completion of ``--sequence``: the default config's sequence names and arena."""
+    try:
+        names = list(load_config().test.sequences)
+    except CnnavError:
+        names = []
+    return [n for n in (*names, "arena") if n.startswith(incomplete)]
+
 
 # Options shared by the commands ------------------------------------------------------------
 ConfigOpt = Annotated[
@@ -48,14 +235,17 @@ ConfigOpt = Annotated[
 ]
 SetOpt = Annotated[
     list[str] | None,
-    typer.Option("--set", help="override one value, e.g. --set rdcnn.dt=0.005 (repeatable)"),
+    typer.Option("--set", metavar="KEY.PATH=VALUE", autocompletion=_complete_set,
+                 help="override one value, e.g. --set rdcnn.dt=0.005 (repeatable)"),
 ]
 OutOpt = Annotated[
     Path | None, typer.Option("--out", help="run directory (must not exist or be empty)")
 ]
-SeedOpt = Annotated[int | None, typer.Option("--seed", help="seed (overrides the config's)")]
+SeedOpt = Annotated[
+    int | None, typer.Option("--seed", min=0, help="seed (overrides the config's)")
+]
 RobotOpt = Annotated[
-    str, typer.Option("--robot", help="sim (pymunk) | p3at (serial) | mobilesim (TCP)")
+    RobotKind, typer.Option("--robot", help="sim (pymunk), p3at (serial) or mobilesim (TCP)")
 ]
 PortOpt = Annotated[str | None, typer.Option("--port", help="P3-AT serial port, e.g. /dev/ttyUSB0")]
 BaudOpt = Annotated[int, typer.Option("--baud", help="P3-AT serial baud rate")]
@@ -64,10 +254,10 @@ HostOpt = Annotated[
 ]
 
 
-def _robot(kind: str, port: str | None, baud: int, host: str | None):
+def _robot(kind: RobotKind, port: str | None, baud: int, host: str | None):
     from cnnav.connect import RobotSpec
 
-    return RobotSpec(kind=kind, port=port, baud=baud, host=host)
+    return RobotSpec(kind=str(kind), port=port, baud=baud, host=host)
 
 
 def _config(path: Path | None, overrides: list[str] | None, seed: int | None = None):
@@ -83,8 +273,9 @@ def config_validate(
     file: Annotated[Path, typer.Argument(help="config file to check")],
     set_: SetOpt = None,
 ) -> None:
-    """Check a config file; prints 'FILE: ok' or one line per problem (exit 2)."""
-    load_config(file, set_)
+    """Check a config file as a run does (its values, its arenas and their targets); prints
+    'FILE: ok' or one line per problem (exit 2)."""
+    check_runnable(load_config(file, set_), file)
     typer.echo(f"{file}: ok")
 
 
@@ -100,7 +291,7 @@ def config_show(
 @config_app.command("schema")
 def config_schema_cmd() -> None:
     """Print the JSON Schema of config files (for editor completion)."""
-    typer.echo(json.dumps(config_schema(), indent=2))
+    typer.echo(strict_json(config_schema(), indent=2))
 
 
 QuietOpt = Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")]
@@ -160,7 +351,7 @@ def learn_cmd(
     ] = None,
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
     quiet: QuietOpt = False,
-    robot: RobotOpt = "sim",
+    robot: RobotOpt = RobotKind.sim,
     port: PortOpt = None,
     baud: BaudOpt = 9600,
     host: HostOpt = None,
@@ -259,10 +450,11 @@ class _LearnProgress:
 def test_cmd(
     sequence: Annotated[
         str | None,
-        typer.Option("--sequence", help="P0-P3 (config), 'arena' (the arena's own) or 1,3,5; "
-                     "default P0, or the arena's own with --arena"),
+        typer.Option("--sequence", metavar="NAME|arena|1,3,5", autocompletion=_complete_sequence,
+                     help="a sequence of the config (P0-P3), 'arena' (the arena's own) or "
+                     "target numbers 1,3,5; default P0, or the arena's own with --arena"),
     ] = None,
-    policy: Annotated[str, typer.Option("--policy", help="learned | fixed | random")] = "learned",
+    policy: Annotated[Policy, typer.Option("--policy", help="the policy")] = Policy.learned,
     model: Annotated[
         Path | None,
         typer.Option("--model", help="learn run or its model.json (default: the newest complete learn run)"),
@@ -271,16 +463,19 @@ def test_cmd(
         str | None,
         typer.Option("--arena", help="a bundled arena's name or an arena file (default: config's)"),
     ] = None,
-    heading: Annotated[float | None, typer.Option("--heading", help="start heading [deg]")] = None,
+    heading: Annotated[
+        float | None, typer.Option("--heading", callback=_finite, help="start heading [deg]")
+    ] = None,
     scenario: Annotated[
-        str, typer.Option("--scenario", help="sequence | moving-target (Fig. 10)")
-    ] = "sequence",
+        Scenario, typer.Option("--scenario", help="a target sequence, or the moving target "
+                               "(Fig. 10)")
+    ] = Scenario.sequence,
     config: ConfigOpt = None,
     set_: SetOpt = None,
     seed: SeedOpt = None,
     out: OutOpt = None,
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
-    robot: RobotOpt = "sim",
+    robot: RobotOpt = RobotKind.sim,
     port: PortOpt = None,
     baud: BaudOpt = 9600,
     host: HostOpt = None,
@@ -289,8 +484,8 @@ def test_cmd(
     from cnnav.jobs.test import build_test_spec, run_test
 
     cfg = _config(config, set_, seed)
-    spec = build_test_spec(cfg, policy=policy, sequence=sequence, model=model, arena_path=arena,
-                     heading=heading, scenario=scenario)
+    spec = build_test_spec(cfg, policy=str(policy), sequence=sequence, model=model,
+                           arena_path=arena, heading=heading, scenario=str(scenario))
     bot = _robot(robot, port, baud, host)
     path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
     status = "finished" if r.finished else f"UNFINISHED ({r.stop_reason})"
@@ -302,11 +497,11 @@ def test_cmd(
 
 # compare -----------------------------------------------------------------------------------------
 JobsOpt = Annotated[
-    int | None, typer.Option("--jobs", "-j", help="worker processes (default: the cores)")
+    int | None, typer.Option("--jobs", "-j", min=1, help="worker processes (default: the cores)")
 ]
 ExecutorOpt = Annotated[
-    str, typer.Option("--executor", help="local (a process pool) | inline (this process) | "
-                      "ray (pip install 'cnnav[ray]')")
+    Executor, typer.Option("--executor", help="local (a process pool), inline (this process) "
+                           "or ray (pip install 'cnnav[ray]')")
 ]
 AddressOpt = Annotated[
     str | None, typer.Option("--address", help="with --executor ray: an existing Ray cluster, "
@@ -319,9 +514,11 @@ def compare_cmd(
     model: Annotated[
         Path | None, typer.Option("--model", help="use this model for every seed (no learning)")
     ] = None,
-    seeds: Annotated[int, typer.Option("--seeds", help="independent seeds (learning runs)")] = 5,
+    seeds: Annotated[
+        int, typer.Option("--seeds", min=1, help="independent seeds (learning runs)")
+    ] = 5,
     jobs: JobsOpt = None,
-    executor: ExecutorOpt = "local",
+    executor: ExecutorOpt = Executor.local,
     address: AddressOpt = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
@@ -332,8 +529,15 @@ def compare_cmd(
         bool, typer.Option("--figures/--no-figures", help="write the PNGs (--no-figures: "
                            "tables only, about 2 s sooner)")
     ] = True,
-    quiet: QuietOpt = False,
-    robot: RobotOpt = "sim",
+    quiet: Annotated[
+        bool, typer.Option("--quiet", "-q", help="no progress bar, no tables: print only the run "
+                           "directory (the tables are in its files)")
+    ] = False,
+    as_json: Annotated[
+        bool, typer.Option("--json", help="print the summary (summary.json, with the run "
+                           "directory) as JSON instead of the tables")
+    ] = False,
+    robot: RobotOpt = RobotKind.sim,
     port: PortOpt = None,
     baud: BaudOpt = 9600,
     host: HostOpt = None,
@@ -358,28 +562,36 @@ def compare_cmd(
     names = tuple(n.strip() for v in baselines or [] for n in v.split(",") if n.strip())
     cfg = _config(config, set_, seed)
     bot = _robot(robot, port, baud, host)
-    with _progress("compare", quiet=quiet) as bar:
+    with _progress("compare", quiet=quiet or as_json) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
-                                    progress=bar, robot=bot, executor=executor,
+                                    progress=bar, robot=bot, executor=str(executor),
                                     address=address, figures=figures, baselines=names,
                                     baseline_steps=baseline_steps)
-    _print_tables(summary.tables, len(summary.seeds))
-    for name, runs in summary.baselines.items():
-        walls = ", ".join(f"seed {s}: {r['training_wall_s']:.0f} s" for s, r in sorted(runs.items()))
-        typer.echo(f"{name} training wall time: {walls}")
-    state = "interrupted, partial results" if summary.interrupted else "done"
-    typer.echo(f"compare {state}: {summary.episodes} episodes over seeds "
-               f"{summary.seeds} -> {path}")
+    if as_json:
+        interrupted = summary.interrupted.name if summary.interrupted else None
+        typer.echo(strict_json({"run_dir": str(path), "interrupted": interrupted}
+                               | summary.to_json(), indent=2))
+    elif quiet:
+        typer.echo(path)
+    else:
+        _print_tables(summary.tables, len(summary.seeds))
+        for name, runs in summary.baselines.items():
+            walls = ", ".join(f"seed {s}: {r['training_wall_s']:.0f} s"
+                              for s, r in sorted(runs.items()))
+            typer.echo(f"{name} training wall time: {walls}")
+        state = "interrupted, partial results" if summary.interrupted else "done"
+        seeds_text = ", ".join(map(str, summary.seeds)) or "none"
+        typer.echo(f"compare {state}: {counted(summary.episodes, 'episode')} over "
+                   f"{'seed' if len(summary.seeds) == 1 else 'seeds'} {seeds_text} -> {path}")
     if summary.interrupted:
         raise typer.Exit(128 + summary.interrupted)
 
 
 def _print_tables(tables, n_seeds: int) -> None:
     """``tables``: :class:`~cnnav.jobs.report.Tables`."""
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(width=max(120, Console().width))
+    console = _console()
     from cnnav.jobs.report import HEADING_TABLES, TABLE4_METRICS, paper_text
 
     titles = {"table2": "Table 2: actions to retrieve all targets",
@@ -387,7 +599,8 @@ def _print_tables(tables, n_seeds: int) -> None:
     from cnnav.jobs.report import columns
 
     for key, title in titles.items():
-        t = Table(title=f"{title} (ours: mean ± 95 % CI over {n_seeds} seeds; paper beside)")
+        t = Table(title=f"{title} (ours: mean ± 95 % CI over {counted(n_seeds, 'seed')}; "
+                  "paper beside)")
         t.add_column("seq")
         pols = columns(getattr(tables, key))
         for p in pols:
@@ -404,7 +617,7 @@ def _print_tables(tables, n_seeds: int) -> None:
                     cells += ["–", "–", "–"]
                     continue
                 unf = f" [{c.unfinished} unf.]" if c.unfinished else ""
-                cells.append(f"{c.mean:.1f} ± {c.ci95:.1f}{unf}")
+                cells.append(c.text(unfinished=False) + unf)
                 cells.append(f"{c.improvement:.1f}")
                 ref = row.paper
                 cells.append(f"{ref[p]} ({row.paper_improvement[p]:.1f}%)"
@@ -429,7 +642,7 @@ def _print_tables(tables, n_seeds: int) -> None:
             cells = [labels[key]]
             for p in pols:
                 c = row.ours.get(p)
-                cells.append("–" if c is None else f"{c.mean:.1f} ± {c.std:.1f}"
+                cells.append("–" if c is None else c.text(unfinished=False)
                              + (f" [{c.unfinished} unf.]" if c.unfinished else ""))
             cells += [paper_text(row, p) for p in ("fixed", "learned")]
             t.add_row(*cells)
@@ -492,7 +705,7 @@ def sweep_cmd(
                                   "other arguments must give the same plan)")
     ] = None,
     jobs: JobsOpt = None,
-    executor: ExecutorOpt = "local",
+    executor: ExecutorOpt = Executor.local,
     address: AddressOpt = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
@@ -526,7 +739,7 @@ def sweep_cmd(
                          "--metric, --set or --config give the whole plan (FILE or --grid) "
                          "so it can be checked against the run's")
     with _progress("sweep", quiet=quiet, counts=True) as bar:
-        path, summary = run_sweep(plan, out=out, resume=resume, jobs=jobs, executor=executor,
+        path, summary = run_sweep(plan, out=out, resume=resume, jobs=jobs, executor=str(executor),
                                   address=address, progress=bar)
     typer.echo((path / "sweep.md").read_text(), nl=False)
     state = "interrupted, partial results" if summary.interrupted else "done"
@@ -546,14 +759,18 @@ def bench_cmd(
     set_: SetOpt = None,
 ) -> None:
     """Speed figures of this machine (after JIT warm-up), with the targets."""
-    from cnnav.bench import bench_json, run_bench
+    from cnnav.bench import BENCHES, bench_json, run_bench
 
+    names = [b.__name__.removeprefix("bench_") for b in BENCHES]
+    for o in only or []:
+        if not any(o in n for n in names):
+            raise CnnavError(f"--only {o}: no benchmark's name contains it (the benchmarks: "
+                             f"{', '.join(names)})")
     cfg = _config(config, set_)
     rows = run_bench(cfg, only, progress=None if as_json else _status)
     if as_json:
-        typer.echo(json.dumps(bench_json(rows, cfg), indent=2))
+        typer.echo(strict_json(bench_json(rows, cfg), indent=2))
         return
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title="cnnav bench")
@@ -562,10 +779,18 @@ def bench_cmd(
     for r in rows:
         mark = "" if r.ok is None else ("yes" if r.ok else "NO")
         table.add_row(r.label, f"{r.value:,.1f}", r.unit, r.target, mark)
-    Console(width=max(110, Console().width)).print(table)
+    _console().print(table)
 
 
-# progress helpers --------------------------------------------------------------------------------
+# output helpers ----------------------------------------------------------------------------------
+def _console():
+    """A rich console on stdout: the terminal's width on a terminal; piped or redirected, wide
+    enough that no table is wrapped or cut (rich's default there is 80 columns)."""
+    from rich.console import Console
+
+    return Console() if sys.stdout.isatty() else Console(width=100_000)
+
+
 def _status(name: str) -> None:
     typer.echo(f"running {name} ...", err=True)
 
@@ -637,8 +862,12 @@ def arena_validate(file: ArenaArg) -> None:
 def arena_show(
     file: ArenaArg,
     out: Annotated[
-        Path | None, typer.Option("--out", help="PNG to write; default: a fresh run directory")
+        Path | None, typer.Option("--out", help="PNG to write (a new file, unless --force); "
+                                  "default: a fresh run directory")
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="with --out: replace the file if it exists")
+    ] = False,
     config: ConfigOpt = None,
     set_: SetOpt = None,
     start: Annotated[str | None, typer.Option("--start", help="start pose name")] = None,
@@ -652,10 +881,30 @@ def arena_show(
     cfg = _config(config, set_).model_copy(update={"arena": arena_value})
     arena = load_placed_arena(file, cfg.robot.body)
     if out is not None:
-        typer.echo(save_arena_png(cfg, arena, out, start))
+        _check_new_file(out, force)
+        try:
+            typer.echo(save_arena_png(cfg, arena, out, start))
+        except OSError as exc:
+            raise CnnavError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
         return
     with Run.create(cfg, "arena-show") as run:
         typer.echo(save_arena_png(cfg, arena, run.path / "arena.png", start))
+
+
+def _check_new_file(out: Path, force: bool) -> None:
+    """``--out FILE`` must be a file that can be made: not a directory, not under a file, not an
+    existing file (unless ``force``), in a folder this process may write in."""
+    if out.is_dir():
+        raise CnnavError(f"--out {out}: is a directory; give the file to write, e.g. "
+                         f"{out / 'arena.png'}")
+    if out.exists() and not force:
+        raise CnnavError(f"--out {out}: exists; cnnav never overwrites a file (choose another "
+                         "name, or --force to replace it)")
+    parent = next(p for p in out.absolute().parents if p.exists())
+    if not parent.is_dir():
+        raise CnnavError(f"--out {out}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise CnnavError(f"--out {out}: cannot write in {parent} (permission denied)")
 
 
 # log ---------------------------------------------------------------------------------------------
@@ -673,9 +922,8 @@ def log_info_cmd(
 
     info = log_info(file)
     if as_json:
-        typer.echo(json.dumps(info, indent=2))
+        typer.echo(strict_json(info, indent=2))
         return
-    from rich.console import Console
     from rich.table import Table
 
     state = "complete" if info["complete"] else f"TRUNCATED, read up to: {info['stopped_at']}"
@@ -687,9 +935,9 @@ def log_info_cmd(
         table.add_column(col, justify="right" if col == "messages" else "left")
     for ch in info["channels"]:
         table.add_row(ch["topic"], ch["schema"], ch["encoding"], str(ch["messages"]))
-    console = Console()
+    console = _console()
     console.print(table)
-    console.print(f"{info['messages']} messages, {span} ({state})")
+    console.print(f"{counted(info['messages'], 'message')}, {span} ({state})")
     for a in info["attachments"]:
         console.print(f"attachment {a['name']} ({a['media_type']}, {a['bytes']} bytes)")
     for name, values in info["metadata"].items():
@@ -730,12 +978,16 @@ def robot_check_cmd(
 @app.command("emulate")
 def emulate_cmd(
     tcp: Annotated[
-        int | None, typer.Option("--tcp", help="serve MobileSim-style on 127.0.0.1:PORT (0: any)")
+        int | None, typer.Option("--tcp", min=0, max=65535,
+                                 help="serve MobileSim-style on 127.0.0.1:PORT (0: any)")
     ] = None,
     pty: Annotated[
         bool, typer.Option("--pty", help="serve robot-style on a new pseudo-terminal")
     ] = False,
-    speed: Annotated[float, typer.Option("--speed", help="simulated time per wall time")] = 1.0,
+    speed: Annotated[
+        float, typer.Option("--speed", min=0.05, max=100, callback=_finite,
+                            help="simulated time per wall time")
+    ] = 1.0,
     start: Annotated[str | None, typer.Option("--start", help="arena start pose name")] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,

@@ -128,3 +128,8 @@ def flat_quantities(cls: type, path: tuple[str, ...] = ()) -> tuple[FlatQuantity
         else:
             out.append(FlatQuantity(key, _json_type(tp, where), desc, optional, fpath))
     return tuple(out)
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """``n`` and the noun, singular for one: ``1 target``, ``2 targets``, ``0 targets``."""
+    return f"{n} {noun if n == 1 else plural or noun + 's'}"
