@@ -497,7 +497,7 @@ def test_cmd(
 
 # compare -----------------------------------------------------------------------------------------
 JobsOpt = Annotated[
-    int | None, typer.Option("--jobs", "-j", min=1, help="worker processes (default: the cores)")
+    int | None, typer.Option("--jobs", "-j", help="worker processes (default: the cores)")
 ]
 ExecutorOpt = Annotated[
     Executor, typer.Option("--executor", help="local (a process pool), inline (this process) "
@@ -515,7 +515,7 @@ def compare_cmd(
         Path | None, typer.Option("--model", help="use this model for every seed (no learning)")
     ] = None,
     seeds: Annotated[
-        int, typer.Option("--seeds", min=1, help="independent seeds (learning runs)")
+        int, typer.Option("--seeds", help="independent seeds (learning runs)")
     ] = 5,
     jobs: JobsOpt = None,
     executor: ExecutorOpt = Executor.local,

@@ -50,20 +50,24 @@ def improvement(values: dict[str, float], reference=None) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class Stat:
-    """Mean, sample standard deviation and 95 % CI half-width of n values."""
+    """Mean, sample standard deviation and 95 % CI half-width of n values; the standard
+    deviation and the CI are undefined (None) for fewer than two values, the mean (NaN) for
+    none."""
 
     mean: float
-    std: float
-    ci95: float
+    std: float | None
+    ci95: float | None
     n: int
 
     def text(self, digits: int = 1) -> str:
-        if self.n <= 1:
+        if self.n <= 1 or self.ci95 is None:
             return f"{self.mean:.{digits}f}"
         return f"{self.mean:.{digits}f} ± {self.ci95:.{digits}f}"
 
     def as_dict(self) -> dict:
-        return {"mean": self.mean, "std": self.std, "ci95": self.ci95, "n": self.n}
+        """The stats for JSON: undefined ones (no value, one value) as None."""
+        mean = self.mean if math.isfinite(self.mean) else None
+        return {"mean": mean, "std": self.std, "ci95": self.ci95, "n": self.n}
 
 
 def t_quantile_975(dof: int) -> float:
@@ -77,9 +81,9 @@ def stat(values) -> Stat:
     a = np.asarray(list(values), dtype=np.float64)
     n = len(a)
     if n == 0:
-        return Stat(math.nan, math.nan, math.nan, 0)
+        return Stat(math.nan, None, None, 0)
     mean = float(a.mean())
     if n == 1:
-        return Stat(mean, 0.0, 0.0, 1)
+        return Stat(mean, None, None, 1)
     std = float(a.std(ddof=1))
     return Stat(mean, std, t_quantile_975(n - 1) * std / math.sqrt(n), n)

@@ -35,4 +35,6 @@ def test_stat_confidence_interval():
     assert s.std == pytest.approx(1.5811388)
     # t(0.975, 4) = 2.776445
     assert s.ci95 == pytest.approx(2.776445 * 1.5811388 / 5**0.5, rel=1e-5)
-    assert stat([7.0]).ci95 == 0.0 and stat([7.0]).text() == "7.0"
+    assert stat([7.0]).ci95 is None and stat([7.0]).std is None and stat([7.0]).text() == "7.0"
+    assert stat([7.0]).as_dict() == {"mean": 7.0, "std": None, "ci95": None, "n": 1}
+    assert stat([]).as_dict() == {"mean": None, "std": None, "ci95": None, "n": 0}

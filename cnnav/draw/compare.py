@@ -25,7 +25,7 @@ def plot_metric(rows: dict, metric: str, path: Path, n_seeds: int) -> Path:
         x = np.arange(len(seqs)) + (j - (len(pols) - 1) / 2) * width
         cells = [rows[s].ours.get(pol) for s in seqs]
         means = [c.mean if c else np.nan for c in cells]
-        cis = [c.ci95 if c else 0 for c in cells]
+        cis = [c.ci95 if c and c.ci95 is not None else 0 for c in cells]
         lower = [min(ci, m) if np.isfinite(m) else 0 for ci, m in zip(cis, means, strict=True)]
         ax.bar(x, means, width * 0.92, yerr=[lower, cis], capsize=3, color=POLICY_COLOURS[pol],
                alpha=0.85, label=pol)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import signal
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -90,14 +91,21 @@ def heading_tables(config: ExperimentConfig) -> list[tuple[HeadingTable, str]]:
     return out
 
 
+def number(value: float | None, fmt: str = ".4g") -> str:
+    """A CSV cell: ``value`` in ``fmt``, blank when undefined (None: the CI of one seed;
+    NaN: the mean of no value)."""
+    return "" if value is None or not math.isfinite(value) else format(value, fmt)
+
+
 @dataclass(frozen=True)
 class SequenceCell:
     """One policy on one sequence over the seeds: the stats of ``values`` (one per seed),
-    how many runs were unfinished and the improvement over the row's worst policy [%]."""
+    how many runs were unfinished and the improvement over the row's worst policy [%].
+    ``std`` and ``ci95`` are None (undefined) for one seed."""
 
     mean: float
-    std: float
-    ci95: float
+    std: float | None
+    ci95: float | None
     n: int
     unfinished: int
     values: tuple[int, ...]
@@ -106,7 +114,8 @@ class SequenceCell:
     def text(self, unfinished: bool = True) -> str:
         """The Markdown cell: mean ± CI (mean alone for one run), unfinished runs (unless not
         ``unfinished``)."""
-        text = f"{self.mean:.1f}" if self.n <= 1 else f"{self.mean:.1f} ± {self.ci95:.1f}"
+        text = (f"{self.mean:.1f}" if self.n <= 1 or self.ci95 is None
+                else f"{self.mean:.1f} ± {self.ci95:.1f}")
         unf = f" ({self.unfinished}/{self.n} unfinished)" if self.unfinished and unfinished else ""
         return text + unf
 
@@ -136,18 +145,22 @@ class SequenceRow:
 @dataclass(frozen=True)
 class Table4Cell:
     """A policy's Table 4 cell: mean and std over every run (seeds x headings), unfinished
-    runs, the 95 % CI of the per-seed means and the number of seeds."""
+    runs, the 95 % CI of the per-seed means and the number of seeds (``std`` None for one
+    run, ``seed_means_ci95`` None for one seed: undefined)."""
 
     mean: float
-    std: float
+    std: float | None
     n: int
     unfinished: int
-    seed_means_ci95: float
+    seed_means_ci95: float | None
     seeds: int
 
-    def text(self) -> str:
-        unf = f" ({self.unfinished}/{self.n} unfinished)" if self.unfinished else ""
-        return f"{self.mean:.1f} ± {self.std:.1f}{unf}"
+    def text(self, unfinished: bool = True) -> str:
+        """The Markdown cell: mean ± std (mean alone for one run), unfinished runs (unless not
+        ``unfinished``)."""
+        unf = f" ({self.unfinished}/{self.n} unfinished)" if self.unfinished and unfinished else ""
+        std = "" if self.n <= 1 or self.std is None else f" ± {self.std:.1f}"
+        return f"{self.mean:.1f}{std}{unf}"
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -343,8 +356,8 @@ def sequence_csv(rows: dict[str, SequenceRow]) -> str:
             extra = []
             if contact:
                 ca = (r.contact_actions or {}).get(p)
-                extra = [f"{ca.mean:.4g}", f"{ca.ci95:.4g}"] if ca else ["", ""]
-            w.writerow([seq, p, f"{c.mean:.4g}", f"{c.std:.4g}", f"{c.ci95:.4g}", c.n,
+                extra = [number(ca.mean), number(ca.ci95)] if ca else ["", ""]
+            w.writerow([seq, p, number(c.mean), number(c.std), number(c.ci95), c.n,
                         c.unfinished, f"{c.improvement:.4g}",
                         r.paper[p] if r.paper and p in r.paper else "",
                         f"{r.paper_improvement[p]:.4g}" if r.paper and p in r.paper else ""]
@@ -385,8 +398,8 @@ def heading_csv(rows: dict[str, Table4Row]) -> str:
     for key, r in rows.items():
         for p, c in r.ours.items():
             paper = r.paper[p] if r.paper is not None and p in r.paper else ("", "")
-            w.writerow([key, p, f"{c.mean:.4g}", f"{c.std:.4g}", c.n, c.unfinished,
-                        f"{c.seed_means_ci95:.4g}", *paper])
+            w.writerow([key, p, number(c.mean), number(c.std), c.n, c.unfinished,
+                        number(c.seed_means_ci95), *paper])
     return buf.getvalue()
 
 
@@ -410,6 +423,9 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
     from cnnav.draw.compare import plot_headings, plot_metric
 
     episodes = sorted(episodes, key=episode_order)
+    # the seeds that ran an episode (an interrupted compare may not have reached them all)
+    ran = {e.spec.seed for e in episodes}
+    seeds = [s for s in seeds if s in ran]
     atomic_write_json(out / "episodes.json", [e.to_json() for e in episodes])
     wanted = heading_tables(config)
     tables = compare_tables(episodes, list(config.test.sequences),

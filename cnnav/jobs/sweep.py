@@ -42,7 +42,7 @@ from cnnav.evaluation import Stat, stat
 from cnnav.jobs.compare import episode_specs
 from cnnav.jobs.executor import check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnSummary, learn
-from cnnav.jobs.report import LearnedSeed, write_report
+from cnnav.jobs.report import LearnedSeed, number, write_report
 from cnnav.jobs.test import EpisodeResult, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile
@@ -482,8 +482,9 @@ def sweep_csv(plan: SweepPlan, rows: list[SweepRow]) -> str:
         vals = dict(r.cell.values)
         w.writerow([r.cell.id, *[_value_text(vals[k]) for k in keys], len(r.seeds),
                     int(r.baseline), int(r.better),
-                    *[v for m in METRICS for v in (f"{r.metrics[m].mean:.6g}",
-                                                   f"{r.metrics[m].ci95:.6g}", r.metrics[m].n)]])
+                    *[v for m in METRICS for v in (number(r.metrics[m].mean, ".6g"),
+                                                   number(r.metrics[m].ci95, ".6g"),
+                                                   r.metrics[m].n)]])
     return buf.getvalue()
 
 

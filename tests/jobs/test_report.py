@@ -89,7 +89,8 @@ def test_sequence_table_stats_unfinished_and_improvement():
         {"random": 0.0, "fixed": 100 * 331 / 587, "learned": 100 * 441 / 587}
     )
     x = rows["X"]  # one policy, one run; a sequence the paper has not
-    assert x.ours == {"learned": SequenceCell(80.0, 0.0, 0.0, 1, 0, (80,), 0.0)}
+    # one run: no standard deviation, no CI (None, not 0)
+    assert x.ours == {"learned": SequenceCell(80.0, None, None, 1, 0, (80,), 0.0)}
     assert x.paper is None and x.paper_improvement is None
 
 
@@ -207,7 +208,7 @@ def test_a_cell_in_markdown_and_csv():
         "P0,random,200,141.4,1271,2,1,0,587,0",
         "P0,fixed,200,0,0,2,0,0,256,56.39",
         "P0,learned,100,70.71,635.3,2,0,50,146,75.13",
-        "X,learned,80,0,0,1,0,0,,",
+        "X,learned,80,,,1,0,0,,",  # one run: std and CI blank
         "",
     ]
 
@@ -232,8 +233,8 @@ def test_cells_as_json_keep_the_tables_keys():
         "ours": {
             "learned": {
                 "mean": 80.0,
-                "std": 0.0,
-                "ci95": 0.0,
+                "std": None,
+                "ci95": None,
                 "n": 1,
                 "unfinished": 0,
                 "values": [80],
@@ -320,7 +321,7 @@ def test_table5_is_table4_of_the_third_arena_with_no_paper_values():
     assert all(r.paper is None for r in t5.values())
     md = heading_markdown(t5, t5_spec).splitlines()
     assert md[0].startswith("### Table 5: generalisation, the third arena")
-    assert md[4] == "| number of steps | 50.0 ± 14.1 | 30.0 ± 0.0 | – | – |"
+    assert md[4] == "| number of steps | 50.0 ± 14.1 | 30.0 | – | – |"  # one run: no std
     assert heading_csv(t5).splitlines()[1] == "steps,fixed,50,14.14,2,0,127.1,,"
     tables = compare_tables(eps, ["P0"])
     assert tables.table5 == t5 and tables.to_json()["table5"]["steps"]["paper"] is None

@@ -290,7 +290,8 @@ def test_resume_refuses_another_plan(swept, repo, tmp_path):
     "args, message",
     [
         (["--jobs", "0"], "error: --jobs: must be at least 1 (got 0)"),
-        (["--executor", "slurm"], "error: --executor: 'slurm': choose local, inline, ray"),
+        (["--executor", "slurm"], "error: Invalid value for '--executor': 'slurm' is not one "
+         "of 'local', 'inline', 'ray'. (see root sweep -h)"),
         (["--address", "auto"], "error: --address: only with --executor ray"),
         (["--seeds", "0"], "error: --seeds: must be at least 1 (got 0)"),
     ],
