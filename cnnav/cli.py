@@ -333,7 +333,8 @@ def basins_cmd(
         return
     with _progress("basins") as bar:
         path, summary = run_basins(cfg, grid, model, out, progress=bar)
-    typer.echo(f"{grid}x{grid} grid: {summary['distinct_patterns']} distinct patterns -> {path}")
+    typer.echo(f"{grid}x{grid} grid: {counted(summary['distinct_patterns'], 'distinct pattern')}"
+               f" -> {path}")
 
 
 # learn -------------------------------------------------------------------------------------------
@@ -370,10 +371,11 @@ def learn_cmd(
                                   log=not no_log, robot=bot)
     status = "interrupted, saved" if summary.stop_reason == "interrupted" else "done"
     typer.echo(
-        f"learn {status}: {summary.actions} actions ({summary.stop_reason}), "
-        f"{summary.targets_found} targets, {summary.collisions} collisions "
-        f"({summary.contact_actions} actions in contact), "
-        f"{summary.patterns} patterns, {summary.actions_per_s:.0f} actions/s -> {path}"
+        f"learn {status}: {counted(summary.actions, 'action')} ({summary.stop_reason}), "
+        f"{counted(summary.targets_found, 'target')}, "
+        f"{counted(summary.collisions, 'collision')} "
+        f"({counted(summary.contact_actions, 'action')} in contact), "
+        f"{counted(summary.patterns, 'pattern')}, {summary.actions_per_s:.0f} actions/s -> {path}"
     )
     if summary.diagnostics is not None:
         typer.echo(summary.diagnostics.digest())
@@ -490,9 +492,9 @@ def test_cmd(
     path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
     status = "finished" if r.finished else f"UNFINISHED ({r.stop_reason})"
     seq = ",".join(str(i) for i in r.spec.sequence)
-    typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): {r.actions} actions, "
-               f"{r.collisions} collisions ({r.contact_actions} actions in contact), {status} "
-               f"-> {path}")
+    typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): "
+               f"{counted(r.actions, 'action')}, {counted(r.collisions, 'collision')} "
+               f"({counted(r.contact_actions, 'action')} in contact), {status} -> {path}")
 
 
 # compare -----------------------------------------------------------------------------------------
@@ -679,8 +681,9 @@ def baseline_train_cmd(
     with _progress(f"{name} training", quiet=quiet) as bar:
         path, s = run_baseline_train(
             cfg, name, steps, out, progress=lambda n, total: bar(n, total, "actions"))
-    typer.echo(f"{name} trained: {s['actions']} actions, {s['episodes']} episodes, "
-               f"{s['targets_found']} targets, {s['collisions']} contact events while "
+    typer.echo(f"{name} trained: {counted(s['actions'], 'action')}, "
+               f"{counted(s['episodes'], 'episode')}, {counted(s['targets_found'], 'target')}, "
+               f"{counted(s['collisions'], 'contact event')} while "
                f"training, {s['training_wall_s']:.1f} s -> {path}")
 
 

@@ -19,6 +19,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from cnnav.modelfile import ModelFile
+from cnnav.quantities import counted
 from cnnav.recording.curves import Curves
 
 #: the quantiles reported [fraction]
@@ -106,12 +107,14 @@ class LearningDiagnostics:
     def digest(self) -> str:
         """One line for the terminal."""
         if not self.blocks:
-            return f"diagnostics: no action, {self.patterns} patterns"
+            return f"diagnostics: no action, {counted(self.patterns, 'pattern')}"
         last = self.blocks[-1]
         med = self.k_sum.median
-        return (f"diagnostics: {self.targets} targets, in contact {100 * last.in_contact_rate:.1f} % "
-                f"of the last {last.actions} actions, final mean sigma {last.mean_sigma:.3g}, "
-                f"{self.patterns} patterns ({self.patterns_rare} used < {self.rare} times), "
+        last_actions = "action" if last.actions == 1 else f"{last.actions} actions"
+        return (f"diagnostics: {counted(self.targets, 'target')}, in contact "
+                f"{100 * last.in_contact_rate:.1f} % of the last {last_actions}, final mean "
+                f"sigma {last.mean_sigma:.3g}, {counted(self.patterns, 'pattern')} "
+                f"({self.patterns_rare} used < {self.rare} times), "
                 f"median k sum {'-' if med is None else f'{med:.3g}'}")
 
     def to_json(self) -> dict:
