@@ -1,4 +1,5 @@
 import json
+import os
 
 import numpy as np
 from typer.testing import CliRunner
@@ -178,3 +179,117 @@ def test_basins_fig3b_learns_with_two_inputs_and_writes_both_counts(
     assert json.loads((again / "summary.json").read_text())["sensing_inputs"] == "two_obstacle"
     assert_user_error(invoke("basins", "--fig3b", "--model", out / "learn", "-c",
                              default_config_path, "--out", tmp_path / "x"), "--fig3b")
+
+
+# CLI conventions ---------------------------------------------------------------------------
+def test_version_short_help_and_completion():
+    from cnnav import __version__
+
+    res = invoke("--version")
+    assert res.exit_code == 0 and res.stdout == f"cnnav {__version__}\n"
+    top = invoke("-h")
+    assert top.exit_code == 0 and "--install-completion" in top.stdout
+    assert invoke("test", "-h").stdout == invoke("test", "--help").stdout
+
+
+def test_help_shows_choices_flags_without_placeholder_and_arguments_in_capitals():
+    import re
+
+    for args in (("test",), ("compare",), ("config", "validate"), ("arena", "show"),
+                 ("log", "info"), ("baseline", "train"), ("-h",)):
+        text = invoke(*args, "-h").stdout
+        assert "<bool>" not in text and not re.search(r"\{\w+\}", text), (args, text)
+    text = invoke("test", "-h").stdout
+    assert "<learned|fixed|random>" in text and "<sim|p3at|mobilesim>" in text
+    assert "<sequence|moving-target>" in text and "[deg]" in text  # units are not markup
+    assert "Usage: root config validate [OPTIONS] FILE" in invoke("config", "validate",
+                                                                  "-h").stdout
+
+
+def test_the_choices_are_the_librarys():
+    from cnnav.cli import Executor, Policy, RobotKind, Scenario, _complete_set
+    from cnnav.connect import ROBOT_KINDS
+    from cnnav.jobs.executor import EXECUTORS
+    from cnnav.jobs.test import SCENARIOS
+    from cnnav.model.policies import POLICIES
+
+    assert [p.value for p in Policy] == list(POLICIES)
+    assert tuple(RobotKind) == ROBOT_KINDS and tuple(Scenario) == SCENARIOS
+    assert tuple(Executor) == EXECUTORS
+    assert _complete_set("rdcnn.int") == ["rdcnn.integrator=etd2", "rdcnn.integrator=euler"]
+    assert "learning.max_actions=" in _complete_set("learning.")
+
+
+def fake_compare(monkeypatch, tmp_path):
+    """``run_compare`` returning a one-seed summary at once (no run)."""
+    from cnnav.jobs import compare
+    from cnnav.jobs.report import CompareSummary, compare_tables
+    from cnnav.jobs.test import EpisodeResult, EpisodeSpec
+
+    def ep(policy, actions):
+        spec = EpisodeSpec(policy=policy, sequence_name="P0", sequence=(1,), arena="a",
+                           seed=0, max_actions=300)
+        return EpisodeResult(spec=spec, arena_name="a", actions=actions, collisions=1,
+                             contact_actions=2, finished=True, stop_reason="done",
+                             targets_found=(1,), found_at=(actions - 1,), patterns_used=3,
+                             unseen_patterns=None, path_length_m=1.0, wall_s=0.1)
+
+    eps = [ep("random", 500), ep("fixed", 300), ep("learned", 100)]
+    summary = CompareSummary(seeds=[0], model=None, episodes=3, learning={},
+                             tables=compare_tables(eps, ["P0"]), figures=[], panels=[])
+    monkeypatch.setattr(compare, "run_compare", lambda *a, **k: (tmp_path / "run", summary))
+
+
+def test_compare_quiet_json_and_tables_as_wide_as_they_are(monkeypatch, tmp_path):
+    fake_compare(monkeypatch, tmp_path)
+    res = invoke("compare", "--quiet")
+    assert res.exit_code == 0 and res.stdout == f"{tmp_path / 'run'}\n"
+    res = invoke("compare", "--json")
+    data = json.loads(res.stdout)
+    assert data["run_dir"] == str(tmp_path / "run") and data["interrupted"] is None
+    cell = data["tables"]["table2"]["P0"]["ours"]["learned"]
+    assert cell["mean"] == 100 and cell["ci95"] is None and cell["std"] is None  # one seed
+    res = invoke("compare")
+    assert "over 1 seed;" in res.stdout and "compare done: 3 episodes over seed 0" in res.stdout
+    row = next(line for line in res.stdout.splitlines() if "│ P0" in line)
+    # not a terminal: one line per row however wide (no wrapping at 80 or 120 columns), the
+    # mean alone (one seed: no CI)
+    assert "146 (75.1%) │" in row and "100.0 │" in row and "±" not in row
+
+
+def test_result_files_respect_the_umask(tmp_path):
+    old = os.umask(0o027)
+    try:
+        assert invoke("arena", "show", "three_rooms", "--out", tmp_path / "a.png").exit_code == 0
+    finally:
+        os.umask(old)
+    assert (tmp_path / "a.png").stat().st_mode & 0o777 == 0o640
+    before = (tmp_path / "a.png").read_bytes()
+    assert_user_error(invoke("arena", "show", "second_arena", "--out", tmp_path / "a.png"),
+                      "--force")
+    assert (tmp_path / "a.png").read_bytes() == before
+    res = invoke("arena", "show", "second_arena", "--out", tmp_path / "a.png", "--force")
+    assert res.exit_code == 0 and (tmp_path / "a.png").read_bytes() != before
+
+
+def test_json_writers_refuse_nan(tmp_path):
+    import pytest
+
+    from cnnav.runs import atomic_write_json
+
+    with pytest.raises(ValueError, match="NaN or infinity"):
+        atomic_write_json(tmp_path / "x.json", {"heading": float("nan")})
+    assert not list(tmp_path.iterdir())
+
+
+def test_config_validate_checks_arenas_and_accepts_a_config_anywhere(tmp_path):
+    anywhere = tmp_path / "mine.yaml"  # outside configs/, no arena key: the bundled default
+    anywhere.write_text("seed: 4\n")
+    res = invoke("config", "validate", anywhere)
+    assert res.exit_code == 0 and res.stdout == f"{anywhere}: ok\n"
+    anywhere.write_text("arena: rooms.yaml\ntest:\n  sequences: {P9: [1, 99]}\n")
+    res = invoke("config", "validate", anywhere)
+    assert_user_error(res, f"{anywhere}: arena: {tmp_path / 'rooms.yaml'}: file not found")
+    anywhere.write_text("test:\n  sequences: {P9: [1, 99]}\n")
+    assert_user_error(invoke("config", "validate", anywhere),
+                      f"{anywhere}: test.sequences.P9: targets [99] are not in the arena")
