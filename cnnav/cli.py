@@ -883,6 +883,7 @@ def arena_show(
     arena_value = file if is_bundled_name(file) else str(Path(file).resolve())
     cfg = _config(config, set_).model_copy(update={"arena": arena_value})
     arena = load_placed_arena(file, cfg.robot.body)
+    arena.start_pose(start)  # an unknown start pose: before anything is drawn
     if out is not None:
         _check_new_file(out, force)
         try:

@@ -157,7 +157,16 @@ CASES = [
      "--jobs"),
     ("seeds-zero", ["compare", "--seeds", "0", "--out", "new"], "--seeds"),
     ("seed-negative", ["learn", "--seed", "-1", "--out", "new"], "seed"),
-    ("grid-one", ["basins", "--grid", "1", "--out", "new"], "--grid"),
+    ("grid-one", ["basins", "--grid", "1", "--out", "new"], "--grid: must be in 2..1001"),
+    ("grid-huge", ["basins", "--grid", "100000", "--out", "new"], "--grid: must be in 2..1001"),
+    ("grid-text", ["basins", "--grid", "many"], "--grid"),
+    ("unknown-option", ["learn", "--speed", "2"], "--speed"),
+    ("baseline-name", ["baseline", "train", "nosuch", "--out", "new"], "--baselines: nosuch"),
+    ("sweep-grid-inf", ["sweep", "--grid", "rdcnn.t_max=inf,1", "--out", "new"],
+     "--grid: rdcnn.t_max: Input should be a finite number"),
+    ("sweep-file", ["sweep", "none.yaml", "--out", "new"], "none.yaml: file not found"),
+    ("output-dir", ["test", "--policy", "fixed", "--set", "output_dir=keep.png/runs"],
+     "output_dir keep.png/runs: cannot create"),
     ("bench-only", ["bench", "--only", "nosuch"], "--only nosuch"),
     ("resume-missing", ["learn", "--resume", "none"], "none"),
     ("resume-config", ["learn", "--resume", "full", "-c", "configs/default.yaml"], "--resume"),
@@ -178,6 +187,10 @@ CASES = [
     ("robot-host-text", ["robot", "check", "--host", "127.0.0.1:x"], "--host"),
     ("robot-both", ["robot", "check", "--host", "127.0.0.1", "--port", "/dev/null"],
      "--port"),
+    ("robot-port-missing", ["robot", "check", "--port", "/nonexistent/tty"],
+     "cannot open serial port /nonexistent/tty"),
+    ("robot-port-not-serial", ["test", "--policy", "fixed", "--robot", "p3at", "--port",
+                               "/dev/null", "--out", "new"], "cannot open serial port /dev/null"),
 ]
 
 
@@ -222,6 +235,27 @@ def world(tmp_path_factory):
         os.chdir(cwd)
 
 
+@pytest.fixture
+def no_work(monkeypatch):
+    """A case that got as far as driving a robot, serving an emulator, settling a basins map,
+    running a benchmark or drawing an arena fails loudly: a bad input fails before any work."""
+    import cnnav.bench
+    from cnnav.draw import arena
+    from cnnav.jobs import basins
+    from cnnav.p3at import emulator
+    from cnnav.phases import Phase
+
+    def work(*args, **kwargs):
+        raise AssertionError("a bad input started work")
+
+    monkeypatch.setattr(Phase, "run", work)
+    monkeypatch.setattr(emulator.Emulator, "serve_tcp", work)
+    monkeypatch.setattr(basins, "basins_map", work)
+    monkeypatch.setattr(cnnav.bench, "run_bench", work)
+    monkeypatch.setattr(arena, "save_arena_png", work)
+
+
+@pytest.mark.usefixtures("no_work")
 @pytest.mark.parametrize(("argv", "culprit"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(world, argv, culprit):
     before = tree(world)

@@ -141,9 +141,14 @@ def run_fig3b(config: ExperimentConfig, grid: int = 41, out: Path | None = None,
     return run.path, summary
 
 
+#: the largest grid: 1001 x 1001 lattices settle in about half a minute; 100,000 x 100,000
+#: was a MemoryError after the run directory was made
+MAX_GRID = 1001
+
+
 def _check_grid(grid: int) -> None:
-    if grid < 2:
-        raise ConfigError(located("--grid", None, f"must be at least 2 (got {grid})"))
+    if not 2 <= grid <= MAX_GRID:
+        raise ConfigError(located("--grid", None, f"must be in 2..{MAX_GRID} (got {grid})"))
 
 
 def _write_map(out: Path, bmap: BasinsMap) -> None:
