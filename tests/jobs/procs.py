@@ -27,7 +27,7 @@ def start(args: list[str], pid_file: Path) -> subprocess.Popen:
 def compare_args(config: Path, out: Path, *sets: str) -> list[str]:
     """``cnnav compare`` arguments of the signal tests: one seed, two workers, the learning
     log written, no figures, and ``--set`` for each of ``sets``."""
-    return ["compare", "-c", str(config), "--quiet", "--seeds", "1", "--jobs", "2", "--out",
+    return ["compare", "-c", str(config), "--seeds", "1", "--jobs", "2", "--out",
             str(out), "--logs", "--no-figures", *[a for s in sets for a in ("--set", s)]]
 
 

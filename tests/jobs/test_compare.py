@@ -130,7 +130,6 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
         "1",
         "--jobs",
         "1",
-        "--quiet",
         "--no-figures",  # the figures: the fixture's run
         "--set",
         "test.max_actions=50",
