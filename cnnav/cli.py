@@ -275,7 +275,8 @@ def config_validate(
 ) -> None:
     """Check a config file as a run does (its values, its arenas and their targets); prints
     'FILE: ok' or one line per problem (exit 2)."""
-    check_runnable(load_config(file, set_), file)
+    keys = [item.split("=", 1)[0].strip() for item in set_ or []]
+    check_runnable(load_config(file, set_), file, overridden=keys)
     typer.echo(f"{file}: ok")
 
 

@@ -636,12 +636,17 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     return validate_config(data, p, overridden)
 
 
-def check_runnable(config: ExperimentConfig, source: str | Path) -> None:
+def check_runnable(config: ExperimentConfig, source: str | Path, overridden=()) -> None:
     """What a run checks beyond the config's own values, for ``cnnav config validate``: every
     arena of :data:`PATH_KEYS` loads and fits the robot's body, the named sequences' targets
     are in the learning arena, the moving-target arena has its ``moving`` section. Raises
-    ConfigError, one ``SOURCE: key: problem`` line per problem."""
+    ConfigError, one ``SOURCE: key: problem`` line per problem (``--set: key: ...`` for the
+    keys in ``overridden``)."""
     from cnnav.robot.placement import load_placed_arena
+
+    def located_at(key: str, problem: str) -> str:
+        by_set = any(key == p or key.startswith(p + ".") for p in overridden)
+        return located("--set" if by_set else source, key, problem)
 
     problems, arenas = [], {}
     for key in PATH_KEYS:
@@ -654,18 +659,18 @@ def check_runnable(config: ExperimentConfig, source: str | Path) -> None:
         try:
             arenas[name] = load_placed_arena(value, config.robot.body)
         except ConfigError as exc:
-            problems += [located(source, name, p) for p in exc.problems]
+            problems += [located_at(name, p) for p in exc.problems]
     learning = arenas.get("arena")
     if learning is not None:
         known = {t.id for t in learning.targets}
         for seq, ids in config.test.sequences.items():
             if missing := [i for i in ids if i not in known]:
-                problems.append(located(source, f"test.sequences.{seq}", f"targets {missing} "
+                problems.append(located_at(f"test.sequences.{seq}", f"targets {missing} "
                                         f"are not in the arena {learning.name!r} (it has "
                                         f"{sorted(known)})"))
     moving = arenas.get("test.moving_arena")
     if moving is not None and moving.moving is None:
-        problems.append(located(source, "test.moving_arena", f"{config.test.moving_arena}: "
+        problems.append(located_at("test.moving_arena", f"{config.test.moving_arena}: "
                                 "the moving-target scenario needs an arena with a `moving` "
                                 "section"))
     if problems:
