@@ -6,7 +6,9 @@ printed as one line per problem on stderr and the exit code is 2, without a trac
 
 from __future__ import annotations
 
+import contextlib
 import enum
+import inspect
 import math
 import os
 import sys
@@ -51,14 +53,16 @@ class _Argument(TyperArgument):
 def _conventional(cmd) -> None:
     """``cmd``'s help, and its subcommands', as peers show it: flags without a placeholder,
     arguments in capitals, help texts as plain text (``[deg]``, ``cnnav[rl]`` are not rich
-    markup); the help options are made here, once, with :data:`HELP_OPTIONS`."""
+    markup) wrapped to the terminal; the help options are made here, once, with
+    :data:`HELP_OPTIONS`."""
     from rich.markup import escape
 
     help_option = getattr(cmd, "get_help_option", None)
     if help_option is not None:
         help_option(_Context(cmd, help_option_names=HELP_OPTIONS))
-    if cmd.help:
-        cmd.help = escape(cmd.help)
+    if cmd.help:  # paragraphs of plain text (rich mode keeps a docstring's line breaks)
+        paragraphs = inspect.cleandoc(cmd.help).split("\n\n")
+        cmd.help = escape("\n\n".join(" ".join(p.split()) for p in paragraphs))
     for param in [*cmd.params, getattr(cmd, "_help_option", None)]:
         if getattr(param, "help", None):
             param.help = escape(param.help)
@@ -75,18 +79,29 @@ def _conventional_param(param) -> None:
         param.metavar = param.metavar or param.name.upper()
 
 
-def _usage_error(exc: UsageError):
-    """A click usage error (a bad choice, a number out of range, an unknown option) as the one
-    ``error:`` line of every other user error, exit 2."""
-    msg = " ".join(exc.format_message().replace("Value error, ", "").split())
-    where = f" (see {exc.ctx.command_path} -h)" if exc.ctx is not None else ""
-    typer.echo(f"error: {msg}{where}", err=True)
-    raise typer.Exit(2) from None
+@contextlib.contextmanager
+def _user_errors():
+    """A :class:`CnnavError` as its ``error:`` lines, a click usage error (a bad choice, a
+    number out of range, an unknown option) as one such line; exit 2, no traceback."""
+    try:
+        yield
+    except CnnavError as exc:
+        for line in exc.problems:
+            typer.echo(f"error: {line}", err=True)
+        raise typer.Exit(exc.exit_code) from None
+    except UsageError as exc:
+        if type(exc).__name__ == "NoArgsIsHelpError":  # prints the help
+            raise
+        msg = " ".join(exc.format_message().replace("Value error, ", "").split())
+        where = f" (see {exc.ctx.command_path} -h)" if exc.ctx is not None else ""
+        typer.echo(f"error: {msg}{where}", err=True)
+        raise typer.Exit(2) from None
 
 
 class _Group(TyperGroup):
-    """Top-level group that reports :class:`CnnavError` and usage errors as ``error: ...``
-    lines and exit 2, and gives every command's help the conventions of :func:`_conventional`."""
+    """Top-level group that reports user errors as ``error: ...`` lines and exit 2
+    (:func:`_user_errors`), and gives every command's help the conventions of
+    :func:`_conventional`."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
@@ -98,24 +113,12 @@ class _Group(TyperGroup):
         return super().get_params(ctx)
 
     def make_context(self, *args, **kwargs):
-        try:
+        with _user_errors():
             return super().make_context(*args, **kwargs)
-        except UsageError as exc:
-            if type(exc).__name__ == "NoArgsIsHelpError":
-                raise
-            _usage_error(exc)
 
     def invoke(self, ctx):
-        try:
+        with _user_errors():
             return super().invoke(ctx)
-        except CnnavError as exc:
-            for line in exc.problems:
-                typer.echo(f"error: {line}", err=True)
-            raise typer.Exit(exc.exit_code) from None
-        except UsageError as exc:
-            if type(exc).__name__ == "NoArgsIsHelpError":
-                raise
-            _usage_error(exc)
 
 
 app = typer.Typer(
