@@ -8,6 +8,8 @@ adds the checks that need the world. Problems are reported as ``FILE: element: m
 
 from __future__ import annotations
 
+import functools
+import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
@@ -62,9 +64,19 @@ def load_placed_arena(path: str | Path, body: Sequence[Sequence[float]] | None =
     """An arena loaded for a run (a bundled one by name, or a file): :func:`cnnav.arena.load_arena`,
     then :func:`check_placement` with ``body`` (default: the P3-AT's polygon). Raises
     ConfigError naming the file and the element."""
+    body = tuple(tuple(float(v) for v in p) for p in (P3AT_BODY if body is None else body))
     with arena_file(path) as file:
-        arena = load_arena(file)
-        check_placement(arena, P3AT_BODY if body is None else body, file)
+        st = os.stat(file)  # a changed file is read again
+        return _placed_arena(str(file), st.st_mtime_ns, st.st_size, body)
+
+
+@functools.lru_cache(maxsize=32)
+def _placed_arena(file: str, mtime_ns: int, size: int, body) -> Arena:
+    """:func:`load_placed_arena` of one file version, once per process: a compare's worker
+    runs ~50 episodes in a few arenas, and parsing and checking an arena costs ~5 ms (the
+    arena is frozen, so the episodes can share it)."""
+    arena = load_arena(file)
+    check_placement(arena, body, Path(file))
     return arena
 
 
