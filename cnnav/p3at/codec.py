@@ -27,6 +27,8 @@ import struct
 from dataclasses import dataclass, field
 from enum import IntEnum
 
+import numpy as np
+
 HEADER = b"\xfa\xfb"
 MAX_DATA = 253  # N is one byte and counts the two checksum bytes: len(data) <= 255 - 2
 ARG_INT = 0x3B  # integer argument >= 0
@@ -261,6 +263,11 @@ class Receiver:
     checksum (or an impossible length) it skips one byte and hunts again, so a valid packet that
     starts inside a corrupted one is still found. Counts what it threw away in ``skipped``
     (bytes) and ``bad`` (failed checksums or lengths).
+
+    Cost: packets arriving whole take a short pure-Python path; after garbage the buffer is
+    searched in one vectorised pass (:func:`_hunt`: every header candidate's checksum from
+    prefix sums, O(1) each), so resynchronising is linear in the bytes received -- 64 KiB of
+    header-like garbage (``fa fb ff`` repeated) takes milliseconds, not seconds.
     """
 
     def __init__(self) -> None:
@@ -269,34 +276,8 @@ class Receiver:
         self.bad = 0
 
     def feed(self, data: bytes) -> list[bytes]:
-        buf = self._buf
-        buf.extend(data)
-        out: list[bytes] = []
-        while True:
-            i = buf.find(HEADER)
-            if i < 0:
-                keep = 1 if buf[-1:] == HEADER[:1] else 0  # a header may straddle two reads
-                self.skipped += len(buf) - keep
-                del buf[: len(buf) - keep]
-                return out
-            if i:
-                self.skipped += i
-                del buf[:i]
-            if len(buf) < 3:
-                return out
-            n = buf[2]
-            if n < 3:  # no room for a type byte
-                self._skip_one()
-                continue
-            if len(buf) < 3 + n:
-                return out
-            data_end = 3 + n - 2
-            body = bytes(buf[3:data_end])
-            if checksum(body) != (buf[data_end] << 8 | buf[data_end + 1]):
-                self._skip_one()
-                continue
-            del buf[: 3 + n]
-            out.append(body)
+        self._buf.extend(data)
+        return self._scan(final=False)
 
     @property
     def pending(self) -> int:
@@ -307,16 +288,100 @@ class Receiver:
         """The line went quiet with a packet still incomplete. Packets are sent whole, so its
         length byte was garbage: skip bytes and parse what is buffered; returns the packets
         found (a corrupted length would otherwise hold the next ~250 bytes back)."""
-        out: list[bytes] = []
-        while self._buf:
-            self._skip_one()
-            out += self.feed(b"")
-        return out
+        return self._scan(final=True)
 
-    def _skip_one(self) -> None:
-        self.bad += 1
-        self.skipped += 1
-        del self._buf[:1]
+    def _scan(self, final: bool) -> list[bytes]:
+        buf = self._buf
+        out: list[bytes] = []
+        pos = 0
+        while len(buf) - pos >= 3 and buf[pos : pos + 2] == HEADER and buf[pos + 2] >= 3:
+            end = pos + 3 + buf[pos + 2]  # the common case: whole packets, back to back
+            if end > len(buf):
+                if final:
+                    break
+                del buf[:pos]
+                return out
+            body = bytes(buf[pos + 3 : end - 2])
+            if checksum(body) != (buf[end - 2] << 8 | buf[end - 1]):
+                break
+            out.append(body)
+            pos = end
+        del buf[:pos]
+        if not buf:
+            return out
+        found, keep, bad = _hunt(bytes(buf), final)
+        self.bad += bad
+        self.skipped += len(buf) - keep - sum(len(b) + 5 for b in found)
+        del buf[: len(buf) - keep]
+        return out + found
+
+
+def _alternate_sums(prefix, start, count):
+    """Sum of ``arr[start], arr[start + 2], ...`` (``count`` terms each; arrays of starts and
+    counts) given ``prefix`` = (prefix sums of ``arr[0::2]``, of ``arr[1::2]``)."""
+    out = np.zeros(len(start), dtype=np.int64)
+    k = start >> 1
+    for parity, sums in enumerate(prefix):
+        sel = (start & 1) == parity
+        out[sel] = sums[k[sel] + count[sel]] - sums[k[sel]]
+    return out
+
+
+def _hunt(raw: bytes, final: bool) -> tuple[list[bytes], int, int]:
+    """Find the packets in ``raw`` as the byte-by-byte hunt would: (packet data in order,
+    bytes to keep at the end -- an incomplete candidate, or a last 0xFA that may start a
+    header --, candidates that failed their checksum or length). With ``final`` nothing
+    incomplete is kept. Every candidate's checksum is computed at once (prefix sums)."""
+    arr = np.frombuffer(raw, dtype=np.uint8)
+    n = len(arr)
+    cand = np.flatnonzero((arr[:-1] == 0xFA) & (arr[1:] == 0xFB))
+    size = np.full(len(cand), -1, dtype=np.int64)  # N, -1 where not received yet
+    has_n = cand + 2 < n
+    size[has_n] = arr[cand[has_n] + 2]
+    whole = has_n & (cand + 3 + size <= n)
+    ok = whole & (size >= 3)
+    length = size[ok] - 2  # data bytes
+    start = cand[ok] + 3
+    words = length // 2
+    prefix = [np.concatenate(([0], np.cumsum(arr[p::2], dtype=np.int64))) for p in (0, 1)]
+    high = _alternate_sums(prefix, start, words)
+    low = _alternate_sums(prefix, start + 1, words)
+    total = (high * 256 + low) & 0xFFFF
+    last = arr[np.minimum(start + length - 1, n - 1)].astype(np.int64)
+    total = np.where(length % 2 == 1, total ^ last, total)
+    sent = arr[start + length].astype(np.int64) << 8 | arr[start + length + 1]
+    valid = np.zeros(len(cand), dtype=bool)
+    valid[np.flatnonzero(ok)[total == sent]] = True
+    waiting = (~whole & (size >= 3)) | ~has_n  # a packet still arriving
+    if final:
+        waiting[:] = False
+    rejected = np.flatnonzero(~valid & ~waiting)
+    found: list[bytes] = []
+    bad = 0
+    cur = 0
+    stop = n
+    for i in np.flatnonzero(valid | waiting).tolist():
+        at = int(cand[i])
+        if at < cur:
+            continue  # inside a packet already taken
+        bad += int(np.searchsorted(rejected, i) - np.searchsorted(rejected, _first_at(cand, cur)))
+        if waiting[i]:
+            stop = at
+            break
+        found.append(raw[at + 3 : at + 1 + int(size[i])])
+        cur = at + 3 + int(size[i])
+    else:
+        bad += int(len(rejected) - np.searchsorted(rejected, _first_at(cand, cur)))
+    if stop < n:
+        keep = n - stop
+    else:
+        keep = 1 if not final and raw[-1:] == HEADER[:1] and n - 1 >= cur else 0
+    return found, keep, bad
+
+
+def _first_at(cand, pos: int) -> int:
+    """Index of the first candidate at or after byte ``pos``."""
+    return int(np.searchsorted(cand, pos))
 
 
 # --------------------------------------------------------------------------- robot -> client

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 
 import pytest
 from hypothesis import given, settings
@@ -294,3 +295,77 @@ def test_truncated_or_corrupted_packets_do_not_hide_the_next(packet, data, after
     assert got[len(got) - len(after) :] == [p[3:-2] for p in after]
     if how == "flip":
         assert packet[3:-2] not in got[: len(got) - len(after)]
+
+
+class _ByteByByte:
+    """The receiver as first written: skip one byte and hunt again after every bad candidate
+    (quadratic in the garbage, but obviously right): the reference for :class:`Receiver`."""
+
+    def __init__(self):
+        self.buf = bytearray()
+
+    def feed(self, data: bytes) -> list[bytes]:
+        buf = self.buf
+        buf.extend(data)
+        out = []
+        while True:
+            i = buf.find(codec.HEADER)
+            if i < 0:
+                del buf[: len(buf) - (1 if buf[-1:] == b"\xfa" else 0)]
+                return out
+            del buf[:i]
+            if len(buf) < 3:
+                return out
+            n = buf[2]
+            if n >= 3 and len(buf) < 3 + n:
+                return out
+            body = bytes(buf[3 : 1 + n])
+            if n < 3 or codec.checksum(body) != (buf[1 + n] << 8 | buf[2 + n]):
+                del buf[:1]
+                continue
+            del buf[: 3 + n]
+            out.append(body)
+
+    def idle(self) -> list[bytes]:
+        out = []
+        while self.buf:
+            del self.buf[:1]
+            out += self.feed(b"")
+        return out
+
+
+NOISE = st.lists(
+    st.one_of(VALID, st.binary(max_size=40), st.sampled_from([b"\xfa", b"\xfb", b"\xfa\xfb"]),
+              st.builds(lambda p, k: p[:k], VALID, st.integers(0, 20))),
+    max_size=12,
+)  # fmt: skip
+
+
+@settings(max_examples=400, deadline=None)
+@given(NOISE, st.integers(1, 300))
+def test_receiver_finds_what_the_byte_by_byte_hunt_finds(parts, split):
+    stream = b"".join(parts)
+    fast, slow = codec.Receiver(), _ByteByByte()
+    got, want = [], []
+    for i in range(0, len(stream), split):
+        got += fast.feed(stream[i : i + split])
+        want += slow.feed(stream[i : i + split])
+        assert fast.pending == len(slow.buf)
+    assert got + fast.idle() == want + slow.idle()
+
+
+def test_resynchronising_after_64_kib_of_header_like_garbage_is_linear():
+    garbage = b"\xfa\xfb\xff" * (65536 // 3)
+    good = codec.encode_sip(SIP)
+    rx = codec.Receiver()
+    rx.feed(b"\xfa\xfb\xff" * 100 + good)  # warm-up (numpy's first calls)
+    rx.idle()
+    best = float("inf")
+    for _ in range(3):
+        rx = codec.Receiver()
+        t = time.perf_counter()
+        got = rx.feed(garbage) + rx.feed(good)
+        got += rx.idle()
+        best = min(best, time.perf_counter() - t)
+        assert got == [good[3:-2]]
+    assert best <= 0.020  # the byte-by-byte hunt took 2.8 s
