@@ -402,16 +402,54 @@ class LinkConfig(Frozen):
         2.0, gt=0.2, le=30, description="no SIP for this long: the link is lost [s]"
     )
     speed_mm_s: int = Field(
-        400, gt=0, le=1500, description="maximum translational speed, sent as SETV [mm/s]"
+        500,
+        gt=0,
+        le=1500,
+        description="top translational speed of an action (the velocity controller's limit, "
+        "also sent as SETV) [mm/s]",
     )
     turn_deg_s: int = Field(
-        150, gt=0, le=360, description="maximum rotational speed, sent as SETRV [deg/s]"
+        180,
+        gt=0,
+        le=360,
+        description="top rotational speed of an action (the velocity controller's limit, also "
+        "sent as SETRV) [deg/s]",
+    )
+    decel_mm_s2: float = Field(
+        1500.0,
+        gt=0,
+        le=10000,
+        description="the controller slows down toward the goal as if braking at this; keep it "
+        "at most the robot's own deceleration [mm/s^2]",
+    )
+    decel_deg_s2: float = Field(
+        720.0,
+        gt=0,
+        le=10000,
+        description="the same for rotations [deg/s^2]",
+    )
+    min_speed_mm_s: float = Field(
+        20.0,
+        ge=0,
+        le=200,
+        description="slowest translational command short of the goal (below it the robot may "
+        "not move) [mm/s]",
+    )
+    min_turn_deg_s: float = Field(
+        5.0, ge=0, le=60, description="slowest rotational command short of the goal [deg/s]"
+    )
+    cycle_s: float = Field(
+        0.1,
+        gt=0,
+        le=1,
+        description="the robot's cycle (one SIP): a velocity command sent after a SIP drives "
+        "it until the next one [s]",
     )
     heading_tol_deg: float = Field(
-        1.0, gt=0, le=10, description="a rotation is done within this of its goal [deg]"
+        2.0, gt=0, le=10, description="a rotation ends within this of its goal [deg]"
     )
     distance_tol_mm: float = Field(
-        10.0, gt=0, le=100, description="a forward move is done within this of its goal [mm]"
+        10.0, gt=0, le=100, description="a forward move ends within this of its goal [mm]"
     )
     still_mm_s: float = Field(
         15.0, gt=0, le=200, description="both wheel speeds below this: the robot is at rest [mm/s]"
@@ -428,13 +466,6 @@ class LinkConfig(Frozen):
         le=600,
         description="a rotation or a move gives up (STOP) after this plus twice its nominal "
         "duration [s]",
-    )
-    max_turn_step_deg: float = Field(
-        120.0,
-        gt=0,
-        le=170,
-        description="larger rotations are split into HEAD steps of at most this, so the robot "
-        "turns the commanded way [deg]",
     )
     sonar_fresh_s: float = Field(
         1.0,

@@ -227,9 +227,15 @@ def sim_reset_cmd() -> bytes:
     return command(Cmd.SIM_RESET)
 
 
-def sim_stat_cmd() -> bytes:
-    """MobileSim SIM_STAT: ask for a SIM_STAT packet (0x62) with the true pose."""
-    return command(Cmd.SIM_STAT)
+#: SIM_STAT arguments: no argument or 0 stops the packets (MobileSim reads a missing argument
+#: as 0 and sends nothing), 1 asks for one, 2 for one before every SIP
+SIM_STAT_STOP, SIM_STAT_ONCE, SIM_STAT_EVERY_SIP = 0, 1, 2
+
+
+def sim_stat_cmd(mode: int = SIM_STAT_ONCE) -> bytes:
+    """MobileSim SIM_STAT ``mode``: by default ask for one SIM_STAT packet (0x62) with the
+    true pose."""
+    return command(Cmd.SIM_STAT, mode)
 
 
 def parse_command(data: bytes) -> tuple[int, int | bytes | None]:

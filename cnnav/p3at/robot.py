@@ -1,15 +1,18 @@
 """The P3-AT (or MobileSim) behind the :class:`~cnnav.robot.Robot` interface, over a
 :class:`~cnnav.p3at.link.P3atLink`.
 
-Action ``act(Action(rotation_deg, forward_m))``:
-    1. rotate: HEAD to the odometric heading + ``rotation_deg`` (rotations above
-       ``link.max_turn_step_deg`` in several HEAD steps, so the robot turns the commanded way);
-       done when the heading is within ``link.heading_tol_deg`` and both wheels are below
-       ``link.still_mm_s``;
-    2. drive: MOVE ``forward_m`` (mm); done when the odometric path length is within
-       ``link.distance_tol_mm`` of it and the wheels are at rest;
+Action ``act(Action(rotation_deg, forward_m))``, driven with velocity commands closed on
+odometry (:mod:`cnnav.p3at.motion`; MobileSim's MOVE and HEAD are proportional controllers
+with tails of many seconds):
+    1. rotate: RVEL toward the odometric heading + ``rotation_deg`` (unwrapped: the robot turns
+       the commanded way) at up to ``link.turn_deg_s``, slowing down on the braking curve of
+       ``link.decel_deg_s2``; done within half of ``link.heading_tol_deg``;
+    2. drive: VEL toward ``forward_m`` along the heading at up to ``link.speed_mm_s``, braking
+       at ``link.decel_mm_s2``; done within half of ``link.distance_tol_mm`` with both wheels
+       below ``link.still_mm_s``;
     either gives up with a STOP when it makes no progress for ``link.stall_s`` (blocked) or after
-    ``link.action_timeout_s`` plus twice its nominal duration;
+    ``link.action_timeout_s`` plus twice its nominal duration; on MobileSim an action of the
+    default size takes about 1.5 s;
     3. wait for every sonar to report again (``link.sonar_fresh_s``); the moving target steps.
     Any STALL or BUMPER bit in a SIP during the action sets ``collided``; ``new_contact`` is
     its rising edge (collided after an action, or a reset, without): the robot reports bumps,
@@ -47,6 +50,7 @@ from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.p3at import codec
 from cnnav.p3at.link import LinkState, P3atLink
+from cnnav.p3at.motion import along_mm, approach_speed, predict_remaining
 from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 from cnnav.robot.reading import assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
@@ -173,7 +177,7 @@ class P3atRobot(Robot):
         n_found = len(tq.found)
         self.link.take_bumps()
         try:
-            turned = self._rotate(rotation_deg)
+            turned = self._rotate(rotation_deg, then_drive=forward_m > 0)
             moved = self._drive(forward_m)
             last = self._wait_still(2.0)
             self._fresh_sonars(last.count - 1)  # ranges measured at rest
@@ -212,92 +216,113 @@ class P3atRobot(Robot):
         return self._true_pose() if self._truth else None
 
     # ------------------------------------------------------------------ motion
-    def _rotate(self, rotation_deg: float) -> float:
-        """HEAD steps to the odometric heading + rotation; returns the rotation done [deg]."""
-        link, cfg = self.link, self.cfg
-        start = link.latest()
-        th0 = start.odometry.theta_deg
-        if abs(rotation_deg) < cfg.heading_tol_deg:
+    def _rotate(self, rotation_deg: float, then_drive: bool) -> float:
+        """Turn by ``rotation_deg`` on the spot (RVEL, closed on the odometric heading, which
+        is unwrapped: the robot turns the commanded way); returns the rotation done [deg]."""
+        cfg = self.cfg
+        start = self.link.latest()
+        goal = start.odometry.theta_deg + rotation_deg
+        if abs(rotation_deg) <= cfg.heading_tol_deg / 2:
             return 0.0
-        steps = math.ceil(abs(rotation_deg) / cfg.max_turn_step_deg - 1e-9)
-        budget = cfg.action_timeout_s + 2.0 * abs(rotation_deg) / cfg.turn_deg_s
-        deadline = time.monotonic() + budget
-        st = start
-        for k in range(1, steps + 1):
-            goal = round(th0 + rotation_deg * k / steps)  # HEAD takes whole degrees
-            link.send(codec.head_cmd(round(wrap_deg(goal)) % 360))
-
-            def done(s: LinkState, goal=goal) -> bool:
-                return (
-                    abs(wrap_deg(s.odometry.theta_deg - goal)) <= cfg.heading_tol_deg
-                    and s.still_mm_s <= cfg.still_mm_s
-                )
-
-            def progress(s: LinkState) -> float:
-                return s.odometry.theta_deg
-
-            st = self._follow(st, done, progress, 1.0, deadline, f"rotation by {rotation_deg}")
-        return st.odometry.theta_deg - th0
+        end = self._servo(
+            lambda s: goal - s.odometry.theta_deg,
+            codec.rvel_cmd,
+            top=cfg.turn_deg_s,
+            decel=cfg.decel_deg_s2,
+            floor=cfg.min_turn_deg_s,
+            tol=cfg.heading_tol_deg,
+            min_progress=1.0,
+            rest=not then_drive,
+            what=f"rotation by {rotation_deg:.1f} deg",
+        )
+        return end.odometry.theta_deg - start.odometry.theta_deg
 
     def _drive(self, forward_m: float) -> float:
-        """MOVE forward; returns the odometric path length [m]."""
-        link, cfg = self.link, self.cfg
-        mm = round(forward_m * 1000.0)
-        if mm < 1:
+        """Drive ``forward_m`` along the heading (VEL, closed on the odometric displacement
+        along the heading at the start); returns the odometric path length [m]."""
+        cfg = self.cfg
+        mm = forward_m * 1000.0
+        if mm <= cfg.distance_tol_mm / 2:
             return 0.0
-        start = link.latest()
-        path = [0.0]
-        prev = [start.odometry]
+        start = self.link.latest()
+        path = [0.0, start.odometry]
 
-        def progress(s: LinkState) -> float:
-            o, p = s.odometry, prev[0]
-            path[0] += math.hypot(o.x_mm - p.x_mm, o.y_mm - p.y_mm)
-            prev[0] = o
-            return path[0]
+        def remaining(s: LinkState) -> float:
+            o, p = s.odometry, path[1]
+            if s.count > start.count and o is not p:
+                path[0] += math.hypot(o.x_mm - p.x_mm, o.y_mm - p.y_mm)
+                path[1] = o
+            return mm - along_mm(start.odometry, o)
 
-        def done(s: LinkState) -> bool:
-            return path[0] >= mm - cfg.distance_tol_mm and s.still_mm_s <= cfg.still_mm_s
-
-        link.send(codec.move_cmd(mm))
-        deadline = time.monotonic() + cfg.action_timeout_s + 2.0 * mm / cfg.speed_mm_s
-        self._follow(start, done, progress, 5.0, deadline, f"move by {mm} mm", track_first=True)
+        self._servo(
+            remaining,
+            codec.vel_cmd,
+            top=cfg.speed_mm_s,
+            decel=cfg.decel_mm_s2,
+            floor=cfg.min_speed_mm_s,
+            tol=cfg.distance_tol_mm,
+            min_progress=5.0,
+            rest=True,
+            what=f"move by {mm:.0f} mm",
+        )
         return path[0] / 1000.0
 
-    def _follow(
+    def _servo(
         self,
-        st: LinkState,
-        done: Callable[[LinkState], bool],
-        progress: Callable[[LinkState], float],
+        remaining: Callable[[LinkState], float],
+        command: Callable[[int], bytes],
+        *,
+        top: float,
+        decel: float,
+        floor: float,
+        tol: float,
         min_progress: float,
-        deadline: float,
+        rest: bool,
         what: str,
-        track_first: bool = False,
     ) -> LinkState:
-        """Watch the SIPs after ``st`` until ``done(state)``; STOP when ``progress(state)``
-        moves less than ``min_progress`` in ``stall_s`` (blocked) or at ``deadline``. Checks
-        the active target after every SIP. Returns the last state."""
+        """Drive ``remaining(state)`` (signed, in the command's unit) to zero: after every SIP
+        send ``command(speed)`` with :func:`~cnnav.p3at.motion.approach_speed`; within half of
+        ``tol`` send 0 and, with ``rest``, wait for the wheels to stop (a coast out of the band
+        is driven back). Checks the active target after every SIP. STOP when ``remaining``
+        shrinks by less than ``min_progress`` in ``stall_s`` (blocked) or after
+        ``action_timeout_s`` plus twice the nominal duration. Returns the last state."""
         link, cfg = self.link, self.cfg
-        mark_t, mark_p = time.monotonic(), progress(st) if not track_first else 0.0
-        last = st
+        st = link.latest()
+        e = ahead = remaining(st)
+        deadline = time.monotonic() + cfg.action_timeout_s + 2.0 * abs(e) / top
+        mark_t, mark_e = time.monotonic(), abs(e)
+        sent: int | None = None
         while True:
-            for s in link.wait_new(last.count, 0.5):
-                last = s
-                value = progress(s)
+            arrived = abs(e) <= tol / 2 and abs(ahead) <= tol / 2
+            if arrived and (not rest or st.still_mm_s <= cfg.still_mm_s):
+                if sent != 0:
+                    link.send(command(0))
+                return st
+            speed = 0 if arrived else round(
+                approach_speed(ahead, top=top, decel=decel, floor=floor, cycle_s=cfg.cycle_s)
+            )
+            if speed != sent:
+                link.send(command(speed))
+                sent = speed
+            prev, before = st, e
+            for s in link.wait_new(st.count, 0.5):
+                st = s
+                e = remaining(s)
                 pose = self._odometry_pose(s)
                 self._targets.check(pose.x, pose.y)
-                now = time.monotonic()
-                if done(s):
-                    return s
-                if abs(value - mark_p) >= min_progress:
-                    mark_t, mark_p = now, value
-                elif now - mark_t > cfg.stall_s:
-                    log.info("%s: no progress for %.1f s: blocked, STOP", what, now - mark_t)
-                    link.send(codec.stop_cmd())
-                    return s
-            if time.monotonic() > deadline:
+            if st.count > prev.count:  # where the robot's momentum takes it in the next cycle
+                ahead = predict_remaining(e, before, st.count - prev.count)
+            now = time.monotonic()
+            if mark_e - abs(e) >= min_progress or arrived:
+                mark_t, mark_e = now, abs(e)
+            elif now - mark_t > cfg.stall_s:
+                log.info("%s: no progress for %.1f s: blocked, STOP", what, now - mark_t)
+                link.send(codec.stop_cmd())
+                return st
+            if now > deadline:
                 log.warning("%s: not done in time, STOP", what)
                 link.send(codec.stop_cmd())
-                return last
+                return st
 
     def _wait_still(self, timeout: float) -> LinkState:
         """The first state with both wheels at rest (or the last one after ``timeout`` [s])."""

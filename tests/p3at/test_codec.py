@@ -67,7 +67,8 @@ def test_arguments():
         (codec.stop_cmd(), Cmd.STOP, None),
         (codec.e_stop_cmd(), Cmd.E_STOP, None),
         (codec.sim_reset_cmd(), Cmd.SIM_RESET, None),
-        (codec.sim_stat_cmd(), Cmd.SIM_STAT, None),
+        (codec.sim_stat_cmd(), Cmd.SIM_STAT, 1),  # without 1 MobileSim sends nothing
+        (codec.sim_stat_cmd(0), Cmd.SIM_STAT, 0),
         (codec.config_cmd(), Cmd.CONFIG, None),
         (codec.command(99, "hi"), 99, b"hi"),
     ],
