@@ -735,6 +735,15 @@ def emulate_cmd(
     pty: Annotated[
         bool, typer.Option("--pty", help="serve robot-style on a new pseudo-terminal")
     ] = False,
+    profile: Annotated[
+        str | None,
+        typer.Option(
+            "--profile",
+            help="mobilesim (MobileSim's ways: proportional MOVE/HEAD, whole-degree THPOS, 16 "
+            "sonars, warn-only watchdog; default with --tcp) | arcos (a P3-AT's firmware: 2 s "
+            "watchdog stop, bumpers, no SIM_* commands; default with --pty)",
+        ),
+    ] = None,
     speed: Annotated[float, typer.Option("--speed", help="simulated time per wall time")] = 1.0,
     start: Annotated[str | None, typer.Option("--start", help="arena start pose name")] = None,
     config: ConfigOpt = None,
@@ -747,7 +756,8 @@ def emulate_cmd(
     cfg = _config(config, set_)
     arena = load_placed_arena(cfg.arena, cfg.robot.body)
     pose = arena.start_pose(start)
-    run_emulator(cfg, arena, tcp=tcp, pty=pty, speed=speed, start_pose=pose, echo=typer.echo)
+    run_emulator(cfg, arena, tcp=tcp, pty=pty, profile=profile, speed=speed, start_pose=pose,
+                 echo=typer.echo)
 
 
 def main() -> None:

@@ -41,7 +41,7 @@ import threading
 import time
 import tty
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -64,6 +64,67 @@ REAR_BUMPER = 1 << 4  # centre segment of the rear bumper (bits 1-7)
 
 def _wrap_rad(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class Profile:
+    """Where MobileSim and a P3-AT's ARCOS firmware differ (observed on MobileSim, issue 13).
+
+    ``subclass``: SYNC2's (its DistConvFactor scales XPOS / YPOS); ``simulator``: SIM_SET_POSE,
+    SIM_RESET, SIM_STAT are served; ``sonars``: numbered sonars (the ring of the config first,
+    the rest report ``REAR_RANGE_MM``), ``sonars_per_sip`` of them per SIP (0: all);
+    ``sonar_flags``: FLAGS bits while the sonars are on; ``trailing``: bytes after the sonar
+    readings; ``proportional``: MOVE / HEAD slow down in proportion to what remains (gains
+    ``move_gain``, ``head_gain`` [1/s], at least ``head_min_rad_s``), else they end on the goal
+    at full speed; ``whole_degrees``: THPOS carries the heading rounded to whole degrees;
+    ``watchdog_stops``: silence for ``watchdog_s`` stops the robot (else a warning only);
+    ``hangs_up``: CLOSE closes the TCP connection, and a disconnect stops the robot and gives
+    the next client a fresh one at the start pose (MobileSim's -R); ``bumpers``: a touch sets
+    a bumper bit besides the stall bits; ``wheel_mm_s_per_deg_s``: L / R VEL per deg/s of
+    rotation [mm/s per deg/s].
+    """
+
+    name: str
+    subclass: str
+    simulator: bool
+    sonars: int
+    sonars_per_sip: int
+    sonar_flags: int
+    trailing: bytes
+    proportional: bool
+    whole_degrees: bool
+    watchdog_stops: bool
+    hangs_up: bool
+    bumpers: bool
+    wheel_mm_s_per_deg_s: float
+    move_gain: float = 0.4
+    head_gain: float = 1.0
+    head_min_rad_s: float = 0.007
+
+
+PROFILES = {
+    "mobilesim": Profile(
+        "mobilesim", "p3at", simulator=True, sonars=16, sonars_per_sip=0, sonar_flags=0x1E,
+        trailing=bytes(16), proportional=True, whole_degrees=True, watchdog_stops=False,
+        hangs_up=True, bumpers=False, wheel_mm_s_per_deg_s=5.1,
+    ),
+    "arcos": Profile(
+        "arcos", "p3at-sh", simulator=False, sonars=8, sonars_per_sip=3, sonar_flags=0x02,
+        trailing=b"", proportional=False, whole_degrees=False, watchdog_stops=True,
+        hangs_up=False, bumpers=True, wheel_mm_s_per_deg_s=TRACK_M / 2 * 1000 * math.pi / 180,
+    ),
+}  # fmt: skip
+REAR_RANGE_MM = 5000  # sonars beyond the config's ring (MobileSim's rear ring): nothing near
+
+
+def profile_named(name: str) -> Profile:
+    """The profile ``name``; ValueError naming the known ones."""
+    try:
+        return PROFILES[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown emulator profile {name!r}: expected one of {', '.join(PROFILES)}"
+        ) from None
 
 
 @dataclass(frozen=True, slots=True)
@@ -124,9 +185,7 @@ class ArcosController:
         config: ExperimentConfig,
         arena: Arena,
         *,
-        subclass: str,
-        simulator: bool,
-        sonars_per_sip: int,
+        profile: Profile,
         start_pose: Pose | None = None,
         start_open: bool = False,
         watchdog_s: float = 2.0,
@@ -136,14 +195,14 @@ class ArcosController:
         seed: int = 0,
     ):
         self.config = config
-        self.subclass = subclass
-        self.simulator = simulator
-        self.sonars_per_sip = sonars_per_sip
+        self.profile = profile
+        self.subclass = profile.subclass
+        self.simulator = profile.simulator
         self.watchdog_s = watchdog_s
         self.sip_s = sip_s
         self.count_offset = count_offset
         self.name = name
-        self.conv = codec.dist_conv_factor(subclass)
+        self.conv = codec.dist_conv_factor(profile.subclass)
         self._start = start_pose or arena.start_pose()
         self._sim = SimRobot(config, arena)
         self._sim.reset(rng=np.random.default_rng(seed), pose=self._start, targets=[])
@@ -168,6 +227,8 @@ class ArcosController:
         self.sessions = 0
         self.closes = 0
         self.sips = 0
+        self.hangup = False  # CLOSE under a profile that hangs up: the server closes the socket
+        self._sim_stat_every_sip = False
         self.commands: deque[int] = deque(maxlen=256)
 
     # ------------------------------------------------------------------ sessions
@@ -176,18 +237,26 @@ class ArcosController:
         client, with ``start_open``)."""
         self.sessions += 1
         self._last_cmd = now
+        self.hangup = False
         if self._start_open and self.sessions == 1:
             self._do_open()
             self.motors_on = self.sonar_on = True
-        else:
-            self.open, self.stage = False, 0
+        elif self.profile.hangs_up:  # MobileSim -R: a fresh robot at home for every client
+            self._close_session()
+            self._sim.world.place(self._start)
+        elif not self.open:
+            self.stage = 0
 
     def disconnect(self) -> None:
-        """The client went away (TCP): stop, motors off, session closed (like MobileSim)."""
-        self._close_session()
+        """The client went away (TCP). MobileSim stops the robot and ends the session; a
+        robot's serial line has no such thing: its session stays open (the next client finds
+        it still open from before) and only its watchdog stops it."""
+        if self.profile.hangs_up:
+            self._close_session()
 
     def _close_session(self) -> None:
         self.m.stop()
+        self._sim_stat_every_sip = False
         self.open = False
         self.stage = 0
         self.motors_on = False
@@ -238,6 +307,7 @@ class ArcosController:
         if cmd == C.CLOSE:
             self.closes += 1
             self._close_session()
+            self.hangup = self.profile.hangs_up
         elif cmd == C.ENABLE:
             self.motors_on = bool(value)
             if not self.motors_on:
@@ -271,12 +341,10 @@ class ArcosController:
 
     def _handle_sim(self, cmd: int, arg) -> list[bytes]:
         w = self._sim.world
-        if cmd == codec.Cmd.SIM_STAT:
-            p = w.pose()
-            stat = codec.SimStat(
-                x_mm=round(p.x * 1000), y_mm=round(p.y * 1000), theta_deg=round(p.theta_deg)
-            )
-            return [codec.encode_sim_stat(stat)]
+        if cmd == codec.Cmd.SIM_STAT:  # no argument reads as 0: stop sending
+            mode = arg if isinstance(arg, int) else codec.SIM_STAT_STOP
+            self._sim_stat_every_sip = mode == codec.SIM_STAT_EVERY_SIP
+            return [self._sim_stat()] if mode == codec.SIM_STAT_ONCE else []
         if cmd == codec.Cmd.SIM_RESET:
             pose = self._start
         else:
@@ -292,9 +360,19 @@ class ArcosController:
             return []
         theta = self._odo_theta()
         w.place(pose)
+        if cmd == codec.Cmd.SIM_RESET:
+            theta = 0.0
+            self._odo = [0.0, 0.0, 0.0]
         self._offset = theta - w.body.angle  # odometry stays continuous across a teleport
         self.m.stop()
         return []
+
+    def _sim_stat(self) -> bytes:
+        """SIM_STAT with the true pose; theta in whole degrees, not normalised (MobileSim)."""
+        body = self._sim.world.body
+        x, y = body.position
+        stat = codec.SimStat(round(x * 1000), round(y * 1000), round(math.degrees(body.angle)))
+        return codec.encode_sim_stat(stat)
 
     # ------------------------------------------------------------------ time
     def tick(self, now: float) -> list[bytes]:
@@ -302,13 +380,17 @@ class ArcosController:
         if self.open and not self._tripped and now - self._last_cmd > self.watchdog_s:
             self._tripped = True
             self.watchdog_trips += 1
-            self.m.stop()
-            log.info("watchdog: no command for %.1f s, robot stopped", now - self._last_cmd)
+            if self.profile.watchdog_stops:
+                self.m.stop()
+                log.info("watchdog: no command for %.1f s, robot stopped", now - self._last_cmd)
+            else:  # MobileSim warns and goes on
+                log.warning("no command for %.1f s: the client may be gone", now - self._last_cmd)
         self._advance(self.sip_s)
         if not self.open or self.sips_paused:
             return []
         self.sips += 1
-        return [codec.encode_sip(self._sip())]
+        out = [self._sim_stat()] if self._sim_stat_every_sip else []
+        return [*out, codec.encode_sip(self._sip())]
 
     def _odo_theta(self) -> float:
         return self._sim.world.body.angle + self._offset
@@ -319,9 +401,14 @@ class ArcosController:
         if not self.motors_on:
             return 0.0, 0.0
         omega = 0.0
+        prof = self.profile
         if m.head_goal is not None:
             rem = _wrap_rad(m.head_goal - self._odo_theta())
-            if abs(rem) > 1e-4 or abs(body.angular_velocity) > 1e-3:
+            if prof.proportional:
+                if abs(rem) > 1e-3:
+                    rate = max(prof.head_gain * abs(rem), prof.head_min_rad_s)
+                    omega = math.copysign(min(rate, math.radians(m.rv_max)), rem)
+            elif abs(rem) > 1e-4 or abs(body.angular_velocity) > 1e-3:
                 omega = rate_command(rem, body.angular_velocity, math.radians(m.rv_max), h)
         elif m.rvel is not None:
             omega = math.radians(max(-TOP_RV_DEG_S, min(TOP_RV_DEG_S, m.rvel)))
@@ -332,6 +419,8 @@ class ArcosController:
             along = body.velocity.x * hx + body.velocity.y * hy
             if abs(rem) <= 5e-4 and abs(along) < 5e-3:
                 m.move_goal = None
+            elif prof.proportional:
+                v = math.copysign(min(prof.move_gain * abs(rem), m.v_max / 1000.0), rem)
             else:
                 v = rate_command(rem, along, m.v_max / 1000.0, h)
         elif m.vel is not None:
@@ -370,23 +459,30 @@ class ArcosController:
         bits = 0
         if touched and commanded:
             bits = codec.LEFT_STALL | codec.RIGHT_STALL
-            if sign > 0:
+            if not self.profile.bumpers:
+                pass
+            elif sign > 0:
                 bits |= FRONT_BUMPER
             elif sign < 0:
                 bits |= REAR_BUMPER
         self._bits = bits
 
     def _sip(self) -> codec.Sip:
+        prof = self.profile
         theta = _wrap_rad(self._odo_theta())
-        half = self._omega * TRACK_M / 2.0 * 1000.0
+        if prof.whole_degrees:
+            theta = math.radians(round(math.degrees(theta)))
+        half = math.degrees(self._omega) * prof.wheel_mm_s_per_deg_s
         sonars: tuple[tuple[int, int], ...] = ()
         if self.sonar_on:
-            ranges = self._sim.sense().sonar
-            n = self._n_sonars
-            k = min(self.sonars_per_sip, n)
+            ring = self._sim.sense().sonar
+            ranges = [min(0xFFFF, round(r * 1000.0)) for r in ring]
+            ranges += [REAR_RANGE_MM] * (prof.sonars - len(ranges))
+            n = len(ranges)
+            k = min(prof.sonars_per_sip or n, n)
             idx = [(self._next_sonar + j) % n for j in range(k)]
             self._next_sonar = (self._next_sonar + k) % n
-            sonars = tuple((i, min(0xFFFF, round(ranges[i] * 1000.0))) for i in sorted(idx))
+            sonars = tuple((i, ranges[i]) for i in sorted(idx))
         head = self.m.head_goal
         return codec.Sip(
             xpos=(round(self._odo[0] / self.conv) + self.count_offset) & codec.XY_MASK,
@@ -397,8 +493,10 @@ class ArcosController:
             battery=BATTERY_DV,
             stall_bumpers=self._bits,
             control=0 if head is None else round(math.degrees(head)),
-            flags=(codec.MOTORS_ON if self.motors_on else 0) | (0x02 if self.sonar_on else 0),
+            flags=(codec.MOTORS_ON if self.motors_on else 0)
+            | (prof.sonar_flags if self.sonar_on else 0),
             sonars=sonars,
+            extra=prof.trailing,
         )
 
     # ------------------------------------------------------------------ inspection
@@ -428,9 +526,15 @@ class Emulator:
     ``serve_tcp(port=0) -> port`` (127.0.0.1 only; 0 picks a free port) and ``serve_pty() ->
     slave path`` start serving and return at once; ``stop()`` ends it (idempotent); ``wait()``
     blocks until it ends. ``snapshot()`` tells what the robot is doing; ``pause_sips()``
-    silences the SIPs and ``drop_client()`` closes the TCP connection (to test lost links).
+    silences the SIPs, ``deafen()`` ignores what the client sends and ``drop_client()`` closes
+    the TCP connection (to test lost links).
 
-    Parameters: ``speed`` (simulated / wall time, 1 = real time), ``start_pose`` (default the
+    TCP serves one client at a time: a client that sends nothing for ``idle_s`` [s] is
+    disconnected, and a second client is accepted and disconnected at once (its link says the
+    emulator is busy) instead of waiting unanswered behind the first.
+
+    Parameters: ``profile`` ("mobilesim" or "arcos", see :data:`PROFILES`; default mobilesim
+    over TCP, arcos over a pty), ``speed`` (simulated / wall time, 1 = real time), ``start_pose`` (default the
     arena's start), ``start_open`` (the robot is still open from an earlier session when the
     first client arrives), ``watchdog_s`` [s], ``sip_s`` [s], ``count_offset`` (added to XPOS /
     YPOS counts, to exercise the 15-bit wrap), ``seed`` (sonar noise), and overrides of the
@@ -442,10 +546,12 @@ class Emulator:
         config: ExperimentConfig,
         arena: Arena,
         *,
+        profile: str | None = None,
         speed: float = 1.0,
         start_pose: Pose | None = None,
         start_open: bool = False,
         watchdog_s: float = 2.0,
+        idle_s: float = 10.0,
         sip_s: float = 0.1,
         count_offset: int = 0,
         seed: int = 0,
@@ -455,6 +561,8 @@ class Emulator:
     ):
         if not 0.05 <= speed <= 100:
             raise ValueError(f"speed {speed} is not in [0.05, 100]")
+        self.profile = None if profile is None else profile_named(profile)
+        self.idle_s = idle_s
         self.config = config
         self.arena = arena
         self.speed = speed
@@ -474,25 +582,28 @@ class Emulator:
         self._fds: list[int] = []
         self._sockets: list[socket.socket] = []
         self._drop = False
+        self._deaf = False
+        self.refused = 0  # clients turned away while another was served
         self.address: str | None = None
 
     # ------------------------------------------------------------------ start
-    def _make(self, subclass: str, sonars: int, simulator: bool) -> None:
+    def _make(self, default: str) -> None:
         if self._thread is not None:
             raise RuntimeError("the emulator is already serving")
         s, k, sim = self._over
-        self.controller = ArcosController(
-            self.config,
-            self.arena,
-            subclass=s or subclass,
-            sonars_per_sip=k or sonars,
-            simulator=simulator if sim is None else sim,
-            **self._kw,
+        prof = self.profile or PROFILES[default]
+        prof = replace(
+            prof,
+            subclass=s or prof.subclass,
+            sonars_per_sip=prof.sonars_per_sip if k is None else k,
+            simulator=prof.simulator if sim is None else sim,
         )
+        self.profile = prof
+        self.controller = ArcosController(self.config, self.arena, profile=prof, **self._kw)
 
     def serve_tcp(self, port: int = 0) -> int:
         """Listen on 127.0.0.1:``port`` (MobileSim mode) in a thread; returns the bound port."""
-        self._make("p3at-sh", len(self.config.robot.sonar.ring), True)
+        self._make("mobilesim")
         lsock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         lsock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -510,7 +621,7 @@ class Emulator:
     def serve_pty(self) -> str:
         """Create a pseudo-terminal (robot mode) and serve on its master; returns the slave's
         path, for ``--port``."""
-        self._make("p3at", 3, False)
+        self._make("arcos")
         master, slave = os.openpty()
         tty.setraw(slave)
         os.set_blocking(master, False)
@@ -533,6 +644,7 @@ class Emulator:
         rx = codec.Receiver()
         period = self._period()
         next_tick = time.monotonic() + period
+        heard = 0.0  # when the client last sent something
 
         def drop() -> None:
             nonlocal conn
@@ -552,27 +664,39 @@ class Emulator:
         try:
             while not self._stop.is_set():
                 wait = max(0.0, min(next_tick - time.monotonic(), 0.05))
-                ready = select.select([conn if conn is not None else lsock], [], [], wait)[0]
+                watched = [lsock] if conn is None else [lsock, conn]
+                ready = select.select(watched, [], [], wait)[0]
                 now = time.monotonic()
-                if conn is None and ready:
-                    conn, _ = lsock.accept()
-                    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-                    rx = codec.Receiver()
-                    with self._lock:
-                        ctl.connect(now)
-                elif conn is not None and ready:
+                if lsock in ready:
+                    new, _ = lsock.accept()
+                    if conn is not None:  # busy: say so at once rather than never answer
+                        self.refused += 1
+                        new.close()
+                    else:
+                        conn, heard = new, now
+                        conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+                        rx = codec.Receiver()
+                        with self._lock:
+                            ctl.connect(now)
+                elif conn is not None and conn in ready:
                     try:
                         data = conn.recv(4096)
                     except OSError:
                         data = b""
                     if not data:
                         drop()
-                    else:
+                    elif not self._deaf:
+                        heard = now
                         for pkt in rx.feed(data):
                             with self._lock:
                                 replies = ctl.handle(pkt, now)
                             send(replies)
-                if conn is not None and self._drop:
+                            if ctl.hangup and conn is not None:  # MobileSim after CLOSE
+                                drop()
+                                break
+                if conn is not None and (self._drop or now - heard > self.idle_s):
+                    if not self._drop:
+                        log.warning("client silent for %.1f s: disconnected", now - heard)
                     self._drop = False
                     drop()
                 now = time.monotonic()
@@ -633,6 +757,10 @@ class Emulator:
         with self._lock:
             self.controller.sips_paused = paused
 
+    def deafen(self, deaf: bool = True) -> None:
+        """Ignore (or hear again) what the client sends: commands, STOP and CLOSE included."""
+        self._deaf = deaf
+
     def drop_client(self) -> None:
         """Close the current TCP connection (the robot goes away)."""
         self._drop = True
@@ -667,32 +795,39 @@ def run_emulator(
     *,
     tcp: int | None = None,
     pty: bool = False,
+    profile: str | None = None,
     speed: float = 1.0,
     start_pose: Pose | None = None,
     echo=print,
 ) -> None:
-    """The ``cnnav emulate`` command: serve until Ctrl-C; ``echo`` prints the address."""
+    """The ``cnnav emulate`` command: serve until Ctrl-C; ``echo`` prints the address.
+    ``profile``: "mobilesim" or "arcos" (default: mobilesim over TCP, arcos over a pty)."""
     from cnnav.errors import CnnavError
 
     if (tcp is None) == (not pty):
         raise CnnavError("give exactly one of --tcp PORT and --pty")
+    if tcp is not None and not 0 <= tcp <= 65535:
+        raise CnnavError(f"--tcp {tcp}: a port is 0..65535 (0: any free port)")
     try:
-        emu = Emulator(config, arena, speed=speed, start_pose=start_pose)
+        emu = Emulator(config, arena, profile=profile, speed=speed, start_pose=start_pose)
     except ValueError as exc:
-        raise CnnavError(str(exc)) from None
+        raise CnnavError(f"--profile / --speed: {exc}") from None
     with emu:
         if pty:
             where = emu.serve_pty()
-            echo(f"emulated P3-AT (subclass p3at) on {where}: cnnav robot check --port {where}")
+            option = f"--port {where}"
         else:
             try:
                 port = emu.serve_tcp(tcp)
             except OSError as exc:
                 raise CnnavError(f"cannot listen on 127.0.0.1:{tcp}: {exc.strerror}") from None
-            echo(
-                f"emulated MobileSim (subclass p3at-sh) on 127.0.0.1:{port}: "
-                f"cnnav robot check --host 127.0.0.1:{port}"
-            )
+            where = f"127.0.0.1:{port}"
+            option = f"--host {where}"
+        prof = emu.profile
+        echo(
+            f"emulated {prof.name} (subclass {prof.subclass}) on {where}: "
+            f"cnnav robot check {option}"
+        )
         try:
             while not emu.wait(0.5):
                 pass

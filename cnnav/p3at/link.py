@@ -16,8 +16,10 @@ Lifecycle::
 The robot is never left moving: :meth:`P3atLink.close` runs on leaving the ``with`` block
 (normal exit, an exception, Ctrl-C), from ``atexit`` for links still open at interpreter exit,
 and is idempotent. A lost link (no SIP for ``sip_timeout_s``, the socket closed, a serial
-error) stops the keep-alive -- so the robot's own watchdog stops it within ~2 s even if the
-STOP sent on loss does not arrive -- and every later call raises :class:`LinkLostError`.
+error) sends STOP, ENABLE 0, CLOSE (best effort), closes the connection -- MobileSim stops a
+robot whose client disconnects, though it only warns when the client goes silent -- and
+stops the keep-alive, so a robot's own watchdog stops it within ~2 s even if nothing sent on
+loss arrives; every later call raises :class:`LinkLostError`.
 """
 
 from __future__ import annotations
@@ -227,6 +229,18 @@ def handshake(transport: Transport, cfg: LinkConfig) -> codec.SyncReply:
     it settle, start again. Each SYNC waits ``sync_timeout_s``; after ``sync_tries`` failed
     attempts a :class:`LinkError` says which SYNC got no answer.
     """
+    try:
+        return _handshake(transport, cfg)
+    except LinkLostError:
+        if not isinstance(transport, TcpTransport):
+            raise
+        raise LinkError(
+            f"{transport.where}: the other end closed the connection during the handshake (a "
+            "server busy with another client, or not a P3-AT / MobileSim)"
+        ) from None
+
+
+def _handshake(transport: Transport, cfg: LinkConfig) -> codec.SyncReply:
     receiver = codec.Receiver()
     transport.discard_input()
     tries = closes = 0
@@ -480,7 +494,10 @@ class P3atLink:
             self._lost = LinkLostError(f"link lost: {reason}")
             self._cond.notify_all()
         log.warning("%s", self._lost)
-        self._best_effort(codec.stop_cmd(), codec.enable_cmd(False))
+        # STOP, ENABLE 0, CLOSE in case the robot still hears, then hang up: MobileSim only
+        # warns when its client goes silent but stops a robot whose client disconnects
+        self._best_effort(codec.stop_cmd(), codec.enable_cmd(False), codec.close_cmd())
+        self._t.close()
 
     # ------------------------------------------------------------------ use
     @property
