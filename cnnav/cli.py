@@ -658,6 +658,25 @@ def arena_show(
         typer.echo(save_arena_png(cfg, arena, run.path / "arena.png", start))
 
 
+@arena_app.command("export-map")
+def arena_export_map(
+    file: ArenaArg,
+    out: Annotated[Path, typer.Option("--out", help="the .map file to write")],
+    start: Annotated[str | None, typer.Option("--start", help="start pose name (home)")] = None,
+) -> None:
+    """Write the arena as a MobileSim / ARIA .map (walls and obstacles as lines in mm, the start
+    pose as the robot's home), for ``MobileSim -m FILE`` and ``cnnav test --robot mobilesim``."""
+    from cnnav.p3at.mapfile import map_text
+    from cnnav.robot.placement import load_placed_arena
+
+    arena = load_placed_arena(file)
+    try:
+        out.write_text(map_text(arena, arena.start_pose(start)))
+    except OSError as exc:
+        raise CnnavError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+    typer.echo(out)
+
+
 # log ---------------------------------------------------------------------------------------------
 log_app = typer.Typer(help="Inspect MCAP logs (the log.mcap of runs).", no_args_is_help=True)
 app.add_typer(log_app, name="log")

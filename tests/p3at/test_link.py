@@ -100,7 +100,7 @@ def test_no_sip_after_open_is_a_clear_error(emulators, config, three_rooms):
 
 
 def test_still_open_from_before_is_closed_and_synced_again(emulators, config, three_rooms):
-    emu = emulators(config, three_rooms, start_open=True)
+    emu = emulators(config, three_rooms, start_open=True, profile="arcos")
     port = emu.serve_tcp(0)
     with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:
         s = emu.snapshot()
@@ -125,29 +125,42 @@ def _raw_open(port: int) -> socket.socket:
     return sock
 
 
-def test_watchdog_stops_the_robot_when_commands_stop(emulators, config, three_rooms):
-    emu = emulators(config, three_rooms, watchdog_s=1.0)
+def test_the_firmware_watchdog_stops_the_robot_when_commands_stop(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, watchdog_s=0.5, profile="arcos")
     sock = _raw_open(emu.serve_tcp(0))
     try:
         assert _until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
         moving_at = time.monotonic()
         assert _until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
-        assert time.monotonic() - moving_at > 0.6
+        assert time.monotonic() - moving_at > 0.3
         assert _until(lambda: not emu.snapshot().moving, 1.0)  # stopped ...
         assert emu.snapshot().open  # ... and still open
     finally:
         sock.close()
 
 
+def test_mobilesim_only_warns_when_its_client_goes_silent(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, watchdog_s=0.3, speed=3.0, profile="mobilesim")
+    sock = _raw_open(emu.serve_tcp(0))
+    try:
+        assert _until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
+        time.sleep(0.3)
+        s = emu.snapshot()
+        assert s.moving and s.v_mm_s > 250 and s.open  # VEL 300 goes on through the silence
+    finally:
+        sock.close()
+    assert _until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
+
+
 def test_keepalive_prevents_the_watchdog(emulators, config, three_rooms):
-    emu = emulators(config, three_rooms, watchdog_s=1.0)
+    emu = emulators(config, three_rooms, watchdog_s=0.5, profile="arcos")
     port = emu.serve_tcp(0)
     with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:
         link.send(codec.vel_cmd(100))
-        time.sleep(1.6)
+        time.sleep(0.9)
         s = emu.snapshot()
         assert s.watchdog_trips == 0 and s.moving
-        assert s.commands[-4:] == (0, 0, 0, 0)  # PULSEs kept it alive
+        assert s.commands[-3:] == (0, 0, 0)  # PULSEs kept it alive
     assert _until(lambda: not emu.snapshot().moving, 1.0)
 
 
@@ -181,7 +194,7 @@ def test_ctrl_c_during_an_action_stops_the_robot(mobilesim, config, three_rooms)
 
         def after_move() -> tuple[int, ...]:
             cmds = emu.snapshot().commands
-            return cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.MOVE)) :]
+            return cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.VEL)) :]
 
         assert _until(lambda: STOP in after_move(), 1.0)  # act's own STOP ...
         assert CLOSE not in after_move()  # ... before any close
@@ -247,3 +260,93 @@ def test_interpreter_exit_closes_the_link(mobilesim, repo):
     s = emu.snapshot()
     assert _ends_safely(s.commands) and not s.open and not s.motors_on
     assert s.sessions == 1 and s.closes == 1  # CLOSE came from atexit, not from a disconnect
+
+
+# --------------------------------------------------------------------------- MobileSim's ways
+@pytest.mark.parametrize("profile", ["mobilesim", "arcos"])
+def test_a_lost_link_hangs_up_and_the_robot_stops(emulators, config, three_rooms, profile):
+    """SIPs stop and nothing sent reaches the robot any more (STOP included): MobileSim stops
+    only because the link closes the connection; a robot's firmware watchdog stops it."""
+    emu = emulators(config, three_rooms, watchdog_s=0.3, profile=profile)
+    port = emu.serve_tcp(0)
+    link = P3atLink.tcp(f"127.0.0.1:{port}", _fast(config, sip_timeout_s=0.3).link)
+    try:
+        link.send(codec.vel_cmd(200))
+        assert _until(lambda: emu.snapshot().v_mm_s > 150, 1.0)
+        emu.deafen()
+        emu.pause_sips()
+        assert _until(lambda: link.lost is not None, 1.5)
+        assert _until(lambda: not emu.snapshot().moving, 1.0)
+        assert emu.snapshot().open is (profile == "arcos")  # MobileSim: the session ended
+        if profile == "arcos":
+            assert emu.snapshot().watchdog_trips == 1  # the watchdog did it
+    finally:
+        link.close()
+
+
+def _raw_synced(port: int) -> tuple[socket.socket, codec.Receiver]:
+    sock = socket.create_connection(("127.0.0.1", port))
+    rx = codec.Receiver()
+    for n in (0, 1, 2):
+        sock.sendall(codec.sync_cmd(n))
+        while not any(d[0] == n for d in rx.feed(sock.recv(4096))):
+            pass
+    sock.sendall(codec.open_cmd())
+    return sock, rx
+
+
+def _types(sock: socket.socket, rx: codec.Receiver, seconds: float) -> list[int]:
+    """Packet types received within ``seconds``."""
+    out, deadline = [], time.monotonic() + seconds
+    sock.settimeout(0.05)
+    while time.monotonic() < deadline:
+        try:
+            chunk = sock.recv(4096)
+        except TimeoutError:
+            continue
+        if not chunk:
+            out.append(-1)  # closed
+            break
+        out += [d[0] for d in rx.feed(chunk)]
+    return out
+
+
+@pytest.mark.parametrize("profile", ["mobilesim", "arcos"])
+def test_sim_stat_wants_its_argument_and_close_hangs_up_on_mobilesim(
+    emulators, config, three_rooms, profile
+):
+    emu = emulators(config, three_rooms, speed=5.0, profile=profile)
+    sock, rx = _raw_synced(emu.serve_tcp(0))
+    try:
+        sim = profile == "mobilesim"
+        sock.sendall(codec.command(codec.Cmd.SIM_STAT))  # no argument: read as 0
+        assert codec.SIM_STAT_TYPE not in _types(sock, rx, 0.1)
+        sock.sendall(codec.sim_stat_cmd())
+        assert _types(sock, rx, 0.1).count(codec.SIM_STAT_TYPE) == (1 if sim else 0)
+        sock.sendall(codec.sim_stat_cmd(codec.SIM_STAT_EVERY_SIP))
+        got = _types(sock, rx, 0.2)
+        assert (got.count(codec.SIM_STAT_TYPE) >= 3) is sim  # one before every SIP
+        sock.sendall(codec.close_cmd())
+        got = _types(sock, rx, 0.3)
+        assert (got[-1:] == [-1]) is sim  # MobileSim closes the connection after CLOSE
+        if not sim:
+            sock.sendall(codec.sync_cmd(0))  # the robot's line stays up for the next session
+            assert 0 in _types(sock, rx, 0.2)
+    finally:
+        sock.close()
+
+
+def test_an_idle_client_is_timed_out_and_the_next_one_told_plainly(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, idle_s=0.6)
+    port = emu.serve_tcp(0)
+    idle = socket.create_connection(("127.0.0.1", port))  # connects, then says nothing
+    try:
+        time.sleep(0.1)
+        with pytest.raises(LinkError, match="closed the connection during the handshake .*busy"):
+            P3atLink.tcp(f"127.0.0.1:{port}", config.link)
+        assert emu.refused == 1
+        assert _until(lambda: idle.recv(10) == b"", 1.5)  # the idle client was let go ...
+        with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:  # ... and the next served
+            assert link.info.subclass == "p3at"
+    finally:
+        idle.close()

@@ -25,7 +25,7 @@ def test_robot_check_prints_the_robot_and_disconnects(mobilesim, default_config_
     assert res.exit_code == 0, res.output
     out = res.stdout
     assert "name: cnnav-emulator" in out and "class: Pioneer" in out
-    assert "subclass: p3at-sh (DistConvFactor 1.0)" in out
+    assert "subclass: p3at (DistConvFactor 0.465)" in out  # what MobileSim reports
     assert "battery: 13.0 V" in out and "motors: enabled" in out and "sonar: on" in out
     line = next(ln for ln in out.splitlines() if ln.startswith("sonar ranges"))
     ranges = [float(x) for x in line.split()[4::2]]
@@ -66,14 +66,41 @@ def test_emulate_serves_until_ctrl_c(mode, repo, config):
         if mode == "--tcp":
             assert option == "--host" and where.startswith("127.0.0.1:")
             lines = check_lines(config, host=where)
-            assert "subclass: p3at-sh (DistConvFactor 1.0)" in lines[1]
+            assert "subclass: p3at (DistConvFactor 0.465)" in lines[1]
         else:
             assert option == "--port" and where.startswith("/dev/")
             lines = check_lines(config, port=where)
-            assert "subclass: p3at (DistConvFactor 0.465)" in lines[1]
+            assert "subclass: p3at-sh (DistConvFactor 1.0)" in lines[1]
         assert lines[-1].startswith("disconnected")
     finally:
         proc.send_signal(signal.SIGINT)
         out, err = proc.communicate(timeout=10)
     assert proc.returncode == 0, err
     assert "stopped" in out
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--tcp", "0", "--profile", "stage"], "unknown emulator profile 'stage': expected one of "
+                                               "mobilesim, arcos"),
+        (["--tcp", "70000"], "--tcp 70000: a port is 0..65535"),
+        (["--tcp", "-1"], "--tcp -1: a port is 0..65535"),
+    ],
+)  # fmt: skip
+def test_emulate_bad_options_are_one_line_exit_2(args, message, default_config_path):
+    res = runner.invoke(app, ["emulate", *args, "--config", str(default_config_path)])
+    assert res.exit_code == 2
+    (line,) = res.stderr.strip().splitlines()
+    assert line.startswith("error: ") and message in line
+
+
+def test_arena_export_map_writes_a_mobilesim_map(tmp_path):
+    out = tmp_path / "arena.map"
+    res = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    lines = out.read_text().splitlines()
+    assert lines[0] == "2D-Map" and "LINES" in lines and lines[-1] == "DATA"
+    assert 'Cairn: RobotHome 2200 1200 90.0 "" ICON "start"' in lines
+    bad = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(tmp_path / "x/a.map")])
+    assert bad.exit_code == 2 and "cannot write" in bad.stderr

@@ -57,7 +57,7 @@ def test_serial_path_over_a_pty(emulators, config, three_rooms):
     path = emu.serve_pty()
     with open_robot("p3at", config, three_rooms, port=path, baud=9600) as robot:
         info = robot.link.info
-        assert (info.subclass, info.dist_conv) == ("p3at", 0.465)
+        assert (info.subclass, info.dist_conv) == ("p3at-sh", 1.0)  # ARCOS firmware
         r0 = robot.reset(rng=np.random.default_rng(0), pose=POSE, targets=[6])
         assert len(robot.link.latest().sip.sonars) == 3  # a few sonars per SIP, like the robot
         truth = emu.snapshot().sonar
@@ -90,15 +90,17 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
             fronts.append(r.d_front)
             found += r.targets_found
             assert not r.collided
+            sip = robot.link.latest().sip  # MobileSim's SIP: 16 sonars, then 16 more bytes
+            assert [n for n, _ in sip.sonars] == list(range(16)) and len(sip.extra) == 16
         assert np.diff(fronts) == pytest.approx([-0.25] * 3, abs=0.02)  # the wall comes closer
         assert found == [1] and r.active_target == 2
         assert _near(r.pose, Pose(1.75, 1.5, 0.0), 0.005)
         assert robot.pose_log[-1].truth == r.pose  # MobileSim: the pose is SIM_STAT's
         assert r.pose.distance_to(robot.odometry().x, robot.odometry().y) < 0.005
-        assert max(times) < 0.75  # 0.625 s of driving at 400 mm/s, in half the time
+        assert max(times) < 0.5  # 0.25 m in ~1 s of the robot's time (0.33 s at speed 3)
         robot.act(Action(0.0, 1.5))  # into the wall at x = 2.95
         r = robot.sense()
-        assert r.collided and r.moved_m < 1.0
+        assert r.collided and r.moved_m < 1.0  # MobileSim: stall bits, never a bumper
         assert r.pose.x + 0.313 == pytest.approx(2.95, abs=0.02)  # the body's nose at the wall
         assert r.new_contact  # bumps after an action without: a contact event
         robot.act(Action(0.0, 0.25))  # pressing on: in contact again, the same contact
@@ -120,7 +122,7 @@ def test_odometry_pose_when_true_pose_is_off(emulators, config, corridor):
         robot.act(Action(-45.0, 0.2))
         r = robot.sense()
         assert robot.pose_log[-1].truth is None and r.pose == robot.odometry()
-        assert _near(r.pose, Pose(1.2, 1.0, 0.0), 0.01)
+        assert _near(r.pose, Pose(1.2, 1.0, 0.0), 0.01, 1.0)  # THPOS in whole degrees
 
 
 def test_hearing_board_is_rejected_clearly():
@@ -141,3 +143,26 @@ def test_hearing_board_is_rejected_clearly():
 def test_open_robot_argument_errors(config, three_rooms, kind, kw, message):
     with pytest.raises(CnnavError, match=message):
         open_robot(kind, config, three_rooms, **kw)
+
+
+@pytest.mark.parametrize("profile", ["mobilesim", "arcos"])
+def test_actions_end_on_their_goal_at_rest_within_two_seconds(emulators, config, corridor_free,
+                                                              profile):
+    """Velocity control closed on odometry: MobileSim's proportional MOVE took ~14 s for
+    250 mm and was counted done 10 mm short, the rest creeping into the next rotation;
+    whole-degree THPOS left rotations ~1 deg short after a 1 s 'no progress' STOP."""
+    emu = emulators(config, corridor_free, speed=2.0, profile=profile)
+    host = f"127.0.0.1:{emu.serve_tcp(0)}"
+    with open_robot("mobilesim", config, corridor_free, host=host) as robot:
+        robot.simulator = profile == "mobilesim"  # the firmware has no SIM_* commands
+        robot.reset(rng=np.random.default_rng(0))
+        for rot in (-83.0, 37.0, 4.0):
+            before, count = emu.snapshot().pose, robot.link.latest().count
+            robot.act(Action(rot, 0.25))
+            robot_s = (robot.link.latest().count - count) * 0.1  # SIPs: the robot's time
+            after = emu.snapshot().pose
+            assert abs(math.remainder(after.theta_deg - before.theta_deg - rot, 360)) <= 2.0
+            assert abs(after.distance_to(before.x, before.y) - 0.25) <= 0.010
+            assert robot_s <= 2.0
+            robot.link.wait_new(robot.link.latest().count + 1, 1.0)  # two cycles later ...
+            assert emu.snapshot().pose == after  # ... nothing creeps on
