@@ -88,3 +88,11 @@ baseline:         # the deep-RL baseline: PPO (Stable-Baselines3) on cnnav/NavAr
   n_epochs: 10
   learning_rate: 3.0e-4
   gamma: 0.99
+
+link:             # the P3-AT / MobileSim link (SPEC §9); an action is driven by velocity commands
+  speed_mm_s: 500      # top speeds of an action [mm/s], [deg/s] (also sent as SETV / SETRV)
+  turn_deg_s: 180
+  decel_mm_s2: 1500.0  # braking curve toward the goal: at most the robot's own deceleration
+  decel_deg_s2: 720.0
+  heading_tol_deg: 2.0 # an action ends within these of its goal
+  distance_tol_mm: 10.0

@@ -2,7 +2,8 @@
 
 Every row is measured after a JIT warm-up (numba ``cache=True`` also keeps the compiled code
 between runs). Rows: RD-CNN single settle, batched settles, the 201x201 basins map, the
-simulated world alone, the MCAP log, a full default learning run; ``--only compare`` adds the
+simulated world alone, the MCAP log, actions over the P3-AT link against the emulated MobileSim
+(real time, ~30 s), a full default learning run; ``--only compare`` adds the
 default ``cnnav compare`` (minutes).
 """
 
@@ -103,6 +104,22 @@ def bench_mcap(config: ExperimentConfig) -> BenchRow:
     return BenchRow("mcap_us_per_action", "MCAP log, one action's messages", us, "us", "", None)
 
 
+def bench_link(config: ExperimentConfig, n: int = 20) -> list[BenchRow]:
+    """Actions over the P3-AT link against the emulated MobileSim in real time (issue 13)."""
+    from cnnav.bench.link import bench_link as link
+
+    got = link(config, n)
+    s, turn, dist = got["link_s_per_action"], got["link_heading_err_deg"], got["link_distance_err_mm"]
+    return [
+        BenchRow("link_s_per_action", f"P3-AT link vs emulated MobileSim, {n} actions (mean)", s,
+                 "s/action", "<= 2", s <= 2),
+        BenchRow("link_heading_err_deg", "... largest rotation error", turn, "deg", "<= 2",
+                 turn <= 2),
+        BenchRow("link_distance_err_mm", "... largest distance error", dist, "mm", "<= 10",
+                 dist <= 10),
+    ]
+
+
 def _learn_run(config: ExperimentConfig):
     import tempfile
 
@@ -169,6 +186,7 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_basins,
     bench_world,
     bench_mcap,
+    bench_link,
     bench_learn,
     bench_compare,
     bench_sweep,
