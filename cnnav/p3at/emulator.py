@@ -21,9 +21,14 @@ What it implements (an :class:`ArcosController` per emulator, transport-agnostic
     :class:`cnnav.p3at.codec.SimStat`) when ``simulator`` (TCP mode); a pty robot ignores them;
   - CONFIG (reply 0x20: "Pioneer", the subclass, serial "EMU-0001", then zero bytes).
 
-Modes: TCP (``serve_tcp``, 127.0.0.1 only, one client at a time, the world persists across
-clients, a disconnect stops and closes like MobileSim) uses subclass "p3at-sh" (DistConvFactor
-1.0); a pty (``serve_pty``) uses "p3at" (0.465), so both conversion paths are exercised.
+Profiles (:data:`PROFILES`, ``profile=``): "mobilesim" behaves as MobileSim was observed to
+(issue 13: subclass "p3at", proportional MOVE / HEAD, THPOS in whole degrees, 16 sonars plus
+16 trailing bytes in every SIP, SIM_STAT only with argument 1 or 2, a watchdog that only warns,
+CLOSE closing the connection, a fresh robot at the start for every client); "arcos" as a
+P3-AT's firmware (subclass "p3at-sh", 3 sonars per SIP, the watchdog stops the motors, bumper
+bits, no SIM_* commands, the session survives a disconnect). Transports: TCP (``serve_tcp``,
+127.0.0.1 only, one client at a time; default profile mobilesim) or a pty (``serve_pty``;
+default profile arcos). The descriptions above the profiles are the arcos ways.
 
 Time: every tick advances the world by ``sip_s`` of simulated time; ticks come every
 ``sip_s / speed`` seconds of wall time (``speed`` 1 = real time).

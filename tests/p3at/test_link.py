@@ -114,15 +114,22 @@ def test_still_open_from_before_is_closed_and_synced_again(emulators, config, th
 
 # --------------------------------------------------------------------------- keep-alive
 def _raw_open(port: int) -> socket.socket:
-    """A client that syncs and opens by hand, and sends no keep-alive."""
+    """A client that syncs and opens by hand, drives at 300 mm/s, and sends no keep-alive."""
+    sock, _ = _raw_synced(port)
+    sock.sendall(codec.enable_cmd(True) + codec.vel_cmd(300))
+    return sock
+
+
+def _raw_synced(port: int) -> tuple[socket.socket, codec.Receiver]:
+    """A client that syncs and opens by hand: the socket and its receiver."""
     sock = socket.create_connection(("127.0.0.1", port))
     rx = codec.Receiver()
     for n in (0, 1, 2):
         sock.sendall(codec.sync_cmd(n))
         while not any(d[0] == n for d in rx.feed(sock.recv(4096))):
             pass
-    sock.sendall(codec.open_cmd() + codec.enable_cmd(True) + codec.vel_cmd(300))
-    return sock
+    sock.sendall(codec.open_cmd())
+    return sock, rx
 
 
 def test_the_firmware_watchdog_stops_the_robot_when_commands_stop(emulators, config, three_rooms):
@@ -282,17 +289,6 @@ def test_a_lost_link_hangs_up_and_the_robot_stops(emulators, config, three_rooms
             assert emu.snapshot().watchdog_trips == 1  # the watchdog did it
     finally:
         link.close()
-
-
-def _raw_synced(port: int) -> tuple[socket.socket, codec.Receiver]:
-    sock = socket.create_connection(("127.0.0.1", port))
-    rx = codec.Receiver()
-    for n in (0, 1, 2):
-        sock.sendall(codec.sync_cmd(n))
-        while not any(d[0] == n for d in rx.feed(sock.recv(4096))):
-            pass
-    sock.sendall(codec.open_cmd())
-    return sock, rx
 
 
 def _types(sock: socket.socket, rx: codec.Receiver, seconds: float) -> list[int]:
