@@ -915,6 +915,29 @@ def _check_new_file(out: Path, force: bool) -> None:
         raise CnnavError(f"--out {out}: cannot write in {parent} (permission denied)")
 
 
+@arena_app.command("export-map")
+def arena_export_map(
+    file: ArenaArg,
+    out: Annotated[Path, typer.Option("--out", help="the .map file to write")],
+    start: Annotated[str | None, typer.Option("--start", help="start pose name (home)")] = None,
+    force: Annotated[bool, typer.Option("--force", help="replace an existing --out file")] = False,
+) -> None:
+    """Write the arena as a MobileSim / ARIA .map (walls and obstacles as lines in mm, the start
+    pose as the robot's home), for ``MobileSim -m FILE`` and ``cnnav test --robot mobilesim``."""
+    from cnnav.p3at.mapfile import map_text
+    from cnnav.robot.placement import load_placed_arena
+    from cnnav.runs import atomic_write_text
+
+    _check_new_file(out, force)
+    arena = load_placed_arena(file)
+    text = map_text(arena, arena.start_pose(start))
+    try:
+        atomic_write_text(out, text)
+    except OSError as exc:
+        raise CnnavError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+    typer.echo(out)
+
+
 # log ---------------------------------------------------------------------------------------------
 log_app = typer.Typer(help="Inspect MCAP logs (the log.mcap of runs).", no_args_is_help=True)
 app.add_typer(log_app, name="log")
@@ -992,6 +1015,15 @@ def emulate_cmd(
     pty: Annotated[
         bool, typer.Option("--pty", help="serve robot-style on a new pseudo-terminal")
     ] = False,
+    profile: Annotated[
+        str | None,
+        typer.Option(
+            "--profile",
+            help="mobilesim (MobileSim's ways: proportional MOVE/HEAD, whole-degree THPOS, 16 "
+            "sonars, warn-only watchdog; default with --tcp) | arcos (a P3-AT's firmware: 2 s "
+            "watchdog stop, bumpers, no SIM_* commands; default with --pty)",
+        ),
+    ] = None,
     speed: Annotated[
         float, typer.Option("--speed", min=0.05, max=100, callback=_finite,
                             help="simulated time per wall time")
@@ -1007,7 +1039,8 @@ def emulate_cmd(
     cfg = _config(config, set_)
     arena = load_placed_arena(cfg.arena, cfg.robot.body)
     pose = arena.start_pose(start)
-    run_emulator(cfg, arena, tcp=tcp, pty=pty, speed=speed, start_pose=pose, echo=typer.echo)
+    run_emulator(cfg, arena, tcp=tcp, pty=pty, profile=profile, speed=speed, start_pose=pose,
+                 echo=typer.echo)
 
 
 def main() -> None:
