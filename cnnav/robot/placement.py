@@ -66,7 +66,10 @@ def load_placed_arena(path: str | Path, body: Sequence[Sequence[float]] | None =
     ConfigError naming the file and the element."""
     body = tuple(tuple(float(v) for v in p) for p in (P3AT_BODY if body is None else body))
     with arena_file(path) as file:
-        st = os.stat(file)  # a changed file is read again
+        try:
+            st = os.stat(file)  # a changed file is read again
+        except OSError:  # load_arena names the file and the problem
+            return _placed_arena.__wrapped__(str(file), 0, 0, body)
         return _placed_arena(str(file), st.st_mtime_ns, st.st_size, body)
 
 

@@ -84,8 +84,8 @@ def test_emulate_serves_until_ctrl_c(mode, repo, config):
     [
         (["--tcp", "0", "--profile", "stage"], "unknown emulator profile 'stage': expected one of "
                                                "mobilesim, arcos"),
-        (["--tcp", "70000"], "--tcp 70000: a port is 0..65535"),
-        (["--tcp", "-1"], "--tcp -1: a port is 0..65535"),
+        (["--tcp", "70000"], "'--tcp': Input should be less than or equal to 65535"),
+        (["--tcp", "-1"], "'--tcp': Input should be greater than or equal to 0"),
     ],
 )  # fmt: skip
 def test_emulate_bad_options_are_one_line_exit_2(args, message, default_config_path):
@@ -102,5 +102,8 @@ def test_arena_export_map_writes_a_mobilesim_map(tmp_path):
     lines = out.read_text().splitlines()
     assert lines[0] == "2D-Map" and "LINES" in lines and lines[-1] == "DATA"
     assert 'Cairn: RobotHome 2200 1200 90.0 "" ICON "start"' in lines
-    bad = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(tmp_path / "x/a.map")])
-    assert bad.exit_code == 2 and "cannot write" in bad.stderr
+    again = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
+    assert again.exit_code == 2 and "exists" in again.stderr  # never overwritten
+    assert out.read_text().splitlines() == lines
+    bad = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out / "a.map")])
+    assert bad.exit_code == 2 and "is a file" in bad.stderr
