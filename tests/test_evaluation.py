@@ -38,3 +38,12 @@ def test_stat_confidence_interval():
     assert stat([7.0]).ci95 is None and stat([7.0]).std is None and stat([7.0]).text() == "7.0"
     assert stat([7.0]).as_dict() == {"mean": 7.0, "std": None, "ci95": None, "n": 1}
     assert stat([]).as_dict() == {"mean": None, "std": None, "ci95": None, "n": 0}
+
+
+def test_t_quantiles_are_scipys():
+    from scipy.stats import t
+
+    from cnnav.evaluation import _T975, t_quantile_975
+
+    assert [t_quantile_975(d) for d in range(1, len(_T975) + 3)] == [
+        float(t.ppf(0.975, d)) for d in range(1, len(_T975) + 3)]  # the table, then scipy

@@ -16,6 +16,7 @@ same cap; the result is an :class:`~cnnav.jobs.test.EpisodeResult` like the othe
 
 from __future__ import annotations
 
+import functools
 import io
 import time
 from dataclasses import dataclass, field
@@ -168,8 +169,11 @@ def train_ppo(config: ExperimentConfig, steps: int | None = None, window: int = 
                       total)
 
 
+@functools.lru_cache(maxsize=4)
 def load_ppo(model_zip: bytes):
-    """The SB3 PPO model of a zip's bytes."""
+    """The SB3 PPO model of a zip's bytes, once per process and model (a compare worker plays
+    a seed's episodes with one model; building it with its optimiser costs ~0.1 s; the model
+    only predicts, deterministically, so the episodes can share it)."""
     require_rl()
     import torch
     from stable_baselines3 import PPO
