@@ -1,8 +1,10 @@
 """Run directories: one fresh directory per command that writes results, files written atomically.
 
 A run directory holds ``config.yaml`` (the resolved config), ``manifest.json`` (cnnav version,
-git commit, seed, command line, start and end time) and the command's results. An existing
-non-empty directory is never written into.
+git commit, seed, command line, start and end time, status, and the writing process: pid, host
+and start time, so that a run whose process is gone reads as ``died``, not ``running``:
+:func:`read_manifest`) and the command's results. An existing non-empty directory is never
+written into.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import contextlib
 import datetime as _dt
 import json
 import os
+import socket
 import subprocess
 import sys
 import tempfile
@@ -33,20 +36,33 @@ def file_mode() -> int:
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file and ``os.replace`` (never half a
     file), with the mode of a new file under the umask (:func:`file_mode`)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    return atomic_write_files([(path, data)])[0]
+
+
+def atomic_write_files(items: list[tuple[Path, bytes]]) -> list[Path]:
+    """Write several files, each as :func:`atomic_write_bytes` does: every temporary file is
+    written and synced first, then they replace their targets in order, so a kill leaves each
+    file whole and the window between the first and the last replacement is a few system
+    calls (the temporaries not yet renamed are then left behind, ``.NAME.*.tmp``)."""
+    temps: list[tuple[str, Path]] = []
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fchmod(fh.fileno(), file_mode())
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        for path, data in items:
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+            temps.append((tmp, path))
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fchmod(fh.fileno(), file_mode())
+                os.fsync(fh.fileno())
+        for tmp, path in temps:
+            os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        for tmp, _ in temps:
+            Path(tmp).unlink(missing_ok=True)
         raise
-    return path
+    return [path for _, path in temps]
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
@@ -87,6 +103,76 @@ def git_commit(start: Path | None = None) -> str | None:
         return rev.stdout.strip() + ("+dirty" if dirty.stdout.strip() else "")
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+def _process_start(pid: int) -> str | None:
+    """When process ``pid`` started, as ``<boot id>:<clock ticks since boot>`` (Linux
+    ``/proc``; None elsewhere or if there is no such process): with the pid and the host it
+    names one process, even after the pid is reused or the machine rebooted."""
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    # the fields after the command name, which is in parentheses and may hold spaces
+    return f"{boot}:{stat.rpartition(')')[2].split()[19]}"
+
+
+def this_process() -> dict[str, Any]:
+    """The manifest's ``process``: pid, host and start (:func:`_process_start`) of this one."""
+    pid = os.getpid()
+    return {"pid": pid, "host": socket.gethostname(), "started": _process_start(pid)}
+
+
+def process_alive(process: dict[str, Any] | None) -> bool | None:
+    """Whether the process a manifest names still runs: None when it cannot be told (no
+    ``process`` recorded, or another host), else False if no process has its pid, or one
+    that started at another time (the pid was reused)."""
+    if not isinstance(process, dict) or process.get("host") != socket.gethostname():
+        return None
+    pid = process.get("pid")
+    if not isinstance(pid, int) or pid <= 0:
+        return None
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process has that pid
+        pass
+    started = process.get("started")
+    now_started = _process_start(pid)
+    if started is not None and now_started is not None:
+        return started == now_started
+    return True
+
+
+#: the manifest status of a run whose process is gone without writing its end (SIGKILL, a
+#: crash, a power cut): what :func:`read_manifest` reports instead of ``running``
+DIED = "died"
+
+
+def read_manifest(run_dir: Path | str) -> dict[str, Any] | None:
+    """A run directory's manifest (None if it has no readable one), its ``status`` as it is
+    now: ``died`` for a run that says ``running`` whose process is gone (the status written
+    is kept as ``status_written``)."""
+    try:
+        m = json.loads((Path(run_dir) / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(m, dict):
+        return None
+    if m.get("status") == "running" and process_alive(m.get("process")) is False:
+        m = {**m, "status": DIED, "status_written": "running"}
+    return m
+
+
+def still_running(manifest: dict[str, Any] | None) -> str | None:
+    """``pid N on HOST`` if the manifest's run is running now (its process is alive on this
+    host), else None (also when that cannot be told)."""
+    if not manifest or manifest.get("status") != "running":
+        return None
+    p = manifest.get("process")
+    return f"pid {p['pid']} on {p['host']}" if process_alive(p) else None
 
 
 def fresh_run_dir(base: Path | str, command: str, out: Path | str | None = None) -> Path:
@@ -143,6 +229,8 @@ class Run:
     #: set by a job that stopped early on its own terms (e.g. "interrupted" after Ctrl-C was
     #: caught and everything saved); otherwise the status follows how the block exited
     status: str | None = None
+    #: the process writing the run (:func:`this_process`), to tell a run that died
+    process: dict[str, Any] = field(default_factory=this_process)
 
     @classmethod
     def create(cls, config, command: str, out: Path | str | None = None, **extra) -> Run:
@@ -156,16 +244,18 @@ class Run:
     @classmethod
     def reopen(cls, path: Path | str, command: str) -> Run:
         """Continue the ``command`` run in ``path`` (``--resume``): the manifest keeps its
-        start time, adds this one to ``resumed`` and says ``running`` again."""
+        start time, adds this one to ``resumed`` and says ``running`` again. A run still
+        running in another process is refused."""
         path = Path(path)
-        try:
-            m = json.loads((path / "manifest.json").read_text())
-        except (OSError, ValueError):
+        m = read_manifest(path)
+        if m is None:
             raise CnnavError(f"--resume {path}: not a run directory (no readable "
-                             "manifest.json)") from None
+                             "manifest.json)")
         if m.get("command") != command:
             raise CnnavError(f"--resume {path}: a {m.get('command')!r} run, not {command!r}")
-        base = set(cls(path=path, seed=0, command=command).manifest("x"))
+        if who := still_running(m):
+            raise CnnavError(f"--resume {path}: still running ({who}); stop it first")
+        base = set(cls(path=path, seed=0, command=command).manifest("x")) | {"status_written"}
         extra = {k: v for k, v in m.items() if k not in base}
         extra["resumed"] = [*m.get("resumed", []), now()]
         run = cls(path=path, seed=m["seed"], command=command, started=m["started"], extra=extra)
@@ -182,6 +272,7 @@ class Run:
             "started": self.started,
             "ended": ended,
             "status": status,
+            "process": self.process,
             **self.extra,
         }
 

@@ -1,10 +1,21 @@
 import json
+import os
+import socket
+import subprocess
+import sys
 
 import pytest
 
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
-from cnnav.runs import Run, atomic_write_text, fresh_run_dir
+from cnnav.runs import (
+    Run,
+    atomic_write_text,
+    fresh_run_dir,
+    read_manifest,
+    still_running,
+    this_process,
+)
 
 
 def test_fresh_run_dirs_never_collide(tmp_path):
@@ -51,3 +62,42 @@ def test_atomic_write_leaves_no_temporaries(tmp_path):
     atomic_write_text(p, "two")
     assert p.read_text() == "two"
     assert [f.name for f in tmp_path.iterdir()] == ["a.txt"]
+
+
+def _manifest_of(path, process, command="learn"):
+    m = {"command": command, "seed": 0, "started": "x", "status": "running", "process": process}
+    atomic_write_text(path / "manifest.json", json.dumps(m))
+    return path
+
+
+def test_a_run_whose_process_is_gone_reads_as_died(tmp_path):
+    cfg = ExperimentConfig(output_dir=str(tmp_path))
+    run = Run.create(cfg, "learn")  # written, never closed: as a process killed outright
+    m = read_manifest(run.path)
+    assert m["status"] == "running" and m["process"] == this_process()
+    assert still_running(m) == f"pid {os.getpid()} on {socket.gethostname()}"
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True)
+    dead = {**this_process(), "pid": int(gone.stdout)}
+    m = read_manifest(_manifest_of(run.path, dead))
+    assert (m["status"], m["status_written"]) == ("died", "running") and still_running(m) is None
+    # the pid reused by another process (this one): not the run's process either
+    reused = {**this_process(), "started": "another-boot:123"}
+    assert read_manifest(_manifest_of(run.path, reused))["status"] == "died"
+    # another host, or a manifest from before processes were recorded: cannot tell
+    elsewhere = {**this_process(), "host": "elsewhere.invalid"}
+    assert read_manifest(_manifest_of(run.path, elsewhere))["status"] == "running"
+    assert read_manifest(_manifest_of(run.path, None))["status"] == "running"
+    assert read_manifest(tmp_path / "nowhere") is None
+
+
+def test_reopen_refuses_a_run_still_running_and_takes_one_that_died(tmp_path):
+    cfg = ExperimentConfig(output_dir=str(tmp_path))
+    run = Run.create(cfg, "sweep")
+    with pytest.raises(CnnavError, match=r"still running \(pid \d+ on "):
+        Run.reopen(run.path, "sweep")
+    _manifest_of(run.path, {**this_process(), "started": "another-boot:123"}, "sweep")
+    again = Run.reopen(run.path, "sweep")
+    m = json.loads((again.path / "manifest.json").read_text())
+    assert m["status"] == "running" and m["process"] == this_process() and m["resumed"]
+    assert "status_written" not in m
