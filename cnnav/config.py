@@ -541,6 +541,10 @@ class ExperimentConfig(Frozen):
         "and no .yaml suffix) or an arena file; a relative path is relative to the config file",
     )
     output_dir: str = Field("runs", description="where fresh run directories are created")
+    checkpoint_every: int = Field(
+        1000, ge=0, description="cnnav learn writes model.json and state.json every this many "
+        "actions, so that --resume loses at most that many after a kill (0: only at the end) "
+        "[actions]")
     rdcnn: RDCNNConfig = RDCNNConfig()
     sensing: SensingConfig = SensingConfig()
     learning: LearningConfig = LearningConfig()

@@ -163,6 +163,11 @@ def _read_model(p: Path) -> ModelFile:
         raise ConfigError(*pydantic_problems(exc, p)) from None
 
 
+def model_text(model: ModelFile) -> str:
+    """The text of a model file."""
+    return model.model_dump_json(indent=1) + "\n"
+
+
 def save_model(model: ModelFile, path: str | Path) -> Path:
     """Write a model file atomically."""
-    return atomic_write_text(Path(path), model.model_dump_json(indent=1) + "\n")
+    return atomic_write_text(Path(path), model_text(model))

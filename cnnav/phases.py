@@ -62,11 +62,16 @@ class LearningStop:
     actions below ``stop_sigma``, or ``stop_targets`` targets found (``targets_before``: found
     by the run this one resumes)."""
 
-    def __init__(self, cfg: LearningConfig, targets_before: int = 0):
+    def __init__(self, cfg: LearningConfig, targets_before: int = 0,
+                 window: tuple[tuple[float, ...], float] | None = None):
         self.cfg = cfg
         self.targets_before = targets_before
         self._sigmas: deque[float] = deque(maxlen=cfg.stop_window)
         self._sum = 0.0
+        if window is not None:  # the run resumed: its window and running sum, as they were
+            sigmas, total = window
+            self._sigmas.extend(sigmas)
+            self._sum = total if len(sigmas) <= cfg.stop_window else sum(self._sigmas)
 
     def __call__(self, rec: StepRecord, result: PhaseResult) -> str | None:
         sigma = rec.decision.sigma * self.cfg.lam  # the pattern's sigma after this use
@@ -79,6 +84,11 @@ class LearningStop:
         if len(self._sigmas) == self._sigmas.maxlen and self._sum / len(self._sigmas) < self.cfg.stop_sigma:
             return "sigma"
         return None
+
+    @property
+    def window(self) -> tuple[tuple[float, ...], float]:
+        """The sigmas of the window and their running sum (to resume with)."""
+        return tuple(self._sigmas), self._sum
 
     @property
     def mean_sigma(self) -> float:
@@ -145,7 +155,9 @@ class Phase:
     """A learn or test phase: ``controller`` drives ``robot`` for at most ``max_actions``
     actions, from the reading just after the reset, numbering them from ``first_step`` (a
     resumed run), handing each record to the ``recorders`` and to ``progress``, until the
-    robot is done, the ``stop`` rule says why, the cap or Ctrl-C."""
+    robot is done, the ``stop`` rule says why, the cap or Ctrl-C. ``checkpoint`` is called
+    after every action the phase goes on from (after the stop rule); ``prev_rotation_deg``:
+    the last rotation of the run it resumes [deg]."""
 
     robot: Robot
     controller: Controller
@@ -155,12 +167,14 @@ class Phase:
     stop: StopRule | None = None
     progress: Progress | None = None
     first_step: int = 0
+    checkpoint: Progress | None = None
+    prev_rotation_deg: float = 0.0
 
     def run(self, reading: Reading) -> PhaseResult:
         """Drive the robot from ``reading``; a lost link (CnnavError) ends the phase with
         ``stop_reason`` error and the error in the result."""
         result = PhaseResult(last_reading=reading)
-        self.controller.start(reading)
+        self.controller.start(reading, self.prev_rotation_deg)
         try:
             with _DeferredInterrupt(getattr(self.robot, "defer_interrupts", True)) as ctrl_c:
                 self._loop(reading, result, ctrl_c)
@@ -199,6 +213,8 @@ class Phase:
             if reason:
                 result.stop_reason = reason
                 return
+            if self.checkpoint is not None:
+                self.checkpoint(rec, result)
         if ctrl_c.requested:
             result.stop_reason = "interrupted"
 

@@ -4,6 +4,7 @@
 seed: 0
 arena: three_rooms   # a bundled arena (cnnav/arenas/); or a file, relative to this file
 output_dir: runs
+checkpoint_every: 1000  # [actions] cnnav learn saves model.json + state.json this often (0: at the end)
 
 rdcnn:            # SPEC §4, Eq. 1
   mu: -0.7

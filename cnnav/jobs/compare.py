@@ -41,7 +41,7 @@ from cnnav.jobs.report import (
     heading_tables,
     write_report,
 )
-from cnnav.jobs.test import EpisodeResult, EpisodeSpec, run_episode
+from cnnav.jobs.test import EpisodeResult, EpisodeSpec, check_finished_run, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile, load_model, resolve_model_path
 from cnnav.recording.trajectory import TrajectoryRecorder
@@ -56,11 +56,13 @@ FRESH_POLICIES = tuple(p for p in POLICY_ORDER if not POLICIES[p].uses_model)
 
 # --------------------------------------------------------------------------- worker tasks
 def learn_task(config: ExperimentConfig, log_path: str | None,
-               robot: RobotSpec | None) -> LearnOutcome:
+               robot: RobotSpec | None, checkpoint_dir: str | None = None) -> LearnOutcome:
     """A seed's learning run; returns what it learned (the parent writes its files; only the
-    log, with ``log_path``, is streamed by the worker)."""
+    log, with ``log_path``, and the checkpoints, in ``checkpoint_dir``, are written by the
+    worker)."""
     return learn(config, robot=robot, log_path=Path(log_path) if log_path else None,
-                 log_meta={"phase": "learn", "robot": (robot or RobotSpec()).kind})
+                 log_meta={"phase": "learn", "robot": (robot or RobotSpec()).kind},
+                 checkpoint_dir=Path(checkpoint_dir) if checkpoint_dir else None)
 
 
 def baseline_task(config: ExperimentConfig, name: str, steps: int | None):
@@ -159,6 +161,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                          "on their own disks)")
     model_path, model_file = None, None
     if model is not None:
+        check_finished_run(model)
         model_path = str(resolve_model_path(model))
         model_file = load_model(model_path, config)
     seed_list = [config.seed + i for i in range(seeds)]
@@ -247,8 +250,10 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                             lrun = Run.create(cfg, "learn", run.path / "learn" / f"seed-{seed}",
                                               resumed_from=None, first_step=0, robot=kind)
                             learn_runs[seed] = lrun
+                            # Ray's workers would write on their own disks
                             ex.submit(("learn", seed, learn_units), learn_task, cfg,
-                                      str(lrun.path / "log.mcap") if log else None, robot)
+                                      str(lrun.path / "log.mcap") if log else None, robot,
+                                      None if executor == "ray" else str(lrun.path))
                             submit_episodes(seed, FRESH_POLICIES, None, None)
                         else:
                             submit_episodes(seed, POLICY_ORDER, model_path, model_file)

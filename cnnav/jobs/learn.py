@@ -5,10 +5,18 @@ the last window, targets found, or ``learning.max_actions``). The run directory 
 ``model.json``, ``state.json`` (to ``--resume``), the learning-curve PNGs, ``curves.csv``,
 ``log.mcap`` and ``summary.json``. Ctrl-C stops cleanly: everything done so far is written
 and the manifest says ``interrupted``.
+
+Checkpoints: every ``checkpoint_every`` actions (config, default 1,000) ``model.json`` and
+``state.json`` of the run so far are written, each atomically (``state.json`` names the
+model it goes with by its sha256), so a run killed outright (SIGKILL, a crash) can be
+continued with ``--resume`` losing at most that many actions; its manifest reads ``died``
+(:func:`cnnav.runs.read_manifest`). A checkpoint at action k is byte for byte what a run
+stopped at action k writes. What a resume keeps and what it cannot: README, "Checkpoints".
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from collections.abc import Iterator
@@ -25,14 +33,23 @@ from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
-from cnnav.modelfile import ModelFile, check_model, load_model, save_model
+from cnnav.modelfile import ModelFile, check_model, load_model, model_text
 from cnnav.phases import LearningStop, Phase, PhaseResult
 from cnnav.recording.curves import CurveRecorder, Curves
 from cnnav.recording.diagnostics import LearningDiagnostics, learning_diagnostics
-from cnnav.robot.interface import Pose, Robot
+from cnnav.robot.interface import Pose, Reading, Robot
 from cnnav.robot.placement import load_placed_arena, random_free_targets
+from cnnav.robot.sim import SimRobot
 from cnnav.robot.targets import random_target_order
-from cnnav.runs import Run, atomic_write_json, atomic_write_text
+from cnnav.runs import (
+    DIED,
+    Run,
+    atomic_write_files,
+    atomic_write_json,
+    atomic_write_text,
+    read_manifest,
+    still_running,
+)
 
 STATE_FORMAT = "cnnav-learn-state"
 
@@ -66,25 +83,52 @@ class LearnState:
     #: where the active target is [m], when it is not one of the arena's (learning.targets:
     #: random)
     active_target_xy: tuple[float, float] | None = None
+    #: the last rotation A_F [deg] (the optomotor behaviour's and RF_o's A_F(t-1))
+    prev_rotation_deg: float = 0.0
+    #: the sigma stop rule's window and running sum (None in a state written before they
+    #: were kept: the window starts empty)
+    sigma_window: tuple[tuple[float, ...], float] | None = None
+    #: the last reading (its sonar noise drawn): the simulator, placed back at ``pose``,
+    #: goes on from it instead of reading its sonars again (None in an older state)
+    reading: Reading | None = None
 
     def to_json(self) -> dict:
         out = {"format": STATE_FORMAT, "version": 1, "step": self.step,
                "targets_found": self.targets_found, "collisions": self.collisions,
                "contact_actions": self.contact_actions,
                "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
-               "active_target": self.active_target, "rng": self.rng}
+               "active_target": self.active_target, "rng": self.rng,
+               "prev_rotation_deg": self.prev_rotation_deg}
         if self.active_target_xy is not None:
             out["active_target_xy"] = list(self.active_target_xy)
+        if self.sigma_window is not None:
+            out["sigma_window"] = list(self.sigma_window[0])
+            out["sigma_sum"] = self.sigma_window[1]
+        if self.reading is not None:
+            out["reading"] = asdict(self.reading)
         return out
 
     @classmethod
     def from_json(cls, d: dict) -> LearnState:
         xy = d.get("active_target_xy")
+        window = d.get("sigma_window")
         return cls(step=int(d["step"]), targets_found=int(d["targets_found"]),
                    collisions=int(d["collisions"]), pose=Pose(**d["pose"]),
                    active_target=d.get("active_target"), rng=d["rng"],
                    contact_actions=int(d.get("contact_actions", 0)),
-                   active_target_xy=None if xy is None else (float(xy[0]), float(xy[1])))
+                   active_target_xy=None if xy is None else (float(xy[0]), float(xy[1])),
+                   prev_rotation_deg=float(d.get("prev_rotation_deg", 0.0)),
+                   sigma_window=None if window is None else (
+                       tuple(float(v) for v in window), float(d["sigma_sum"])),
+                   reading=_reading_from_json(d["reading"]) if "reading" in d else None)
+
+
+def _reading_from_json(d: dict) -> Reading:
+    """A :class:`Reading` from its ``asdict`` (JSON turned its tuples into lists)."""
+    xy = d["target_xy"]
+    return Reading(**{**d, "pose": Pose(**d["pose"]), "sonar": tuple(d["sonar"]),
+                      "target_xy": None if xy is None else tuple(xy),
+                      "targets_found": tuple(d["targets_found"])})
 
 
 @dataclass(frozen=True)
@@ -159,33 +203,77 @@ class LearnOutcome:
     state: LearnState
 
 
+def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState) -> None:
+    """``model.json`` and ``state.json``, each atomically, the state naming the model by its
+    sha256 (a kill between the two replacements leaves a state for the older model, which
+    :func:`load_resume` then sees, and the newer state pending beside it)."""
+    text = model_text(model).encode()
+    st = {**state.to_json(), "model_sha256": hashlib.sha256(text).hexdigest()}
+    atomic_write_files([(run_dir / "model.json", text),
+                        (run_dir / "state.json", (json.dumps(st, indent=2) + "\n").encode())])
+
+
+def _read_state(path: Path) -> dict:
+    try:
+        state = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ConfigError(located(path, None, f"not valid JSON: {exc.msg}")) from None
+    if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
+        raise ConfigError(located(path, "format", "not a cnnav learn state"))
+    return state
+
+
+def _state_for_model(run_dir: Path) -> dict:
+    """The state that goes with the run's model.json: state.json, or, if the run was killed
+    between writing the two, the state it was about to write (left pending beside it)."""
+    state = _read_state(run_dir / "state.json")
+    want = state.get("model_sha256")
+    if want is None:  # written before states named their model
+        return state
+    have = hashlib.sha256((run_dir / "model.json").read_bytes()).hexdigest()
+    if want == have:
+        return state
+    for pending in sorted(run_dir.glob(".state.json.*.tmp")):
+        try:
+            other = _read_state(pending)
+        except ConfigError:
+            continue
+        if other.get("model_sha256") == have:
+            return other
+    raise ConfigError(located(run_dir / "state.json", "model_sha256", "is not that of "
+                              "model.json (the two are from different checkpoints)"))
+
+
 def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, ModelFile,
                                                                LearnState]:
-    """Config, model and state of a learn run to continue."""
+    """Config, model and state of a learn run to continue: one that ended, or one whose
+    process died (from its last checkpoint); not one still running."""
     run_dir = Path(run_dir)
+    manifest = read_manifest(run_dir)
+    if who := still_running(manifest):
+        raise ConfigError(located(run_dir, None, f"still running ({who}): its model.json is "
+                                  "a checkpoint; stop it first, or wait for its end"))
     for name in ("config.yaml", "model.json", "state.json"):
         if not (run_dir / name).exists():
-            raise ConfigError(located(run_dir, None, f"not a resumable learn run (no {name})"))
+            why = (f"it died before its first checkpoint (checkpoint_every), so no {name}"
+                   if manifest and manifest.get("status") == DIED else f"no {name}")
+            raise ConfigError(located(run_dir, None, f"not a resumable learn run ({why})"))
     config = load_config(run_dir / "config.yaml", overrides)
     model = load_model(run_dir / "model.json")
     check_model(model, config, run_dir / "model.json",
                 hint="--resume continues with the run's own config.yaml: --set must leave "
                 "these sections as they are")
-    try:
-        state = json.loads((run_dir / "state.json").read_text())
-    except json.JSONDecodeError as exc:
-        raise ConfigError(located(run_dir / "state.json", None, f"not valid JSON: {exc.msg}")) from None
-    if state.get("format") != STATE_FORMAT:
-        raise ConfigError(located(run_dir / "state.json", "format", "not a cnnav learn state"))
-    return config, model, LearnState.from_json(state)
+    return config, model, LearnState.from_json(_state_for_model(run_dir))
 
 
 def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
           state: LearnState | None = None, arena: Arena | None = None,
           robot: RobotSpec | Robot | None = None, log_path: Path | None = None,
-          log_meta: dict | None = None, progress=None) -> LearnOutcome:
+          log_meta: dict | None = None, progress=None,
+          checkpoint_dir: Path | None = None) -> LearnOutcome:
     """Run the learning phase (continuing ``model`` from ``state`` if given); writes nothing
-    but the log at ``log_path``.
+    but the log at ``log_path`` and, with ``checkpoint_dir``, a checkpoint there every
+    ``config.checkpoint_every`` actions of the run (:func:`write_checkpoint`).
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
@@ -210,22 +298,43 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         targets = learning_targets(config, arena, rng, state)
         t0 = time.perf_counter()
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
-        stop = LearningStop(config.learning, prev_targets)
+        if isinstance(bot, SimRobot) and state is not None and state.reading is not None:
+            # placed back where the run was: go on from its last reading and generator state
+            # (the reset drew sonar noise of its own), as if it had never stopped
+            reading = state.reading
+            rng.bit_generator.state = state.rng
+        stop = LearningStop(config.learning, prev_targets,
+                            state.sigma_window if state is not None else None)
+
+        def state_now(result: PhaseResult) -> LearnState:
+            last = result.last_reading
+            return LearnState(
+                step=first_step + result.actions,
+                targets_found=prev_targets + len(result.targets_found),
+                collisions=prev_collisions + result.collisions,
+                contact_actions=prev_contact + result.contact_actions,
+                pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state,
+                active_target_xy=last.target_xy if config.learning.targets == "random" else None,
+                prev_rotation_deg=controller.prev_rotation, sigma_window=stop.window,
+                reading=last)
+
+        every = config.checkpoint_every
+
+        def checkpoint(rec, result: PhaseResult) -> None:
+            if (rec.step + 1) % every == 0:
+                write_checkpoint(checkpoint_dir, controller.model(), state_now(result))
+
         try:
             result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
-                           progress=progress, first_step=first_step).run(reading)
+                           progress=progress, first_step=first_step,
+                           checkpoint=checkpoint if checkpoint_dir and every else None,
+                           prev_rotation_deg=state.prev_rotation_deg if state else 0.0
+                           ).run(reading)
         finally:
             for r in recorders:
                 r.close()
         wall = time.perf_counter() - t0
-    last = result.last_reading
-    new_state = LearnState(
-        step=first_step + result.actions,
-        targets_found=prev_targets + len(result.targets_found),
-        collisions=prev_collisions + result.collisions,
-        contact_actions=prev_contact + result.contact_actions,
-        pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state,
-        active_target_xy=last.target_xy if config.learning.targets == "random" else None)
+    new_state = state_now(result)
     c = curves.curves()
     w = c.windows(1000)
     model_out = controller.model()
@@ -257,10 +366,10 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
 
 
 def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True) -> LearnSummary:
-    """A learn run's files: model.json, state.json, curves.csv, the figures (unless not
-    ``figures``), summary.json; returns the summary with its figures."""
-    save_model(outcome.model, run_dir / "model.json")
-    atomic_write_json(run_dir / "state.json", outcome.state.to_json())
+    """A learn run's files: model.json and state.json (:func:`write_checkpoint`), curves.csv,
+    the figures (unless not ``figures``), summary.json; returns the summary with its
+    figures."""
+    write_checkpoint(run_dir, outcome.model, outcome.state)
     atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
     made = ()
     if figures:
@@ -289,11 +398,14 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
                                   "--set learning.max_actions=N to continue"))
     extra = {"resumed_from": str(resume) if resume else None, "first_step": first_step,
              "robot": (robot or RobotSpec()).kind}
+    if resume is not None:  # e.g. died: the run resumed from its last checkpoint
+        extra["resumed_from_status"] = (read_manifest(resume) or {}).get("status")
     # connect first: a robot that cannot be reached leaves no run directory behind
     with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
         outcome = learn(config, model=model, state=state, arena=arena, robot=bot,
                         log_path=run.path / "log.mcap" if log else None,
-                        log_meta={"phase": "learn", **extra}, progress=progress)
+                        log_meta={"phase": "learn", **extra}, progress=progress,
+                        checkpoint_dir=run.path)
         summary = write_learn(run.path, outcome)
         result = outcome.result
         if result.interrupted:
@@ -319,9 +431,8 @@ def learning_targets(config: ExperimentConfig, arena: Arena, rng: np.random.Gene
             x, y = state.active_target_xy
             first = Target(id=state.active_target, x=x, y=y, radius=arena.targets[0].radius)
     else:
-        rest = random_target_order(tuple(t.id for t in arena.targets), rng)
-        if state is not None:
-            first = state.active_target
+        first = state.active_target if state is not None else None
+        rest = random_target_order(tuple(t.id for t in arena.targets), rng, prev=first)
     return rest if first is None else _prepend(first, rest)
 
 

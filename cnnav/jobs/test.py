@@ -9,7 +9,6 @@ adds ``distance.png`` (Fig. 10).
 
 from __future__ import annotations
 
-import json
 import time
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, replace
@@ -29,7 +28,7 @@ from cnnav.phases import Phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
 from cnnav.robot.placement import load_placed_arena
-from cnnav.runs import Run, atomic_write_json
+from cnnav.runs import DIED, Run, atomic_write_json, read_manifest, still_running
 
 SCENARIOS = ("sequence", "moving-target")
 
@@ -156,23 +155,40 @@ def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
 
 def latest_model(config: ExperimentConfig) -> Path:
     """The model of the newest complete learn run under ``output_dir`` (its manifest says
-    ``complete``: interrupted, failed and still running runs are passed over)."""
+    ``complete``: interrupted, failed, died and still running runs are passed over, and
+    named when none is left)."""
     base = Path(config.output_dir)
     runs = sorted(base.glob("*-learn*/model.json")) if base.is_dir() else []
-    complete = [m for m in runs if _complete_learn_run(m.parent)]
-    if not complete:
-        raise CnnavError(f"--policy learned needs --model RUN (no complete learn run under "
-                         f"{base}/; run `cnnav learn` first, or use --policy fixed|random)")
-    return complete[-1]
+    passed: dict[str, int] = {}
+    for m in reversed(runs):
+        manifest = read_manifest(m.parent)
+        if not manifest or manifest.get("command") != "learn":
+            continue
+        status = manifest.get("status")
+        if status == "complete":
+            return m
+        passed[status] = passed.get(status, 0) + 1
+    others = f"; passed over: {', '.join(f'{n} {s}' for s, n in passed.items())}" if passed else ""
+    raise CnnavError(f"--policy learned needs --model RUN (no complete learn run under "
+                     f"{base}/{others}; run `cnnav learn` first, or use --policy fixed|random)")
 
 
-def _complete_learn_run(run_dir: Path) -> bool:
-    """Whether the run directory's manifest is that of a complete learn run."""
-    try:
-        m = json.loads((run_dir / "manifest.json").read_text())
-    except (OSError, ValueError):
-        return False
-    return isinstance(m, dict) and m.get("command") == "learn" and m.get("status") == "complete"
+def check_finished_run(model: Path) -> None:
+    """Refuse ``--model RUN`` when the learn run in that directory is still running or died
+    (its model.json is then a checkpoint); ``--model RUN/model.json`` takes the file as it
+    is."""
+    m = read_manifest(model) if Path(model).is_dir() else None
+    if m is None or m.get("command") != "learn":
+        return
+    if who := still_running(m):
+        why = f"is still running ({who})"
+    elif m.get("status") == DIED:
+        why = "died (its process is gone)"
+    else:
+        return
+    raise CnnavError(f"--model {model}: the learn run {why}, so its model.json is only its "
+                     f"last checkpoint; `cnnav learn --resume {model}` finishes it, or pass "
+                     f"{Path(model) / 'model.json'} to test that checkpoint")
 
 
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,
@@ -254,6 +270,8 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
     name, ids = resolve_sequence(config, arena, sequence, default_arena)
     model_path = None
     if POLICIES[policy].uses_model:
+        if model is not None:
+            check_finished_run(model)
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
         load_model(model_path, config)  # fail early on a bad file or another config
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions

@@ -132,10 +132,11 @@ class Controller:
         self.step = 0
 
     # -- the loop's stages ------------------------------------------------------------------
-    def start(self, reading: Reading) -> None:
-        """Begin an episode at ``reading``: no previous rotation, RF(0) from the reading."""
-        self.prev_rotation = 0.0
-        self.prev_reward = self._reward(0.0, reading)
+    def start(self, reading: Reading, prev_rotation_deg: float = 0.0) -> None:
+        """Begin an episode at ``reading``: no previous rotation (or, going on with a run,
+        its last one [deg]), RF(0) from the reading."""
+        self.prev_rotation = prev_rotation_deg
+        self.prev_reward = self._reward(prev_rotation_deg, reading)
 
     def decide(self, reading: Reading) -> Decision:
         """Perceive (stimuli -> SN -> RD-CNN pattern), select weights, combine behaviours."""

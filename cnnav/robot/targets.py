@@ -148,9 +148,10 @@ class TargetQueue:
             )
 
 
-def random_target_order(ids: tuple[int, ...], rng: np.random.Generator) -> Iterator[int]:
-    """Endless target sequence in a seeded random order, never the same target twice in a row."""
-    prev = None
+def random_target_order(ids: tuple[int, ...], rng: np.random.Generator,
+                        prev: int | None = None) -> Iterator[int]:
+    """Endless target sequence in a seeded random order, never the same target twice in a row
+    (nor ``prev`` first: the target before, for a run that goes on)."""
     while True:
         choices = [i for i in ids if i != prev] or list(ids)
         prev = choices[int(rng.integers(len(choices)))]
