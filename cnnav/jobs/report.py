@@ -439,7 +439,7 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_text(out / f"{name}.csv", sequence_csv(rows))
         atomic_write_json(out / f"{name}.json", {k: r.to_json() for k, r in rows.items()})
         if rows and figures:
-            plot_metric(rows, metric, out / f"{metric}.png", len(seeds))
+            plot_metric(rows, metric, out / f"{metric}.png", len(seeds), config.test.max_actions)
     for table, _ in wanted:
         rows = getattr(tables, table.name)
         text = heading_markdown(rows, table)
@@ -448,7 +448,7 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_text(out / f"{table.name}.csv", heading_csv(rows))
         atomic_write_json(out / f"{table.name}.json", {k: r.to_json() for k, r in rows.items()})
         if figures and any(r.ours for r in rows.values()):
-            plot_headings(episodes, table.name, table.title, out / f"{table.name}.png")
+            plot_headings(episodes, table.name, table.title, out / f"{table.name}.png", table.paper)
     baselines = baselines or {}
     if baselines:
         text = baselines_markdown(baselines)
