@@ -49,6 +49,7 @@ from cnnav.runs import (
     atomic_write_text,
     read_manifest,
     still_running,
+    strict_json,
 )
 
 STATE_FORMAT = "cnnav-learn-state"
@@ -210,7 +211,7 @@ def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState) -> None
     text = model_text(model).encode()
     st = {**state.to_json(), "model_sha256": hashlib.sha256(text).hexdigest()}
     atomic_write_files([(run_dir / "model.json", text),
-                        (run_dir / "state.json", (json.dumps(st, indent=2) + "\n").encode())])
+                        (run_dir / "state.json", (strict_json(st, indent=2) + "\n").encode())])
 
 
 def _read_state(path: Path) -> dict:
