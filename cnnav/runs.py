@@ -17,6 +17,8 @@ import socket
 import subprocess
 import sys
 import tempfile
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,6 +65,40 @@ def atomic_write_files(items: list[tuple[Path, bytes]]) -> list[Path]:
             Path(tmp).unlink(missing_ok=True)
         raise
     return [path for _, path in temps]
+
+
+class BackgroundWriter:
+    """Writes batches of files (:func:`atomic_write_files`) in a thread, so that the caller
+    goes on while they are serialized and synced to disk: one batch at a time (``submit``
+    first waits for the one before), in order; ``close`` waits for the last. A batch's error
+    is raised by the next ``submit`` or by ``close``."""
+
+    def __init__(self) -> None:
+        self._thread: threading.Thread | None = None
+        self._error: BaseException | None = None
+
+    def submit(self, batch: Callable[[], list[tuple[Path, bytes]]]) -> None:
+        """Write the files ``batch()`` returns (called in the thread: it must only read
+        values that no longer change)."""
+        self.close()
+
+        def write() -> None:
+            try:
+                atomic_write_files(batch())
+            except BaseException as exc:  # handed to the caller's next call
+                self._error = exc
+
+        self._thread = threading.Thread(target=write, name="cnnav-writer", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Wait for the batch in flight; raise its error, if it had one."""
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        if self._error is not None:
+            error, self._error = self._error, None
+            raise error
 
 
 def atomic_write_text(path: Path, text: str) -> Path:

@@ -43,6 +43,7 @@ from cnnav.robot.sim import SimRobot
 from cnnav.robot.targets import random_target_order
 from cnnav.runs import (
     DIED,
+    BackgroundWriter,
     Run,
     atomic_write_files,
     atomic_write_json,
@@ -204,14 +205,22 @@ class LearnOutcome:
     state: LearnState
 
 
-def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState) -> None:
-    """``model.json`` and ``state.json``, each atomically, the state naming the model by its
+def checkpoint_files(run_dir: Path, model: ModelFile, state: LearnState
+                     ) -> list[tuple[Path, bytes]]:
+    """``model.json`` and ``state.json`` of a checkpoint, the state naming the model by its
     sha256 (a kill between the two replacements leaves a state for the older model, which
     :func:`load_resume` then sees, and the newer state pending beside it)."""
     text = model_text(model).encode()
     st = {**state.to_json(), "model_sha256": hashlib.sha256(text).hexdigest()}
-    atomic_write_files([(run_dir / "model.json", text),
-                        (run_dir / "state.json", (strict_json(st, indent=2) + "\n").encode())])
+    # a key a line, each value compact: json's indent takes its pure-Python encoder, ten
+    # times slower on the sigma window's thousand numbers
+    lines = ",\n".join(f"  {strict_json(k)}: {strict_json(v)}" for k, v in st.items())
+    return [(run_dir / "model.json", text), (run_dir / "state.json", f"{{\n{lines}\n}}\n".encode())]
+
+
+def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState) -> None:
+    """:func:`checkpoint_files`, each written atomically."""
+    atomic_write_files(checkpoint_files(run_dir, model, state))
 
 
 def _read_state(path: Path) -> dict:
@@ -320,10 +329,12 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                 reading=last)
 
         every = config.checkpoint_every
+        writer = BackgroundWriter()  # the loop goes on while a checkpoint is synced
 
         def checkpoint(rec, result: PhaseResult) -> None:
             if (rec.step + 1) % every == 0:
-                write_checkpoint(checkpoint_dir, controller.model(), state_now(result))
+                model, st = controller.model(), state_now(result)  # taken now, written after
+                writer.submit(lambda: checkpoint_files(checkpoint_dir, model, st))
 
         try:
             result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
@@ -334,6 +345,7 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         finally:
             for r in recorders:
                 r.close()
+            writer.close()
         wall = time.perf_counter() - t0
     new_state = state_now(result)
     c = curves.curves()

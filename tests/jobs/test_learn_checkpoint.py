@@ -39,8 +39,11 @@ def runs(default_config_path, tmp_path_factory):
 
 def test_checkpoints_every_n_actions_are_what_a_run_stopped_there_writes(runs):
     c, ck, at200, full, states, _ = runs
-    # written after actions 100 and 200 (seen from the next action on), none after 250
-    assert states == [None] * 100 + [100] * 100 + [200] * 50
+    # written after actions 100 and 200, none after 250 (in a thread: the checkpoint of
+    # action 100 is there some time after it, by action 200 at the latest)
+    assert states[:100] == [None] * 100 and set(states[100:]) <= {None, 100, 200}
+    assert states == sorted(states, key=lambda s: s or 0) and 100 in states[100:201]
+    assert json.loads((ck / "state.json").read_text())["step"] == 200
     for name in ("model.json", "state.json"):
         assert (ck / name).read_bytes() == (at200 / name).read_bytes()
     assert not list(ck.glob(".*.tmp"))
