@@ -9,6 +9,7 @@ import pytest
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
 from cnnav.runs import (
+    BackgroundWriter,
     Run,
     atomic_write_text,
     fresh_run_dir,
@@ -101,3 +102,20 @@ def test_reopen_refuses_a_run_still_running_and_takes_one_that_died(tmp_path):
     m = json.loads((again.path / "manifest.json").read_text())
     assert m["status"] == "running" and m["process"] == this_process() and m["resumed"]
     assert "status_written" not in m
+
+
+def test_background_writer_writes_in_order_and_hands_errors_back(tmp_path):
+    w = BackgroundWriter()
+    w.submit(lambda: [(tmp_path / "a.txt", b"one")])
+    w.submit(lambda: [(tmp_path / "a.txt", b"two"), (tmp_path / "b.txt", b"three")])
+    w.close()
+    assert (tmp_path / "a.txt").read_bytes() == b"two" and (tmp_path / "b.txt").exists()
+
+    def broken():
+        raise OSError("disk full")
+
+    w.submit(broken)
+    with pytest.raises(OSError, match="disk full"):
+        w.close()
+    w.close()  # handed back once
+    assert sorted(f.name for f in tmp_path.iterdir()) == ["a.txt", "b.txt"]
