@@ -52,7 +52,9 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
         ],
         tmp_path / "pids1",
     )
-    wait_for(lambda: task_files(out), what="a finished task")
+    # both workers up (a task can finish before the second worker has started) and a task done
+    wait_for(lambda: task_files(out) and len(pids(tmp_path / "pids1")) == 2,
+             what="a finished task and two workers")
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
