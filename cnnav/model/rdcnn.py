@@ -43,8 +43,12 @@ random six-input initial conditions / on the 41x41 basins map (seed 0):
 from __future__ import annotations
 
 import functools
+import hashlib
 import math
+import os
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import NamedTuple
 
 import numba as nb
@@ -149,25 +153,68 @@ def etd_matrices(params: RDCNNConfig) -> np.ndarray:
     With h = dt [time] and Z = h M: E = exp(Z), Q = h phi1(Z) [time], P = h phi2(Z) [time],
     phi1(Z) = Z^-1 (e^Z - I), phi2(Z) = Z^-2 (e^Z - I - Z), from the exponential of the
     augmented block matrix [[Z, I, 0], [0, 0, I], [0, 0, 0]] (no division by Z, so modes with
-    eigenvalues near zero are exact too).
+    eigenvalues near zero are exact too). The exponentials are scipy's ``expm``; their result
+    is kept on disk (:func:`_etd_cached`), so that a process does not import scipy.linalg for
+    them (~0.2 s of CPU in every worker) once one has computed them.
     """
+    h = params.dt
+    blocks = np.zeros((N_SIDE, N_SIDE, 6, 6))
+    eye = np.eye(2)
+    blocks[..., 0:2, 0:2] = h * modal_operators(params)
+    blocks[..., 0:2, 2:4] = eye
+    blocks[..., 2:4, 4:6] = eye
+    ex = _etd_cached(blocks)
+    out = np.empty((4, N_SIDE, N_SIDE, 2, 2))
+    out[0] = ex[..., 0:2, 0:2]
+    out[1] = h * ex[..., 0:2, 2:4]
+    out[2] = eye
+    out[3] = h * ex[..., 0:2, 4:6]
+    return out
+
+
+def _expm_blocks(blocks: np.ndarray) -> np.ndarray:
+    """scipy's ``expm`` of each (6, 6) block of ``blocks`` (..., 6, 6), one at a time."""
     from scipy.linalg import expm
 
-    h = params.dt
-    ops = modal_operators(params)
-    out = np.empty((4, N_SIDE, N_SIDE, 2, 2))
-    eye = np.eye(2)
-    for k in range(N_SIDE):
-        for l in range(N_SIDE):
-            big = np.zeros((6, 6))
-            big[0:2, 0:2] = h * ops[k, l]
-            big[0:2, 2:4] = eye
-            big[2:4, 4:6] = eye
-            ex = expm(big)
-            out[0, k, l] = ex[0:2, 0:2]
-            out[1, k, l] = h * ex[0:2, 2:4]
-            out[2, k, l] = eye
-            out[3, k, l] = h * ex[0:2, 4:6]
+    out = np.empty_like(blocks)
+    for idx in np.ndindex(blocks.shape[:-2]):
+        out[idx] = expm(blocks[idx])
+    return out
+
+
+def _etd_cache_dir() -> Path:
+    """Where :func:`_etd_cached` keeps its files: this package's ``__pycache__`` (numba's
+    cache of the kernels sits there too)."""
+    return Path(__file__).with_name("__pycache__")
+
+
+def _etd_cached(blocks: np.ndarray) -> np.ndarray:
+    """:func:`_expm_blocks`, read from ``__pycache__/etd-<key>.npy`` beside this module when an
+    earlier process wrote it (the key: the blocks' bytes and the numpy and scipy versions; a
+    file that does not read back as the right shape of finite floats is computed again), else
+    computed and written there atomically (an unwritable directory: computed every time)."""
+    from importlib.metadata import version
+
+    key = hashlib.sha256(blocks.tobytes() + f"{blocks.shape}|{np.__version__}|"
+                         f"{version('scipy')}".encode()).hexdigest()[:24]
+    path = _etd_cache_dir() / f"etd-{key}.npy"
+    try:
+        got = np.load(path, allow_pickle=False)
+        if got.shape == blocks.shape and got.dtype == np.float64 and np.isfinite(got).all():
+            return got
+    except (OSError, ValueError):
+        pass
+    out = _expm_blocks(blocks)
+    tmp = None
+    try:
+        path.parent.mkdir(exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.save(fh, out, allow_pickle=False)
+        os.replace(tmp, path)
+    except OSError:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
     return out
 
 

@@ -203,3 +203,28 @@ def test_basins_41_count_in_paper_range():
     assert 35 <= n <= 45
     assert bmap.settled.all()
     assert sum(c for _, c in bmap.patterns()) == 41 * 41
+
+
+def test_etd_matrices_from_the_disk_cache_are_scipys(tmp_path, monkeypatch):
+    """The exponentials kept on disk are those scipy computes, bit for bit; a damaged file is
+    computed again and replaced; an unwritable directory only costs the computation."""
+    from cnnav.model import rdcnn
+
+    monkeypatch.setattr(rdcnn, "_etd_cache_dir", lambda: tmp_path / "cache")
+    params = RDCNNConfig(dt=0.17)
+    first = rdcnn.etd_matrices(params)  # computed, written
+    (file,) = (tmp_path / "cache").glob("etd-*.npy")
+    blocks = np.zeros((4, 4, 6, 6))
+    blocks[..., 0:2, 0:2] = 0.17 * rdcnn.modal_operators(params)
+    blocks[..., 0:2, 2:4] = blocks[..., 2:4, 4:6] = np.eye(2)
+    assert np.load(file).tobytes() == rdcnn._expm_blocks(blocks).tobytes()
+    calls = []
+    monkeypatch.setattr(rdcnn, "_expm_blocks", lambda b: calls.append(1) or np.zeros_like(b))
+    assert rdcnn.etd_matrices(params).tobytes() == first.tobytes() and not calls  # read back
+    file.write_bytes(b"not an array")
+    rdcnn.etd_matrices(params)
+    assert calls == [1] and np.load(file).shape == (4, 4, 6, 6)  # computed again, rewritten
+    monkeypatch.setattr(rdcnn, "_etd_cache_dir", lambda: tmp_path / "file" / "sub")
+    (tmp_path / "file").write_text("")
+    rdcnn.etd_matrices(params)
+    assert calls == [1, 1] and not list(tmp_path.glob("file*/*"))
