@@ -84,8 +84,9 @@ def panel_figure(arena, episodes, title: str) -> Figure:
 
 
 def plot_panel(arena, episodes, path: Path, title: str) -> Path:
-    """:func:`panel_figure` as a PNG at ``path``."""
-    return save_png(panel_figure(arena, episodes, title), path)
+    """:func:`panel_figure` as a PNG at ``path`` (laid out by its tight_layout: saved at its
+    size, without a second, cropping drawing pass)."""
+    return save_png(panel_figure(arena, episodes, title), path, bbox_inches=None)
 
 
 def plot_distance(traj, result, path: Path) -> Path:
