@@ -1,7 +1,8 @@
 """Where the tasks of ``cnnav compare`` and ``cnnav sweep`` run: one small interface, three
 executors.
 
-* :class:`LocalExecutor`: a pool of ``jobs`` spawned worker processes (the default).
+* :class:`LocalExecutor`: a pool of ``jobs`` worker processes (the default), forked from a
+  fork server on Linux (:func:`worker_context`), spawned elsewhere.
 * :class:`InlineExecutor`: every task at once in this process (a real robot, ``--jobs 1``).
 * :class:`RayExecutor`: Ray tasks, on a local Ray or an existing cluster (``--address``).
 
@@ -160,11 +161,29 @@ def _worker_init() -> None:
             fh.write(f"{os.getpid()}\n")
 
 
+#: what the fork server imports and warms once (:func:`worker_context`)
+WORKER_PRELOAD = "cnnav.jobs.forkserver"
+
+
+def worker_context() -> mp.context.BaseContext:
+    """How local workers start. Linux: forked from a fork server (a fresh single-threaded
+    process, started with the first pool of this process, that has imported the tasks'
+    modules and loaded the compiled kernels once: :mod:`cnnav.jobs.forkserver`), so a worker
+    starts in milliseconds instead of ~1 s of CPU for its imports and kernels; elsewhere,
+    spawned. Neither copies this process's state (threads, a half-written log). The server
+    ignores Ctrl-C and dies with this process, and its workers with it (PR_SET_PDEATHSIG)."""
+    if sys.platform.startswith("linux"):
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload([WORKER_PRELOAD])
+        return ctx
+    return mp.get_context("spawn")  # pragma: no cover - not Linux
+
+
 class LocalExecutor(Executor):
-    """A pool of ``jobs`` spawned worker processes."""
+    """A pool of ``jobs`` worker processes (:func:`worker_context`)."""
 
     def __init__(self, jobs: int):
-        self._pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn"),
+        self._pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=worker_context(),
                                             initializer=_worker_init)
         self._futures: dict[cf.Future, Any] = {}
 
