@@ -154,6 +154,16 @@ def _process_start(pid: int) -> str | None:
     return f"{boot}:{stat.rpartition(')')[2].split()[19]}"
 
 
+def _process_state(pid: int) -> str | None:
+    """The state letter of process ``pid`` (``R``, ``S``, ``Z`` for a zombie, ...; Linux
+    ``/proc``; None elsewhere or if there is no such process)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    return stat.rpartition(")")[2].split()[0]
+
+
 def this_process() -> dict[str, Any]:
     """The manifest's ``process``: pid, host and start (:func:`_process_start`) of this one."""
     pid = os.getpid()
@@ -175,6 +185,8 @@ def process_alive(process: dict[str, Any] | None) -> bool | None:
         return False
     except PermissionError:  # another user's process has that pid
         pass
+    if _process_state(pid) in ("Z", "X"):  # killed, not yet reaped by its parent: gone
+        return False
     started = process.get("started")
     now_started = _process_start(pid)
     if started is not None and now_started is not None:

@@ -3,6 +3,7 @@ import os
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -11,6 +12,8 @@ from cnnav.errors import CnnavError
 from cnnav.runs import (
     BackgroundWriter,
     Run,
+    _process_start,
+    _process_state,
     atomic_write_text,
     fresh_run_dir,
     read_manifest,
@@ -82,6 +85,20 @@ def test_a_run_whose_process_is_gone_reads_as_died(tmp_path):
     dead = {**this_process(), "pid": int(gone.stdout)}
     m = read_manifest(_manifest_of(run.path, dead))
     assert (m["status"], m["status_written"]) == ("died", "running") and still_running(m) is None
+    # killed and not yet reaped by its parent (a zombie: SIGKILL, then the reader looks at
+    # once): gone too
+    zombie = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        started = _process_start(zombie.pid)
+        zombie.kill()
+        deadline = time.monotonic() + 5
+        while _process_state(zombie.pid) != "Z" and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert _process_state(zombie.pid) == "Z"
+        killed = {**this_process(), "pid": zombie.pid, "started": started}
+        assert read_manifest(_manifest_of(run.path, killed))["status"] == "died"
+    finally:
+        zombie.wait()
     # the pid reused by another process (this one): not the run's process either
     reused = {**this_process(), "started": "another-boot:123"}
     assert read_manifest(_manifest_of(run.path, reused))["status"] == "died"
