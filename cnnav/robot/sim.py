@@ -68,8 +68,9 @@ class SimRobot(Robot):
         fast: the fast path of the physics steps (Chipmunk called directly,
         :meth:`~cnnav.robot.world.World.drive`); False runs the plain pymunk version, which
         gives the same readings bit for bit (the tests compare them). The sonar ring is
-        always :class:`~cnnav.robot.sonar.RingCaster`, which falls back to pymunk's public
-        API by itself (tests/robot/test_sonar.py checks it against the plain functions).
+        always :class:`~cnnav.robot.sonar.RingCaster` (compiled ray casts against the arena's
+        shapes, or pymunk's public API by itself; tests/robot/test_sim_fastpath.py checks it
+        against the plain functions, bit for bit).
     """
 
     reset_tolerance_m = 0.02

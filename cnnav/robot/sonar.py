@@ -109,11 +109,13 @@ def cast_rays(
 
 class RingCaster:
     """The ring's ranges at a pose, the fast way: the same numbers as :func:`ray_segments`,
-    :func:`cast_rays` and :func:`sonar_ranges` (bit for bit; tests/robot/test_sonar.py checks
-    it on random poses in every bundled arena), with the beam geometry cached, plain floats
-    instead of arrays of a few elements, and Chipmunk's ``cpSpaceSegmentQueryFirst`` called
-    directly (the call pymunk's ``Space.segment_query_first`` makes, without building its
-    result objects). Without pymunk's cffi binding it falls back to those functions.
+    :func:`cast_rays` and :func:`sonar_ranges` (bit for bit; tests/robot/test_sim_fastpath.py
+    checks it on random poses in every bundled arena), with the beam geometry cached. A space
+    whose walls are all static segments, circles and polygons (every arena's) is read once
+    into arrays and every ray of a reading cast in one compiled call (:mod:`cnnav.robot.raycast`,
+    Chipmunk's segment queries written out; :meth:`read` adds the noise there too); any other
+    space goes through Chipmunk's ``cpSpaceSegmentQueryFirst``, called directly, and without
+    pymunk's cffi binding through those functions.
 
     ``origins``, ``angles``: :func:`beam_layout`; ``rays`` per sonar; ``max_m`` ray length and
     ``min_m`` [m]; ``shape_filter``: what the rays see.
