@@ -74,7 +74,12 @@ def test_emulate_serves_until_ctrl_c(mode, repo, config):
         assert lines[-1].startswith("disconnected")
     finally:
         proc.send_signal(signal.SIGINT)
-        out, err = proc.communicate(timeout=10)
+        try:
+            out, err = proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:  # never left running after the test
+            proc.kill()
+            proc.communicate()
+            raise
     assert proc.returncode == 0, err
     assert "stopped" in out
 
