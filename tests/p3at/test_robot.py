@@ -41,7 +41,7 @@ def test_odometry_pose_maps_the_controller_frame_onto_the_arena():
 
 def test_conformance_over_tcp(emulators, config, three_rooms):
     # three times real time: the checks are about where the robot ends, not how fast
-    host = f"127.0.0.1:{emulators(config, three_rooms, speed=3.0).serve_tcp(0)}"
+    host = f"127.0.0.1:{emulators(config, three_rooms, speed=6.0).serve_tcp(0)}"
     passed = check_robot(
         lambda: open_robot("mobilesim", config, three_rooms, host=host),
         sonar=config.robot.sonar,
@@ -53,7 +53,7 @@ def test_conformance_over_tcp(emulators, config, three_rooms):
 
 def test_serial_path_over_a_pty(emulators, config, three_rooms):
     # XPOS / YPOS start 300 counts below the 15-bit wrap: the first move wraps
-    emu = emulators(config, three_rooms, start_pose=POSE, count_offset=0x7FFF - 300, speed=3.0)
+    emu = emulators(config, three_rooms, start_pose=POSE, count_offset=0x7FFF - 300, speed=6.0)
     path = emu.serve_pty()
     with open_robot("p3at", config, three_rooms, port=path, baud=9600) as robot:
         info = robot.link.info
@@ -75,7 +75,9 @@ def test_serial_path_over_a_pty(emulators, config, three_rooms):
 
 
 def test_a_short_run_over_tcp(emulators, config, corridor):
-    emu = emulators(config, corridor, speed=3.0)  # three times real time
+    # six times real time; blocked (no progress) after 0.5 s of wall time, not 1 s
+    config = config.model_copy(update={"link": config.link.model_copy(update={"stall_s": 0.5})})
+    emu = emulators(config, corridor, speed=6.0)
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", config, corridor, host=f"127.0.0.1:{port}") as robot:
         r = robot.reset(rng=np.random.default_rng(0), targets=[1, 2])
@@ -97,7 +99,7 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
         assert _near(r.pose, Pose(1.75, 1.5, 0.0), 0.005)
         assert robot.pose_log[-1].truth == r.pose  # MobileSim: the pose is SIM_STAT's
         assert r.pose.distance_to(robot.odometry().x, robot.odometry().y) < 0.005
-        assert max(times) < 0.5  # 0.25 m in ~1 s of the robot's time (0.33 s at speed 3)
+        assert max(times) < 0.5  # 0.25 m in ~1 s of the robot's time (0.17 s at speed 6)
         robot.act(Action(0.0, 1.5))  # into the wall at x = 2.95
         r = robot.sense()
         assert r.collided and r.moved_m < 1.0  # MobileSim: stall bits, never a bumper
@@ -114,7 +116,7 @@ def test_a_short_run_over_tcp(emulators, config, corridor):
 
 def test_odometry_pose_when_true_pose_is_off(emulators, config, corridor):
     cfg = config.model_copy(update={"link": config.link.model_copy(update={"true_pose": False})})
-    emu = emulators(cfg, corridor)
+    emu = emulators(cfg, corridor, speed=6.0)
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", cfg, corridor, host=f"127.0.0.1:{port}") as robot:
         robot.reset(rng=np.random.default_rng(0), pose=Pose(1.0, 1.0, 45.0))
@@ -151,7 +153,7 @@ def test_actions_end_on_their_goal_at_rest_within_two_seconds(emulators, config,
     """Velocity control closed on odometry: MobileSim's proportional MOVE took ~14 s for
     250 mm and was counted done 10 mm short, the rest creeping into the next rotation;
     whole-degree THPOS left rotations ~1 deg short after a 1 s 'no progress' STOP."""
-    emu = emulators(config, corridor_free, speed=2.0, profile=profile)
+    emu = emulators(config, corridor_free, speed=6.0, profile=profile)
     host = f"127.0.0.1:{emu.serve_tcp(0)}"
     with open_robot("mobilesim", config, corridor_free, host=host) as robot:
         robot.simulator = profile == "mobilesim"  # the firmware has no SIM_* commands
