@@ -4,6 +4,9 @@ in numba, operation for operation, so that a ray's hit fraction is the one
 ``cpSpaceSegmentQueryFirst`` returns, bit for bit (tests/robot/test_sim_fastpath.py compares
 them on random poses in every bundled arena).
 
+Division follows IEEE 754 (numba's ``error_model="numpy"``), as in C: a degenerate segment
+(both ends at one point) gives Chipmunk's NaN arithmetic, not a ZeroDivisionError.
+
 Why: the ring's 40 rays per reading cost ~50 us through pymunk's cffi binding (one call per
 ray plus the Python around it), a third of a simulated action; here one call casts them all.
 The arena's static shapes are few (tens), so every ray is tested against every shape; the
@@ -86,7 +89,7 @@ def static_geometry(space: pymunk.Space, shape_filter: pymunk.ShapeFilter) -> St
                           np.asarray(starts, dtype=np.int64), as2(bounds, 3))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _circle_alpha(cx, cy, r, ax, ay, bx, by):
     """CircleSegmentQuery (radius 0): the hit fraction of a -> b on the circle, 1.0 if none."""
     dax, day = ax - cx, ay - cy
@@ -103,7 +106,7 @@ def _circle_alpha(cx, cy, r, ax, ay, bx, by):
     return 1.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _closest_dist(px, py, ax, ay, bx, by):
     """|p - closest point of segment a-b| (cpClosetPointOnSegment, then cpvlength)."""
     dx, dy = ax - bx, ay - by
@@ -114,7 +117,7 @@ def _closest_dist(px, py, ax, ay, bx, by):
     return math.sqrt(qx * qx + qy * qy)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def inside(ax, ay, segs, circles, poly_v, poly_n, poly_r, poly_start):
     """Whether the point a [m] lies within (or on) a static shape: the point query with which
     ``cpShapeSegmentQuery`` starts (a segment from there hits at fraction 0)."""
@@ -144,7 +147,7 @@ def inside(ax, ay, segs, circles, poly_v, poly_n, poly_r, poly_start):
     return False
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def ray_hit(ax, ay, bx, by, segs, circles, poly_v, poly_n, poly_r, poly_start, keep):
     """The smallest hit fraction of a -> b [m] on the outlines of the static shapes with
     ``keep`` True (in the order of ``bounds``; 1.0: none), for a start outside every shape
@@ -219,7 +222,7 @@ def ray_hit(ax, ay, bx, by, segs, circles, poly_v, poly_n, poly_r, poly_start, k
     return best
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def first_hit(ax, ay, bx, by, segs, circles, poly_v, poly_n, poly_r, poly_start, bounds):
     """The fraction along a -> b [m] of the first static shape hit (1.0: none, 0.0: a inside
     one): ``cpSpaceSegmentQueryFirst`` with radius 0 over the geometry."""
@@ -233,7 +236,7 @@ def first_hit(ax, ay, bx, by, segs, circles, poly_v, poly_n, poly_r, poly_start,
 _CULL_MARGIN_M = 1e-6
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def _in_beam(ox, oy, a_min, a_max, length, bounds, keep):
     """``keep[j]``: shape ``j``'s circle meets the beam from (ox, oy) [m] between the world
     directions ``a_min`` and ``a_max`` [rad] (less than pi apart), ``length`` [m] long. A
@@ -248,7 +251,7 @@ def _in_beam(ox, oy, a_min, a_max, length, bounds, keep):
                    and cx * cx + cy * cy <= reach * reach)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, inline="always", error_model="numpy")
 def ring_nearest(x, y, theta, sonar_xy, sonar_rays, angles, length, segs, circles, poly_v,
                  poly_n, poly_r, poly_start, bounds, out):
     """Per sonar, the smallest hit fraction of its rays (1.0: no echo within ``length``) into
@@ -283,7 +286,7 @@ def ring_nearest(x, y, theta, sonar_xy, sonar_rays, angles, length, segs, circle
         out[i] = best
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def ring_ranges(x, y, theta, sonar_xy, sonar_rays, angles, min_m, max_m, noise, segs,
                 circles, poly_v, poly_n, poly_r, poly_start, bounds, out):
     """The ring's ranges [m] into ``out``: :func:`ring_nearest` (rays ``max_m`` long) clipped

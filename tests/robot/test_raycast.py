@@ -24,6 +24,8 @@ def _space_of_every_kind() -> pymunk.Space:
         pymunk.Poly(body, [(1.0, 0.6), (1.8, 0.7), (1.6, 1.2), (0.9, 1.1)]),
         pymunk.Poly(body, [(2.8, 0.4), (3.4, 0.5), (3.1, 1.0)], radius=0.04),  # bevelled
         pymunk.Poly.create_box(body, (0.4, 0.4)),  # about the origin: on the first wall
+        pymunk.Segment(body, (2.5, 2.5), (2.5, 2.5), 0.05),  # degenerate: a point
+        pymunk.Segment(body, (0.3, 3.2), (0.3, 3.2), 0.0),
     ]
     flt = pymunk.ShapeFilter(categories=world.WALLS)
     for s in shapes:
