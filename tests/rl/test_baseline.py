@@ -22,6 +22,8 @@ from cnnav.errors import CnnavError  # noqa: E402
 from cnnav.jobs.test import EpisodeSpec  # noqa: E402
 from cnnav.rl.baseline import budget, check_baselines, load_ppo, ppo_episode, train_ppo  # noqa: E402
 
+pytestmark = pytest.mark.slow  # torch and PPO training: started first (tests/conftest.py)
+
 #: a tiny PPO: two rollouts of 64 actions
 TINY = ["baseline.n_steps=64", "baseline.batch_size=32", "baseline.n_epochs=2"]
 

@@ -22,6 +22,9 @@ from cnnav.rl.env import EnvArgumentError, NavArenaEnv  # noqa: E402
 NEAR_TARGET = 4
 
 
+pytestmark = pytest.mark.slow  # torch and PPO training: started first (tests/conftest.py)
+
+
 def steer(env: NavArenaEnv) -> np.ndarray:
     """An action that turns towards the active target's true bearing."""
     b = env.unwrapped._reading.target_bearing_deg
