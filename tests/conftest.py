@@ -31,9 +31,12 @@ def pytest_configure(config):
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     import numpy as np
+    import pymunk
 
     from cnnav.config import RDCNNConfig
+    from cnnav.jobs.executor import warm_kernels
     from cnnav.model.rdcnn import settle, settler_for
+    from cnnav.robot import raycast, world
 
     rng = np.random.default_rng(0)
     for params in (RDCNNConfig(), RDCNNConfig(integrator="euler", dt=0.01)):
@@ -42,26 +45,9 @@ def pytest_configure(config):
             x2 = rng.uniform(-0.005, 0.005, (n, 4, 4))
             settle(x1[0] if n == 1 else x1, x2[0] if n == 1 else x2, params)
         settler_for(params).code(x1[0], x2[0])
-    _warm_raycast()
-
-
-def _warm_raycast():
-    """The sonar kernels (cnnav.robot.raycast) on a one-wall space."""
-    import numpy as np
-    import pymunk
-
-    from cnnav.robot import raycast, world
-
-    space = pymunk.Space()
-    wall = pymunk.Segment(space.static_body, (1.0, -1.0), (1.0, 1.0), 0.05)
-    wall.filter = pymunk.ShapeFilter(categories=world.WALLS)
-    space.add(wall)
-    g = raycast.static_geometry(space, world.wall_filter())
-    raycast.first_hit(0.0, 0.0, 2.0, 0.0, *g)
-    out = np.empty(1)
-    raycast.ring_ranges(0.0, 0.0, 0.0, np.zeros((1, 2)), np.ones(1, dtype=np.int64),
-                        np.zeros(1), 0.15, 5.0, np.empty(0), *g, out)
-    assert 0.9 < out[0] < 1.0
+    warm_kernels()  # what the workers' tasks load (the sonar kernels among them)
+    empty = raycast.static_geometry(pymunk.Space(), world.wall_filter())
+    raycast.first_hit(0.0, 0.0, 1.0, 0.0, *empty)  # the tests' own entry point
 
 
 def pytest_collection_modifyitems(config, items):

@@ -138,23 +138,48 @@ class InlineExecutor(Executor):
         self._queue.clear()
 
 
+def die_with_parent() -> None:
+    """SIGKILL this process when its parent ends, even a SIGKILLed parent (Linux's
+    PR_SET_PDEATHSIG; elsewhere nothing)."""
+    if not sys.platform.startswith("linux"):  # pragma: no cover
+        return
+    import ctypes
+
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() == 1:  # the parent ended before prctl took effect
+        os._exit(1)
+
+
+def warm_kernels() -> None:
+    """Load the compiled kernels a task uses (compiling them if numba's cache has not got
+    them): the settle kernel of the default parameters and the sonar kernels, by one action
+    of the simulator in the bundled default arena. Changes no result."""
+    import numpy as np
+
+    from cnnav.config import ExperimentConfig
+    from cnnav.model.rdcnn import settler_for
+    from cnnav.robot.interface import Action
+    from cnnav.robot.sim import SimRobot
+
+    cfg = ExperimentConfig()
+    settler_for(cfg.rdcnn).code(np.zeros((4, 4)), np.full((4, 4), 1e-3))
+    robot = SimRobot.from_config(cfg)
+    robot.reset(rng=np.random.default_rng(0))
+    robot.act(Action(0.0, 0.0))
+    robot.close()
+
+
 def _worker_init() -> None:
     """Local workers only record a Ctrl-C (:class:`cnnav.phases.StopRequest`): a phase loop
     then stops after its current action, also one that had not started when the signal came
     (a terminal's Ctrl-C and the parent's forwarded one can both arrive before a learning
     run's first action), so a worker is never broken while it computes results; the parent
-    decides. On Linux they die with the parent, even a SIGKILLed one (PR_SET_PDEATHSIG)."""
+    decides. They die with their parent (:func:`die_with_parent`)."""
     from cnnav.phases import StopRequest
 
     signal.signal(signal.SIGINT, StopRequest())
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        PR_SET_PDEATHSIG = 1
-        libc = ctypes.CDLL(None, use_errno=True)
-        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-        if os.getppid() == 1:  # the parent died before prctl took effect
-            os._exit(1)
+    die_with_parent()
     pid_file = os.environ.get("CNNAV_WORKER_PIDS")
     if pid_file:  # for tests: where the workers are, to check that none survives
         with open(pid_file, "a") as fh:
