@@ -278,6 +278,19 @@ def test_counts_and_a_zero_cap():
     assert robot.actions == []
 
 
+def _sigint_twice(said: list):
+    """A progress callback that sends two Ctrl-Cs in one action, noting in ``said`` what ran
+    after each."""
+
+    def twice(rec, res):
+        os.kill(os.getpid(), signal.SIGINT)
+        said.append("first deferred")
+        os.kill(os.getpid(), signal.SIGINT)
+        said.append("second deferred")
+
+    return twice
+
+
 def _sigint_at(step: int, after: list):
     def progress(rec, res):
         if rec.step == step:
@@ -299,11 +312,7 @@ def test_the_first_ctrl_c_stops_after_the_action_the_second_at_once():
 
     said: list[str] = []
 
-    def twice(rec, res):
-        os.kill(os.getpid(), signal.SIGINT)
-        said.append("first deferred")
-        os.kill(os.getpid(), signal.SIGINT)
-        said.append("second deferred")
+    twice = _sigint_twice(said)
 
     robot = ScriptedRobot([reading()] * 5)
     p, _ = phase(robot, max_actions=5, progress=twice)
@@ -337,11 +346,7 @@ def test_under_a_stop_request_a_worker_stops_after_the_action_and_keeps_a_late_l
     try:
         said: list[str] = []
 
-        def twice(rec, res):
-            os.kill(os.getpid(), signal.SIGINT)
-            said.append("first deferred")
-            os.kill(os.getpid(), signal.SIGINT)
-            said.append("second deferred")
+        twice = _sigint_twice(said)
 
         robot = ScriptedRobot([reading()] * 5)
         p, keep = phase(robot, max_actions=5, progress=twice)
