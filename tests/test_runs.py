@@ -3,9 +3,9 @@ import os
 import socket
 import subprocess
 import sys
-import time
 
 import pytest
+from waiting import until
 
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
@@ -91,10 +91,7 @@ def test_a_run_whose_process_is_gone_reads_as_died(tmp_path):
     try:
         started = _process_start(zombie.pid)
         zombie.kill()
-        deadline = time.monotonic() + 5
-        while _process_state(zombie.pid) != "Z" and time.monotonic() < deadline:
-            time.sleep(0.01)
-        assert _process_state(zombie.pid) == "Z"
+        assert until(lambda: _process_state(zombie.pid) == "Z", 5, 0.01)
         killed = {**this_process(), "pid": zombie.pid, "started": started}
         assert read_manifest(_manifest_of(run.path, killed))["status"] == "died"
     finally:

@@ -6,8 +6,9 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
+
+from waiting import until
 
 
 def start(args: list[str], pid_file: Path) -> subprocess.Popen:
@@ -31,14 +32,6 @@ def compare_args(config: Path, out: Path, *sets: str) -> list[str]:
             str(out), "--logs", "--no-figures", *[a for s in sets for a in ("--set", s)]]
 
 
-def wait_for(cond, timeout: float = 60.0, what: str = "condition") -> None:
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
-
-
 def pids(pid_file: Path) -> list[int]:
     return [int(x) for x in pid_file.read_text().split()] if pid_file.exists() else []
 
@@ -54,9 +47,4 @@ def alive(pid: int) -> bool:
 
 def none_alive(pid_list: list[int], timeout: float = 10.0) -> bool:
     """Whether every process of ``pid_list`` is gone within ``timeout`` seconds."""
-    deadline = time.monotonic() + timeout
-    while any(alive(p) for p in pid_list):
-        if time.monotonic() > deadline:
-            return False
-        time.sleep(0.05)
-    return True
+    return until(lambda: not any(alive(p) for p in pid_list), timeout, 0.05)

@@ -9,7 +9,8 @@ import signal
 import time
 
 import pytest
-from procs import compare_args, none_alive, pids, start, wait_for
+from procs import compare_args, none_alive, pids, start
+from waiting import wait_for
 
 from cnnav.modelfile import load_model
 

@@ -9,6 +9,7 @@ import time
 
 import pytest
 from procs import compare_args
+from waiting import wait_for
 
 from cnnav.modelfile import load_model
 from cnnav.recording.inspect import log_info
@@ -32,13 +33,9 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
         "learning.max_actions=200000",
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
+    log = out / "log.mcap"
     # wait until the run has started acting (the log file grows past its header)
-    while time.monotonic() < deadline:
-        log = out / "log.mcap"
-        if log.exists() and log.stat().st_size > 20_000:
-            break
-        time.sleep(0.1)
+    wait_for(lambda: log.exists() and log.stat().st_size > 20_000, 60, "the run's actions")
     time.sleep(0.5)
     os.kill(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
@@ -66,11 +63,9 @@ def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
-    deadline = time.monotonic() + 90
     log = out / "learn" / "seed-0" / "log.mcap"
     # wait until the learning run has started acting (its log grows past its header)
-    while time.monotonic() < deadline and not (log.exists() and log.stat().st_size > 20_000):
-        time.sleep(0.1)
+    wait_for(lambda: log.exists() and log.stat().st_size > 20_000, 90, "the run's actions")
     time.sleep(0.5)
     os.killpg(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)

@@ -8,7 +8,7 @@ import subprocess
 import sys
 
 import pytest
-from procs import wait_for
+from waiting import wait_for
 
 from cnnav.config import load_config
 from cnnav.errors import CnnavError
@@ -47,9 +47,12 @@ def test_sigkill_then_resume(tmp_path, default_config_path, no_figures):
     manifest = read_manifest(killed)
     assert (manifest["status"], manifest["status_written"]) == ("died", "running")
     checkpoint = load_model(killed / "model.json")
-    step = _step(killed)
-    assert step % EVERY == 0 and step >= 2 * EVERY
-    assert sum(p.count for p in checkpoint.patterns) == step
+    # the state that goes with model.json: state.json, or, if the kill fell between the two
+    # files' replacements, the newer state left pending beside it
+    _, resumable, state = load_resume(killed, [])
+    step = state.step
+    assert step % EVERY == 0 and step >= 2 * EVERY and step in (_step(killed), _step(killed) + EVERY)
+    assert resumable == checkpoint and sum(p.count for p in checkpoint.patterns) == step
     assert not (killed / "summary.json").exists()  # only the checkpoint: the run never ended
 
     # the readers of manifests pass it over or refuse it, naming it died

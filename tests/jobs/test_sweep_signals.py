@@ -9,7 +9,8 @@ import os
 import signal
 
 import pytest
-from procs import none_alive, pids, start, wait_for
+from procs import none_alive, pids, start
+from waiting import wait_for
 
 from cnnav.jobs.sweep import build_plan, load_plan, read_task, run_sweep, task_path
 

@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 import pytest
+from waiting import until
 
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
@@ -33,15 +34,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _until(pred, timeout: float = 3.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.02)
-    return pred()
 
 
 def _ends_safely(commands: tuple[int, ...]) -> bool:
@@ -96,7 +88,7 @@ def test_no_sip_after_open_is_a_clear_error(emulators, config, three_rooms):
     emu.pause_sips()
     with pytest.raises(LinkError, match="no SIP"):
         P3atLink.tcp(f"127.0.0.1:{port}", _fast(config, sip_timeout_s=0.5).link)
-    assert _until(lambda: _ends_safely(emu.snapshot().commands))
+    assert until(lambda: _ends_safely(emu.snapshot().commands))
 
 
 def test_still_open_from_before_is_closed_and_synced_again(emulators, config, three_rooms):
@@ -109,7 +101,7 @@ def test_still_open_from_before_is_closed_and_synced_again(emulators, config, th
         assert s.commands[i + 1 : i + 5] == (0, 1, 2, 1)  # ... then SYNC0-2 and OPEN
         assert link.info.subclass == "p3at-sh" and link.info.dist_conv == 1.0
         assert link.wait_new(link.latest().count, 1.0)
-    assert _until(lambda: not emu.snapshot().open)
+    assert until(lambda: not emu.snapshot().open)
 
 
 # --------------------------------------------------------------------------- keep-alive
@@ -136,11 +128,11 @@ def test_the_firmware_watchdog_stops_the_robot_when_commands_stop(emulators, con
     emu = emulators(config, three_rooms, watchdog_s=0.5, profile="arcos")
     sock = _raw_open(emu.serve_tcp(0))
     try:
-        assert _until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
+        assert until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
         moving_at = time.monotonic()
-        assert _until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
+        assert until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
         assert time.monotonic() - moving_at > 0.3
-        assert _until(lambda: not emu.snapshot().moving, 1.0)  # stopped ...
+        assert until(lambda: not emu.snapshot().moving, 1.0)  # stopped ...
         assert emu.snapshot().open  # ... and still open
     finally:
         sock.close()
@@ -150,13 +142,13 @@ def test_mobilesim_only_warns_when_its_client_goes_silent(emulators, config, thr
     emu = emulators(config, three_rooms, watchdog_s=0.3, speed=3.0, profile="mobilesim")
     sock = _raw_open(emu.serve_tcp(0))
     try:
-        assert _until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
+        assert until(lambda: emu.snapshot().watchdog_trips == 1, 2.0)
         time.sleep(0.3)
         s = emu.snapshot()
         assert s.moving and s.v_mm_s > 250 and s.open  # VEL 300 goes on through the silence
     finally:
         sock.close()
-    assert _until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
+    assert until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
 
 
 def test_keepalive_prevents_the_watchdog(emulators, config, three_rooms):
@@ -168,7 +160,7 @@ def test_keepalive_prevents_the_watchdog(emulators, config, three_rooms):
         s = emu.snapshot()
         assert s.watchdog_trips == 0 and s.moving
         assert s.commands[-3:] == (0, 0, 0)  # PULSEs kept it alive
-    assert _until(lambda: not emu.snapshot().moving, 1.0)
+    assert until(lambda: not emu.snapshot().moving, 1.0)
 
 
 # --------------------------------------------------------------------------- exit paths
@@ -178,12 +170,12 @@ def test_an_exception_in_the_control_loop_leaves_the_robot_stopped(mobilesim, co
         with open_robot("mobilesim", config, three_rooms, host=host) as robot:
             robot.reset(rng=np.random.default_rng(0))
             robot.link.send(codec.vel_cmd(300))
-            assert _until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
+            assert until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
             raise RuntimeError("controller bug")
-    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+    assert until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
     s = emu.snapshot()
     assert not s.open and not s.motors_on
-    assert _until(lambda: not emu.snapshot().moving, 1.0)
+    assert until(lambda: not emu.snapshot().moving, 1.0)
     rest = emu.snapshot().pose
     time.sleep(0.3)
     assert emu.snapshot().pose == rest  # and it stays there
@@ -203,13 +195,13 @@ def test_ctrl_c_during_an_action_stops_the_robot(mobilesim, config, three_rooms)
             cmds = emu.snapshot().commands
             return cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.VEL)) :]
 
-        assert _until(lambda: STOP in after_move(), 1.0)  # act's own STOP ...
+        assert until(lambda: STOP in after_move(), 1.0)  # act's own STOP ...
         assert CLOSE not in after_move()  # ... before any close
-        assert _until(lambda: not emu.snapshot().moving, 1.0)
+        assert until(lambda: not emu.snapshot().moving, 1.0)
         assert emu.snapshot().open
     finally:
         robot.close()
-    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+    assert until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
 
 
 def test_silent_robot_is_a_lost_link(mobilesim, config, three_rooms):
@@ -225,13 +217,13 @@ def test_silent_robot_is_a_lost_link(mobilesim, config, three_rooms):
         robot.act(Action(0.0, 1.0))
     assert time.monotonic() - t < 2.0
     assert isinstance(err.value, CnnavError)  # the CLI prints it, exit 2
-    assert _until(lambda: not emu.snapshot().commanded, 0.5)  # STOP sent on loss
+    assert until(lambda: not emu.snapshot().commanded, 0.5)  # STOP sent on loss
     with pytest.raises(LinkLostError):
         robot.sense()
     assert robot.pose_log[-1].truth == before.pose  # what was done is still there
     robot.close()
     robot.close()
-    assert _until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+    assert until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
 
 
 def test_dropped_connection_is_a_lost_link(mobilesim, config, three_rooms):
@@ -241,8 +233,8 @@ def test_dropped_connection_is_a_lost_link(mobilesim, config, three_rooms):
         threading.Timer(0.3, emu.drop_client).start()
         with pytest.raises(LinkLostError, match="connection closed by the robot"):
             robot.act(Action(0.0, 1.0))
-    assert _until(lambda: not emu.snapshot().open, 1.0)
-    assert _until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
+    assert until(lambda: not emu.snapshot().open, 1.0)
+    assert until(lambda: not emu.snapshot().moving, 1.0)  # a client gone: the robot stops
 
 
 def test_interpreter_exit_closes_the_link(mobilesim, repo):
@@ -263,7 +255,7 @@ def test_interpreter_exit_closes_the_link(mobilesim, repo):
     )
     assert out.returncode == 0, out.stderr
     assert "exiting" in out.stdout
-    assert _until(lambda: not emu.snapshot().open, 1.0)
+    assert until(lambda: not emu.snapshot().open, 1.0)
     s = emu.snapshot()
     assert _ends_safely(s.commands) and not s.open and not s.motors_on
     assert s.sessions == 1 and s.closes == 1  # CLOSE came from atexit, not from a disconnect
@@ -279,11 +271,11 @@ def test_a_lost_link_hangs_up_and_the_robot_stops(emulators, config, three_rooms
     link = P3atLink.tcp(f"127.0.0.1:{port}", _fast(config, sip_timeout_s=0.3).link)
     try:
         link.send(codec.vel_cmd(200))
-        assert _until(lambda: emu.snapshot().v_mm_s > 150, 1.0)
+        assert until(lambda: emu.snapshot().v_mm_s > 150, 1.0)
         emu.deafen()
         emu.pause_sips()
-        assert _until(lambda: link.lost is not None, 1.5)
-        assert _until(lambda: not emu.snapshot().moving, 1.0)
+        assert until(lambda: link.lost is not None, 1.5)
+        assert until(lambda: not emu.snapshot().moving, 1.0)
         assert emu.snapshot().open is (profile == "arcos")  # MobileSim: the session ended
         if profile == "arcos":
             assert emu.snapshot().watchdog_trips == 1  # the watchdog did it
@@ -341,7 +333,7 @@ def test_an_idle_client_is_timed_out_and_the_next_one_told_plainly(emulators, co
         with pytest.raises(LinkError, match="closed the connection during the handshake .*busy"):
             P3atLink.tcp(f"127.0.0.1:{port}", config.link)
         assert emu.refused == 1
-        assert _until(lambda: idle.recv(10) == b"", 1.5)  # the idle client was let go ...
+        assert until(lambda: idle.recv(10) == b"", 1.5)  # the idle client was let go ...
         with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:  # ... and the next served
             assert link.info.subclass == "p3at"
     finally:

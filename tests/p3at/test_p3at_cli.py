@@ -6,10 +6,10 @@ import signal
 import socket
 import subprocess
 import sys
-import time
 
 import pytest
 from typer.testing import CliRunner
+from waiting import until
 
 from cnnav.cli import app
 from cnnav.p3at import check_lines
@@ -30,9 +30,7 @@ def test_robot_check_prints_the_robot_and_disconnects(mobilesim, default_config_
     line = next(ln for ln in out.splitlines() if ln.startswith("sonar ranges"))
     ranges = [float(x) for x in line.split()[4::2]]
     assert len(ranges) == 8 and all(0.15 <= r <= 5.0 for r in ranges)
-    deadline = time.monotonic() + 1.0
-    while emu.snapshot().open and time.monotonic() < deadline:
-        time.sleep(0.02)
+    assert until(lambda: not emu.snapshot().open)  # the emulator has handled the CLOSE
     assert emu.snapshot().commands[-3:] == (29, 4, 2)  # STOP, ENABLE 0, CLOSE
     assert not emu.snapshot().motors_on
 

@@ -4,6 +4,7 @@ import json
 
 import pytest
 from typer.testing import CliRunner
+from waiting import until
 
 from cnnav.cli import app
 from cnnav.config import load_config
@@ -54,8 +55,10 @@ def test_cnnav_test_over_mobilesim_completes(
     assert counts["/metrics"] == 12
     # the robot really moved in the emulated world: 12 actions of up to 0.25 m
     assert 0.5 < result["path_length_m"] <= 12 * 0.25 + 0.05
+    # the link closed safely: STOP, ENABLE 0, CLOSE (handled by the emulator's thread)
+    assert until(lambda: not emu.snapshot().open)
     state = emu.snapshot()
-    assert not state.open and not state.motors_on  # the link closed safely: STOP, ENABLE 0, CLOSE
+    assert not state.motors_on
     start = three_rooms.start_pose()
     assert state.pose.distance_to(start.x, start.y) > 0.3
 
