@@ -1,4 +1,5 @@
 import os
+import signal
 import sys
 
 # This machine sets PYTHONDONTWRITEBYTECODE=1, and pip then installs without byte-code: every
@@ -27,7 +28,13 @@ def pytest_configure(config):
     """Compile the numba kernels once, here, before the xdist workers start (a no-op once
     numba's cache holds them): in a fresh clone the workers and the `python -m cnnav` runs of
     the signal tests otherwise all compiled the same kernels at the same time (a fresh clone's
-    first run: 97 s instead of 55 s)."""
+    first run: 97 s instead of 55 s).
+
+    And Python's Ctrl-C handler back: a suite started with SIGINT ignored (a script's
+    background job, ``pytest &``) would hand SIG_IGN on to its workers and subprocesses, and
+    the Ctrl-C tests would see none of their SIGINTs."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     import numpy as np
