@@ -66,6 +66,26 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
 
+#: test files one xdist worker runs together: all three import torch and Stable-Baselines3
+#: (~4 s of CPU in each process that trains a PPO), which, each in a worker of its own, the
+#: 2-core machine paid three times
+SAME_WORKER = {"torch": ("tests/rl/", "tests/jobs/test_compare_baselines.py")}
+
+
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadfile``, but each group of :data:`SAME_WORKER` one unit of work."""
+    from xdist.scheduler import LoadFileScheduling
+
+    class Scheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            for group, prefixes in SAME_WORKER.items():
+                if nodeid.startswith(prefixes):
+                    return group
+            return super()._split_scope(nodeid)
+
+    return Scheduling(config, log) if config.getvalue("dist") == "loadfile" else None
+
+
 @pytest.fixture(scope="session")
 def repo() -> Path:
     return REPO
