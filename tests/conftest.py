@@ -37,6 +37,30 @@ def pytest_configure(config):
         signal.signal(signal.SIGINT, signal.default_int_handler)
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
+    # the kernels' cache is keyed by their source files' stat: once warmed for these sources
+    # (pytest's cache remembers), loading them here again would only delay the workers' start
+    cache = getattr(config, "cache", None)
+    stamp = _sources_stamp()
+    if cache is not None and cache.get("cnnav/kernels_warmed_for", None) == stamp:
+        return
+    _warm_kernels()
+    if cache is not None:
+        cache.set("cnnav/kernels_warmed_for", stamp)
+
+
+def _sources_stamp() -> str:
+    """The numba version and the (path, mtime, size) of every cnnav source file."""
+    import hashlib
+    from importlib.metadata import version
+
+    h = hashlib.sha256(f"{version('numba')} {sys.executable}".encode())
+    for f in sorted((REPO / "cnnav").rglob("*.py")):
+        st = f.stat()
+        h.update(f"{f.relative_to(REPO)} {st.st_mtime_ns} {st.st_size}\n".encode())
+    return h.hexdigest()
+
+
+def _warm_kernels() -> None:
     import numpy as np
     import pymunk
 
