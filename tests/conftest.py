@@ -139,7 +139,7 @@ def no_figures(monkeypatch):
     import cnnav.draw.learning as learning
     import cnnav.draw.trajectory as trajectory
 
-    monkeypatch.setattr(learning, "plot_learning", lambda curves, out, diagnostics=None: [])
+    monkeypatch.setattr(learning, "plot_learning", lambda *a, **k: [])
     for name in ("plot_basins", "plot_legend", "plot_fig3"):
         monkeypatch.setattr(basins, name, lambda *a, **k: None)
     for name in ("plot_trajectory", "plot_pattern_sequence", "plot_distance"):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from cnnav.draw.common import draw_pattern, save_png
+from cnnav.draw.common import FigureTask, draw_pattern, draw_shared, save_png
 from cnnav.recording.curves import Curves
 from cnnav.recording.diagnostics import LearningDiagnostics
 
@@ -92,19 +92,23 @@ def plot_targets_collisions(c: Curves, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_learning(c: Curves, out: Path,
-                  diagnostics: LearningDiagnostics | None = None) -> list[Path]:
-    """All learning figures into ``out`` (``diagnostics.png`` with ``diagnostics``)."""
+def plot_learning(c: Curves, out: Path, diagnostics: LearningDiagnostics | None = None,
+                  processes: int = 1) -> list[Path]:
+    """All learning figures into ``out`` (``diagnostics.png`` with ``diagnostics``), drawn
+    by ``processes`` processes (:func:`cnnav.draw.common.draw_shared`)."""
     if len(c.step) == 0:
         return []
-    extra = [plot_diagnostics(diagnostics, out / "diagnostics.png")] if diagnostics else []
-    return [
-        plot_new_patterns(c, out / "new_patterns.png"),
-        plot_weights(c, out / "weights.png"),
-        plot_reward(c, out / "reward.png"),
-        plot_targets_collisions(c, out / "targets_collisions.png"),
-        *extra,
+    tasks: list[FigureTask] = [
+        (out / "new_patterns.png", lambda: plot_new_patterns(c, out / "new_patterns.png")),
+        (out / "weights.png", lambda: plot_weights(c, out / "weights.png")),
+        (out / "reward.png", lambda: plot_reward(c, out / "reward.png")),
+        (out / "targets_collisions.png",
+         lambda: plot_targets_collisions(c, out / "targets_collisions.png")),
     ]
+    if diagnostics:
+        tasks.append((out / "diagnostics.png",
+                      lambda: plot_diagnostics(diagnostics, out / "diagnostics.png")))
+    return draw_shared(tasks, processes)
 
 
 def plot_diagnostics(d: LearningDiagnostics, path: Path) -> Path:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import time
 from collections.abc import Iterator
 from contextlib import nullcontext
@@ -378,10 +379,11 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                         state=new_state)
 
 
-def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True) -> LearnSummary:
+def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True,
+                figure_processes: int = 1) -> LearnSummary:
     """A learn run's files: model.json and state.json (:func:`write_checkpoint`), curves.csv,
-    the figures (unless not ``figures``), summary.json; returns the summary with its
-    figures."""
+    the figures (unless not ``figures``; drawn by ``figure_processes`` processes),
+    summary.json; returns the summary with its figures."""
     write_checkpoint(run_dir, outcome.model, outcome.state)
     atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
     made = ()
@@ -389,7 +391,8 @@ def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True) -> L
         from cnnav.draw.learning import plot_learning
 
         made = tuple(p.name for p in plot_learning(outcome.curves, run_dir,
-                                                   outcome.summary.diagnostics))
+                                                   outcome.summary.diagnostics,
+                                                   processes=figure_processes))
     summary = replace(outcome.summary, figures=made)
     atomic_write_json(run_dir / "summary.json", summary.to_json())
     return summary
@@ -419,7 +422,8 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
                         log_path=run.path / "log.mcap" if log else None,
                         log_meta={"phase": "learn", **extra}, progress=progress,
                         checkpoint_dir=run.path)
-        summary = write_learn(run.path, outcome)
+        # the figures on two cores (0.85 -> 0.5 s): the run's last step, nothing else runs
+        summary = write_learn(run.path, outcome, figure_processes=min(2, _cores()))
         result = outcome.result
         if result.interrupted:
             run.status = "interrupted"
@@ -429,6 +433,14 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         raise type(result.error)(*result.error.problems,
                                  f"what was done is saved in {run.path}") from None
     return run.path, summary
+
+
+def _cores() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
 
 
 def learning_targets(config: ExperimentConfig, arena: Arena, rng: np.random.Generator,

@@ -1,12 +1,15 @@
+import os
 import struct
 import subprocess
 import sys
 import textwrap
+import time
 
+import pytest
 from matplotlib.figure import Figure
 
 from cnnav.draw.arena import ARENA_DPI, arena_figure, save_arena_png
-from cnnav.draw.common import save_png
+from cnnav.draw.common import draw_shared, save_png
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -87,3 +90,51 @@ def test_arena_png_keeps_its_own_dpi_and_size(config, three_rooms, tmp_path):
     data = save_arena_png(config, three_rooms, tmp_path / "arena.png").read_bytes()
     assert png_size(data) == (int(w_in * ARENA_DPI), int(h_in * ARENA_DPI))  # not cropped
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arena.png"]
+
+
+def _writes_pid(path):
+    def draw():
+        path.write_text(str(os.getpid()))
+        return path
+
+    return path, draw
+
+
+def test_draw_shared_splits_the_tasks_with_forked_processes_in_order(tmp_path):
+    tasks = [_writes_pid(tmp_path / f"{k}.txt") for k in range(5)]
+    assert draw_shared(tasks, processes=2) == [p for p, _ in tasks]
+    pids = [int(p.read_text()) for p, _ in tasks]
+    # every other task here, the rest in one forked process (gone now: waited for)
+    assert pids[0::2] == [os.getpid()] * 3
+    assert len(set(pids[1::2])) == 1 and pids[1] != os.getpid()
+    with pytest.raises(ChildProcessError):
+        os.waitpid(pids[1], os.WNOHANG)
+    # one process: all here, in order
+    assert draw_shared(tasks, processes=1) == [p for p, _ in tasks]
+    assert {int(p.read_text()) for p, _ in tasks} == {os.getpid()}
+
+
+def test_draw_shared_raises_a_forked_process_error_with_its_traceback(tmp_path):
+    def fails():
+        raise ValueError("no such colour")
+
+    tasks = [_writes_pid(tmp_path / "a.txt"), (tmp_path / "b.png", fails)]
+    with pytest.raises(RuntimeError, match=r"(?s)forked process failed.*ValueError: no such colour"):
+        draw_shared(tasks, processes=2)
+    assert int((tmp_path / "a.txt").read_text()) == os.getpid()  # this process's share done
+
+
+def test_draw_shared_stops_the_forked_process_on_an_error_here(tmp_path):
+    marker = tmp_path / "slow.txt"
+
+    def slow():
+        time.sleep(30)
+        marker.write_text("drawn")
+
+    def fails():
+        raise KeyboardInterrupt  # e.g. Ctrl-C while this process draws its share
+
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        draw_shared([(tmp_path / "x.png", fails), (marker, slow)], processes=2)
+    assert time.monotonic() - t0 < 10 and not marker.exists()  # killed, not waited for

@@ -2,7 +2,7 @@ import struct
 
 import numpy as np
 
-from cnnav.draw.learning import plot_diagnostics, plot_learning
+from cnnav.draw.learning import plot_diagnostics, plot_learning, plot_weights
 from cnnav.modelfile import ModelFile, PatternEntry, SensingState
 from cnnav.recording.curves import Curves
 from cnnav.recording.diagnostics import learning_diagnostics
@@ -32,6 +32,10 @@ def test_diagnostics_figure_is_a_png_and_joins_the_learning_figures(tmp_path):
     assert width > 1000 and height > 600  # three panels above two histograms
     # plot_learning adds it to the four learning figures when it has the diagnostics (the
     # four alone, without them: tests/draw/test_common.py)
-    names = [p.name for p in plot_learning(curves, tmp_path, d)]
+    # (drawn by two processes, as `cnnav learn` does: weights.png by the forked one, the same
+    # bytes as drawn here)
+    names = [p.name for p in plot_learning(curves, tmp_path, d, processes=2)]
     assert names[-1] == "diagnostics.png" and len(names) == 5
-    assert (tmp_path / "diagnostics.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "diagnostics.png").read_bytes() == data
+    assert (tmp_path / "weights.png").read_bytes() == \
+        plot_weights(curves, tmp_path / "w.png").read_bytes()

@@ -35,7 +35,7 @@ def compared(tmp_path_factory, repo):
     tmp = tmp_path_factory.mktemp("compare")
     c = load_config(repo / "configs" / "default.yaml", [f"output_dir={tmp}", *TINY])
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(learning, "plot_learning", lambda curves, out, diagnostics=None: [
+        mp.setattr(learning, "plot_learning", lambda curves, out, diagnostics=None, processes=1: [
             out / n for n in ("new_patterns.png", "weights.png", "reward.png",
                               "targets_collisions.png", "diagnostics.png")])
         path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
