@@ -16,9 +16,12 @@ from cnnav.jobs.sweep import build_plan, load_plan, read_task, run_sweep, task_p
 
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
-SEEDS = 4
+#: five tasks on two workers: Ctrl-C comes once one is done, when the other worker's is about
+#: done too (they started together), and a loaded machine may let a third end first; the
+#: SIGKILLed resume needs two left (one to finish, one in flight when the kill comes)
+SEEDS = 5
 SETS = [
-    "learning.max_actions=400",
+    "learning.max_actions=300",
     "test.max_actions=20",
     "test.headings_deg=[0]",
     "test.sequences={P0: [1, 2]}",
@@ -65,7 +68,7 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     assert json.loads((out / "manifest.json").read_text())["status"] == "interrupted"
     plan = load_plan(out)
     done = [k for k in plan.tasks() if read_task(task_path(out, *k)) is not None]
-    assert 1 <= len(done) < SEEDS and len(task_files(out)) == len(done)
+    assert 1 <= len(done) <= SEEDS - 2 and len(task_files(out)) == len(done)
     saved = json.loads((out / "sweep.json").read_text())
     assert saved["tasks_done"] == len(done) and saved["tasks_total"] == SEEDS
     assert saved["rows"][0]["seeds"] == [s for _, s in done]
