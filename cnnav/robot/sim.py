@@ -9,7 +9,7 @@ import numpy as np
 
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
-from cnnav.robot import sonar, world
+from cnnav.robot import drive_loops, sonar, world
 from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 from cnnav.robot.placement import load_placed_arena
 from cnnav.robot.reading import assemble_reading
@@ -210,6 +210,8 @@ class SimRobot(Robot):
     def _rotate(self, goal: float) -> None:
         """Turn on the spot until the body angle is ``goal`` [rad] (see the class docstring)."""
         w, sim = self._world, self.config.sim
+        if w.loops_ready():
+            return self._rotate_compiled(goal)
         rd = w.readers
         h, get_angle, get_rate, get_pos = rd.handle, rd.angle, rd.angular_velocity, rd.position
         drive = w.drive
@@ -246,6 +248,22 @@ class SimRobot(Robot):
                 stalled = 0
         self._time = t
 
+    def _rotate_compiled(self, goal: float) -> None:
+        """:meth:`_rotate` by :func:`~cnnav.robot.drive_loops.turn_loop` (the same steps)."""
+        w, sim, tq = self._world, self.config.sim, self._targets
+        rd = w.readers
+        state = np.array([rd.angle(rd.handle), self._time, 0.0, sim.max_substeps, 0.0, 0.0])
+        args = (goal, sim.substep_s, math.radians(sim.turn_deg_s),
+                math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg),
+                sim.stall_substeps)
+        while True:
+            status = w.run_loop(drive_loops.turn_loop, state, *args, *_target_args(tq))
+            if status & drive_loops.AT_TARGET:
+                tq.check(float(state[4]), float(state[5]))
+            if status & drive_loops.ENDED:
+                break
+        self._time = float(state[1])
+
     def _settle(self) -> None:
         """Step at rest until the body overlaps walls by less than ``sim.settle_m``: the last step
         of a motion may have pushed it into a wall, which the contact solver undoes only over
@@ -264,6 +282,49 @@ class SimRobot(Robot):
         rd = w.readers
         h, get_pos, get_vel = rd.handle, rd.position, rd.velocity
         drive = w.drive
+        dt, tol = sim.substep_s, sim.distance_tol_m
+        hypot = math.hypot
+        tq = self._targets
+        p = get_pos(h)
+        if w.loops_ready():
+            travelled, px, py, t = self._drive_compiled(distance, p.x, p.y)
+        else:
+            travelled, px, py, t = self._drive_steps(distance, p.x, p.y)
+        v = get_vel(h)
+        if math.sqrt(v.x**2 + v.y**2) * dt > tol:  # stopped early: brake so the next action starts at rest
+            drive(0.0, 0.0, dt)
+            t += dt
+            p = get_pos(h)
+            x, y = p.x, p.y
+            travelled += hypot(x - px, y - py)
+            tq.check(x, y)
+        self._time = t
+        return travelled
+
+    def _drive_compiled(self, distance: float, px: float, py: float
+                        ) -> tuple[float, float, float, float]:
+        """:meth:`_drive_steps` by :func:`~cnnav.robot.drive_loops.move_loop` (the same
+        steps)."""
+        w, sim, tq = self._world, self.config.sim, self._targets
+        state = np.array([0.0, self._time, 0.0, sim.max_substeps, 0.0, 0.0, px, py])
+        args = (distance, sim.substep_s, sim.distance_tol_m, sim.speed_m_s, sim.stall_m,
+                sim.stall_substeps)
+        while True:
+            status = w.run_loop(drive_loops.move_loop, state, *args, *_target_args(tq))
+            if status & drive_loops.AT_TARGET:
+                tq.check(float(state[4]), float(state[5]))
+            if status & drive_loops.ENDED:
+                break
+        return float(state[0]), float(state[6]), float(state[7]), float(state[1])
+
+    def _drive_steps(self, distance: float, px: float, py: float
+                     ) -> tuple[float, float, float, float]:
+        """The steps of :meth:`_drive` from the centre (px, py) [m]: (path length [m], the
+        last centre, the clock [s])."""
+        w, sim = self._world, self.config.sim
+        rd = w.readers
+        h, get_pos, get_vel = rd.handle, rd.position, rd.velocity
+        drive = w.drive
         dt, tol, speed_max = sim.substep_s, sim.distance_tol_m, sim.speed_m_s
         stall_m, stall_substeps = sim.stall_m, sim.stall_substeps
         hypot = math.hypot
@@ -272,8 +333,6 @@ class SimRobot(Robot):
         t = self._time
         travelled = 0.0
         stalled = 0
-        p = get_pos(h)
-        px, py = p.x, p.y
         for _ in range(sim.max_substeps):
             v = get_vel(h)
             speed = hypot(v.x, v.y)
@@ -300,13 +359,12 @@ class SimRobot(Robot):
                     break
             else:
                 stalled = 0
-        v = get_vel(h)
-        if math.sqrt(v.x**2 + v.y**2) * dt > tol:  # stopped early: brake so the next action starts at rest
-            drive(0.0, 0.0, dt)
-            t += dt
-            p = get_pos(h)
-            x, y = p.x, p.y
-            travelled += hypot(x - px, y - py)
-            tq.check(x, y)
-        self._time = t
-        return travelled
+        return travelled, px, py, t
+
+
+def _target_args(tq: TargetQueue) -> tuple[bool, float, float, float]:
+    """The compiled loops' view of the active target: (is there one, x, y, radius²)."""
+    xy = tq.xy
+    if xy is None:
+        return False, 0.0, 0.0, 0.0
+    return True, float(xy[0]), float(xy[1]), float(tq.radius2)

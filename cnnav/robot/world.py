@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from operator import attrgetter
 from typing import TYPE_CHECKING, NamedTuple
 
+import numpy as np
 import pymunk
 
 try:  # pymunk's own cffi binding of Chipmunk: the fast path of the per-step calls
@@ -29,6 +30,7 @@ except ImportError:  # pragma: no cover - another pymunk layout: the public API 
     _cp = None
 
 from cnnav.config import SimConfig
+from cnnav.robot import drive_loops
 from cnnav.robot.interface import Pose, wrap_deg
 
 if TYPE_CHECKING:
@@ -139,6 +141,20 @@ class BodyReaders(NamedTuple):
     angular_velocity: Callable
 
 
+class LoopHandles(NamedTuple):
+    """What the compiled motion loops need (:mod:`cnnav.robot.drive_loops`): the C functions'
+    addresses, the space's, the body's and the control body's, the body's struct as float64s
+    and the indices in it, and the contact flags [in_contact, touched, began]."""
+
+    fn: np.ndarray
+    space: int
+    body: int
+    control: int
+    mem: np.ndarray
+    lay: np.ndarray
+    flags: np.ndarray
+
+
 #: the Space attributes that pymunk 7's Space.step reads around Chipmunk's step
 _SPACE_STEP_STATE = ("_bodies_to_check", "_add_later", "_remove_later", "_post_step_callbacks",
                      "_removed_shapes", "_locked", "_remove")
@@ -174,9 +190,13 @@ class World:
     contacts: int = 0
 
     def __post_init__(self) -> None:
+        #: ``contacts`` for the compiled loops (kept equal to it by the contact callbacks)
+        self.contact_count = np.zeros(1, dtype=np.int64)
+        #: the compiled motion loops' handles (:mod:`cnnav.robot.drive_loops`), or None
         # Chipmunk handles behind the pymunk objects, for the per-step fast path: the same C
         # calls pymunk's properties and Space.step make, without building a Vec2d or going
         # through Space.step's Python bookkeeping each time (see _step)
+        self.loops: LoopHandles | None = None
         self._cp_ok = self.fast and _cp is not None and all(
             hasattr(o, a) for o, a in (
                 (self.space, "_space"), (self.body, "_body"), (self.control, "_body"),
@@ -189,6 +209,12 @@ class World:
             self.readers = BodyReaders(self.cp_body, _cp.cpBodyGetPosition,
                                        _cp.cpBodyGetVelocity, _cp.cpBodyGetAngle,
                                        _cp.cpBodyGetAngularVelocity)
+            lay = drive_loops.body_layout()
+            if lay is not None:
+                self.loops = LoopHandles(
+                    drive_loops.addresses(), drive_loops.address(self.cp_space),
+                    drive_loops.address(self.cp_body), drive_loops.address(self.cp_control),
+                    drive_loops.body_memory(self.cp_body), lay, np.zeros(3, dtype=np.int64))
         else:
             self.readers = BodyReaders(self.body, attrgetter("position"),
                                        attrgetter("velocity"), attrgetter("angle"),
@@ -271,6 +297,36 @@ class World:
         self.in_contact = False
         return False
 
+    def loops_ready(self) -> bool:
+        """Whether :meth:`run_loop` may run now: compiled loops, and nothing waiting for
+        Space.step's bookkeeping (as :meth:`_drive_cp` asks before each step)."""
+        space = self.space
+        return self.loops is not None and not (
+            space._bodies_to_check or space._add_later or space._remove_later
+            or space._post_step_callbacks)
+
+    def run_loop(self, loop: Callable, state: np.ndarray, *args) -> int:
+        """Run a compiled motion loop (:func:`cnnav.robot.drive_loops.turn_loop` or
+        ``move_loop``) from ``state`` with ``args``, its steps as :meth:`_drive_cp` takes
+        them (the contact flags in and out, Chipmunk's steps under pymunk's lock; Space.step's
+        tail after them if a callback deferred work); returns its status bits. The contact
+        callbacks of this world defer none."""
+        lp, space = self.loops, self.space
+        f = lp.flags
+        f[0], f[1], f[2] = self.in_contact, self.touched, self.began
+        space._locked = True
+        try:
+            status = loop(lp.fn, lp.space, lp.body, lp.control, lp.mem, lp.lay,
+                          self.contact_count, f, state, *args)
+        finally:
+            space._locked = False
+        self.in_contact, self.touched, self.began = bool(f[0]), bool(f[1]), bool(f[2])
+        if space._removed_shapes:
+            space._removed_shapes.clear()
+        if space._add_later or space._remove_later or space._post_step_callbacks:
+            self._finish_deferred()
+        return status
+
     def _finish_deferred(self) -> None:
         """What Space.step does after Chipmunk's step with work deferred during it."""
         space = self.space
@@ -293,11 +349,13 @@ def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> Non
 
 def _on_begin(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.contacts += 1
+    world.contact_count[0] = world.contacts
     world.touched = True
 
 
 def _on_separate(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.contacts -= 1
+    world.contact_count[0] = world.contacts
 
 
 def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig,
