@@ -193,6 +193,11 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
 )
 #: run only when asked for by name (``--only compare``, ``--only sweep``): they take minutes
 OPT_IN = ("compare", "sweep")
+#: run after the others (their rows keep their place in the table): numba's parallel kernels
+#: leave OpenMP threads spinning on the other core for a while, and a single-threaded row
+#: measured after them ran up to 30 % slower (world 12,300 actions/s after the batch row,
+#: 16,700 alone)
+RUN_LAST = ("settle_batch", "basins")
 
 
 def machine() -> dict:
@@ -209,18 +214,16 @@ def machine() -> dict:
 def run_bench(config: ExperimentConfig, only: list[str] | None = None, progress=None) -> list[BenchRow]:
     """Run the benchmarks (or those whose name contains one of ``only``; opt-in ones only
     then)."""
-    rows = []
-    for bench in BENCHES:
-        name = bench.__name__.removeprefix("bench_")
-        if only and not any(o in name for o in only):
-            continue
-        if not only and name in OPT_IN:
-            continue
+    names = [b.__name__.removeprefix("bench_") for b in BENCHES]
+    chosen = [(k, bench) for k, (name, bench) in enumerate(zip(names, BENCHES, strict=True))
+              if (any(o in name for o in only) if only else name not in OPT_IN)]
+    done: dict[int, list[BenchRow]] = {}
+    for k, bench in sorted(chosen, key=lambda kb: names[kb[0]] in RUN_LAST):
         if progress:
-            progress(name)
+            progress(names[k])
         got = bench(config)
-        rows.extend(got if isinstance(got, list) else [got])
-    return rows
+        done[k] = got if isinstance(got, list) else [got]
+    return [row for k in sorted(done) for row in done[k]]
 
 
 def bench_json(rows: list[BenchRow], config: ExperimentConfig) -> dict:

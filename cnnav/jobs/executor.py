@@ -153,8 +153,9 @@ def die_with_parent() -> None:
 
 def warm_kernels() -> None:
     """Load the compiled kernels a task uses (compiling them if numba's cache has not got
-    them): the settle kernel of the default parameters and the sonar kernels, by one action
-    of the simulator in the bundled default arena. Changes no result."""
+    them): the settle kernel of the default parameters, the sonar kernels and the compiled
+    motion loops, by two actions of the simulator in the bundled default arena (the first
+    after a reset takes pymunk's own step). Changes no result."""
     import numpy as np
 
     from cnnav.config import ExperimentConfig
@@ -166,7 +167,8 @@ def warm_kernels() -> None:
     settler_for(cfg.rdcnn).code(np.zeros((4, 4)), np.full((4, 4), 1e-3))
     robot = SimRobot.from_config(cfg)
     robot.reset(rng=np.random.default_rng(0))
-    robot.act(Action(0.0, 0.0))
+    for _ in range(2):
+        robot.act(Action(10.0, 0.05))
     robot.close()
 
 
