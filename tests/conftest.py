@@ -10,6 +10,15 @@ import sys
 os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 sys.dont_write_bytecode = False
 
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    import atexit
+
+    # An xdist worker, once its results are sent and the exit handlers registered after this
+    # one have run (Ray's, multiprocessing's pools, ...), leaves without the interpreter's
+    # finalization: with torch loaded that took 1.3 s, which the controller waited for at the
+    # end of every run. Children die with their parent (forkserver, PR_SET_PDEATHSIG).
+    atexit.register(os._exit, 0)
+
 import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
