@@ -2,6 +2,7 @@
 the local process pool, for a sweep and for compare; without ray, a clear error. Ray starts
 once for the module."""
 
+import importlib.util
 import json
 import sys
 from dataclasses import replace
@@ -18,7 +19,10 @@ from cnnav.modelfile import load_model
 
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
-ray = pytest.importorskip("ray")
+# find_spec, not importorskip: importing Ray (and requests, urllib3, grpc's stubs: 0.25 s) at
+# collection would cost every xdist worker that time; the fixture imports it
+if importlib.util.find_spec("ray") is None:
+    pytest.skip("needs the ray extra: pip install 'cnnav[ray]'", allow_module_level=True)
 
 SETS = [
     "learning.max_actions=200",
@@ -32,6 +36,8 @@ SETS = [
 @pytest.fixture(scope="module")
 def local_ray():
     """One local Ray for the module (the executors find it initialised and leave it up)."""
+    import ray
+
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
