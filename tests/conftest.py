@@ -90,13 +90,47 @@ def _warm_kernels() -> None:
     raycast.first_hit(0.0, 0.0, 1.0, 0.0, *empty)  # the tests' own entry point
 
 
+#: pytest's cache key of the last run's seconds per test file
+FILE_SECONDS = "cnnav/seconds_per_file"
+
+
 def pytest_collection_modifyitems(config, items):
-    """The files marked ``slow`` (subprocess chains, a real Ray, the link's timeouts) first:
-    with --dist loadfile --no-loadscope-reorder a worker takes whole files in this order
-    (xdist's default reorders by number of tests), and a long file started
-    last is the suite's wall time (longest first: 45 s instead of 50-55 s on 2 cores).
+    """The files marked ``slow`` (subprocess chains, a real Ray, the link's timeouts) first,
+    then the others longest first by the last run's times (pytest's cache; a new file: as
+    collected): with --dist loadfile --no-loadscope-reorder a worker takes whole files in
+    this order (xdist's default reorders by number of tests), and a long file started last is
+    the suite's wall time (longest first: 45 s instead of 50-55 s on 2 cores; the quick ones
+    at the end fill the gaps). Every worker reads the same cache, so all collect one order.
     ``pytest -m "not slow"``: the quick rest."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    cache = getattr(config, "cache", None)
+    seconds = (cache.get(FILE_SECONDS, None) if cache is not None else None) or {}
+
+    def key(item):
+        return (item.get_closest_marker("slow") is None,
+                -seconds.get(item.nodeid.split("::")[0], 0.0))
+
+    items.sort(key=key)
+
+
+_seconds_run: dict[str, float] = {}
+
+
+def pytest_runtest_logreport(report):
+    """The controller (or a run without xdist) adds up each file's test times."""
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        f = report.nodeid.split("::")[0]
+        _seconds_run[f] = _seconds_run.get(f, 0.0) + report.duration
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Keep this run's seconds per file for the next one's order (a whole run only: a run of
+    a few files would forget the others')."""
+    cache = getattr(session.config, "cache", None)
+    if cache is None or os.environ.get("PYTEST_XDIST_WORKER") or session.config.args != \
+            [str(REPO / "tests")] and session.config.args != ["tests"]:
+        return
+    if exitstatus == 0 and len(_seconds_run) > 20:
+        cache.set(FILE_SECONDS, {f: round(t, 2) for f, t in sorted(_seconds_run.items())})
 
 
 #: test files one xdist worker runs together: all three import torch and Stable-Baselines3
