@@ -66,8 +66,9 @@ class SimRobot(Robot):
     Parameters:
         config: the experiment config (``robot``, ``sim``); arena: the validated arena;
         fast: the fast path of the physics steps (Chipmunk called directly,
-        :meth:`~cnnav.robot.world.World.drive`); False runs the plain pymunk version, which
-        gives the same readings bit for bit (the tests compare them). The sonar ring is
+        :meth:`~cnnav.robot.world.World.drive`, and the motion loops compiled where the
+        platform allows, :mod:`cnnav.robot.drive_loops`); False runs the plain pymunk version,
+        which gives the same readings bit for bit (the tests compare all three). The sonar ring is
         always :class:`~cnnav.robot.sonar.RingCaster` (compiled ray casts against the arena's
         shapes, or pymunk's public API by itself; tests/robot/test_sim_fastpath.py checks it
         against the plain functions, bit for bit).
