@@ -171,6 +171,26 @@ def _step(fn, space, control, contacts, vx, vy, omega, dt, flags):
         flags[0] = 0
 
 
+@nb.njit(cache=True, inline="always")
+def _after_step(state, x, y, has_target, tx, ty, r2, still, stalled, stall_substeps):
+    """The end of a loop's step: (status, stalled). :data:`AT_TARGET` if the centre (x, y)
+    is within the active target's radius (kept in ``state[4:6]`` for the caller's check);
+    :data:`ENDED` after ``stall_substeps`` steps in a row without progress (``still``)."""
+    status = 0
+    if has_target:
+        dx, dy = x - tx, y - ty
+        if dx * dx + dy * dy <= r2:
+            status = AT_TARGET
+            state[4], state[5] = x, y
+    if still:
+        stalled += 1
+        if stalled >= stall_substeps:
+            status |= ENDED
+    else:
+        stalled = 0
+    return status, stalled
+
+
 @nb.njit(cache=True)
 def turn_loop(fn, space, body, control, mem, lay, contacts, flags, state, goal, dt, max_rate,
               tol, stall, stall_substeps, has_target, tx, ty, r2):
@@ -192,19 +212,10 @@ def turn_loop(fn, space, body, control, mem, lay, contacts, flags, state, goal, 
         t += dt
         previous = angle
         angle = _call_d(fn[_GET_A], body)
-        if has_target:
-            x, y = _position(mem, lay)
-            dx, dy = x - tx, y - ty
-            if dx * dx + dy * dy <= r2:
-                status = AT_TARGET
-                state[4], state[5] = x, y
-        if abs(angle - previous) < stall and abs(remaining) > tol:
-            stalled += 1
-            if stalled >= stall_substeps:
-                status |= ENDED
-                break
-        else:
-            stalled = 0
+        x, y = _position(mem, lay)
+        still = abs(angle - previous) < stall and abs(remaining) > tol
+        status, stalled = _after_step(state, x, y, has_target, tx, ty, r2, still, stalled,
+                                      stall_substeps)
         if status:
             break
     if left == 0:
@@ -241,18 +252,9 @@ def move_loop(fn, space, body, control, mem, lay, contacts, flags, state, distan
         moved = py_hypot(x - px, y - py)
         travelled += moved
         px, py = x, y
-        if has_target:
-            dx, dy = x - tx, y - ty
-            if dx * dx + dy * dy <= r2:
-                status = AT_TARGET
-                state[4], state[5] = x, y
-        if moved < stall_m and remaining > tol:
-            stalled += 1
-            if stalled >= stall_substeps:
-                status |= ENDED
-                break
-        else:
-            stalled = 0
+        still = moved < stall_m and remaining > tol
+        status, stalled = _after_step(state, x, y, has_target, tx, ty, r2, still, stalled,
+                                      stall_substeps)
         if status:
             break
     if left == 0:

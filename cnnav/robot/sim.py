@@ -251,19 +251,24 @@ class SimRobot(Robot):
 
     def _rotate_compiled(self, goal: float) -> None:
         """:meth:`_rotate` by :func:`~cnnav.robot.drive_loops.turn_loop` (the same steps)."""
-        w, sim, tq = self._world, self.config.sim, self._targets
-        rd = w.readers
+        sim, rd = self.config.sim, self._world.readers
         state = np.array([rd.angle(rd.handle), self._time, 0.0, sim.max_substeps, 0.0, 0.0])
         args = (goal, sim.substep_s, math.radians(sim.turn_deg_s),
                 math.radians(sim.heading_tol_deg), math.radians(sim.stall_deg),
                 sim.stall_substeps)
+        self._run_compiled(drive_loops.turn_loop, state, args)
+        self._time = float(state[1])
+
+    def _run_compiled(self, loop, state: np.ndarray, args: tuple) -> None:
+        """Run a compiled motion loop from ``state`` to its end, checking the target each
+        time the loop stops at it (:data:`~cnnav.robot.drive_loops.AT_TARGET`)."""
+        w, tq = self._world, self._targets
         while True:
-            status = w.run_loop(drive_loops.turn_loop, state, *args, *_target_args(tq))
+            status = w.run_loop(loop, state, *args, *_target_args(tq))
             if status & drive_loops.AT_TARGET:
                 tq.check(float(state[4]), float(state[5]))
             if status & drive_loops.ENDED:
-                break
-        self._time = float(state[1])
+                return
 
     def _settle(self) -> None:
         """Step at rest until the body overlaps walls by less than ``sim.settle_m``: the last step
@@ -306,16 +311,11 @@ class SimRobot(Robot):
                         ) -> tuple[float, float, float, float]:
         """:meth:`_drive_steps` by :func:`~cnnav.robot.drive_loops.move_loop` (the same
         steps)."""
-        w, sim, tq = self._world, self.config.sim, self._targets
+        sim = self.config.sim
         state = np.array([0.0, self._time, 0.0, sim.max_substeps, 0.0, 0.0, px, py])
         args = (distance, sim.substep_s, sim.distance_tol_m, sim.speed_m_s, sim.stall_m,
                 sim.stall_substeps)
-        while True:
-            status = w.run_loop(drive_loops.move_loop, state, *args, *_target_args(tq))
-            if status & drive_loops.AT_TARGET:
-                tq.check(float(state[4]), float(state[5]))
-            if status & drive_loops.ENDED:
-                break
+        self._run_compiled(drive_loops.move_loop, state, args)
         return float(state[0]), float(state[6]), float(state[7]), float(state[1])
 
     def _drive_steps(self, distance: float, px: float, py: float
