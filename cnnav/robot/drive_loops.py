@@ -301,8 +301,9 @@ def body_memory(cp_body) -> np.ndarray:
 def body_layout() -> np.ndarray | None:
     """[transform, velocity, rotation]: the indices in :func:`body_memory` of the body
     transform's first double, of the velocity and of the rotation vector, found on a test
-    body and checked against Chipmunk's getters over a few hundred steps with contacts; None
-    if they cannot be found or do not agree (then the Python loops run)."""
+    body and checked against Chipmunk's getters over a few hundred steps with contacts (and
+    :func:`py_hypot` against this Python's ``math.hypot``, the calls against the getters);
+    None if anything does not agree (then the Python loops run)."""
     if not supported():
         return None
     import pymunk
@@ -333,6 +334,11 @@ def body_layout() -> np.ndarray | None:
         got = (*_position(mem, lay), mem[lay[1]], mem[lay[1] + 1], mem[lay[2]], mem[lay[2] + 1])
         if got != (p.x, p.y, v.x, v.y, r.x, r.y):
             return None
+    # this Python's math.hypot is the algorithm py_hypot follows (CPython 3.11's)
+    rng = np.random.default_rng(0)
+    pairs = (rng.normal(size=(500, 2)) * 10.0 ** rng.integers(-8, 3, (500, 2))).tolist()
+    if any(py_hypot(a, b) != math.hypot(a, b) for a, b in pairs):
+        return None
     # and the calls: a velocity set through the two-doubles declaration reads back
     fn = addresses()
     _check_calls(fn, address(body._body))
