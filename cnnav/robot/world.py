@@ -276,8 +276,7 @@ class World:
             _cp.cpBodySetVelocity(control, (0.0, 0.0))
         _cp.cpBodySetAngularVelocity(control, omega_rad_s)
         space = self.space
-        if (space._bodies_to_check or space._add_later or space._remove_later
-                or space._post_step_callbacks):
+        if _space_waits(space):
             space.step(dt_s)
         else:
             space._locked = True
@@ -285,10 +284,7 @@ class World:
                 _cp.cpSpaceStep(self.cp_space, dt_s)
             finally:
                 space._locked = False
-            if space._removed_shapes:
-                space._removed_shapes.clear()
-            if space._add_later or space._remove_later or space._post_step_callbacks:
-                self._finish_deferred()  # a callback deferred work: Space.step's tail
+            self._after_steps()
         if self.contacts > 0:  # pre_solve would have run in this step iff a pair touches
             if not self.in_contact:
                 self.began = self.in_contact = True
@@ -300,10 +296,7 @@ class World:
     def loops_ready(self) -> bool:
         """Whether :meth:`run_loop` may run now: compiled loops, and nothing waiting for
         Space.step's bookkeeping (as :meth:`_drive_cp` asks before each step)."""
-        space = self.space
-        return self.loops is not None and not (
-            space._bodies_to_check or space._add_later or space._remove_later
-            or space._post_step_callbacks)
+        return self.loops is not None and not _space_waits(self.space)
 
     def run_loop(self, loop: Callable, state: np.ndarray, *args) -> int:
         """Run a compiled motion loop (:func:`cnnav.robot.drive_loops.turn_loop` or
@@ -321,15 +314,17 @@ class World:
         finally:
             space._locked = False
         self.in_contact, self.touched, self.began = bool(f[0]), bool(f[1]), bool(f[2])
-        if space._removed_shapes:
-            space._removed_shapes.clear()
-        if space._add_later or space._remove_later or space._post_step_callbacks:
-            self._finish_deferred()
+        self._after_steps()
         return status
 
-    def _finish_deferred(self) -> None:
-        """What Space.step does after Chipmunk's step with work deferred during it."""
+    def _after_steps(self) -> None:
+        """What Space.step does after Chipmunk's step: forget the removed shapes, and do the
+        work a callback deferred during it (additions, removals, post-step callbacks)."""
         space = self.space
+        if space._removed_shapes:
+            space._removed_shapes.clear()
+        if not (space._add_later or space._remove_later or space._post_step_callbacks):
+            return
         space.add(*space._add_later)
         space._add_later.clear()
         removed = set()
@@ -341,6 +336,13 @@ class World:
         for key in space._post_step_callbacks:
             space._post_step_callbacks[key](space)
         space._post_step_callbacks.clear()
+
+
+def _space_waits(space: pymunk.Space) -> bool:
+    """Whether pymunk's Space.step has bookkeeping before Chipmunk's step: bodies to check,
+    additions or removals a callback deferred, post-step callbacks."""
+    return bool(space._bodies_to_check or space._add_later or space._remove_later
+                or space._post_step_callbacks)
 
 
 def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
