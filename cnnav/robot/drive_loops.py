@@ -242,8 +242,8 @@ def move_loop(fn, space, body, control, mem, lay, contacts, flags, state, distan
         cmd = (remaining - speed * dt) / dt
         cmd = -speed_max if cmd < -speed_max else speed_max if cmd > speed_max else cmd
         v = 0.0 if 0.0 > cmd else cmd
-        if v:  # World.drive: along the body's heading
-            _step(fn, space, control, contacts, mem[lay[2]] * v, mem[lay[2] + 1] * v, 0.0, dt,
+        if v:  # World.drive: along the body's heading (its rotation: the transform's a, b)
+            _step(fn, space, control, contacts, mem[lay[0]] * v, mem[lay[0] + 1] * v, 0.0, dt,
                   flags)
         else:
             _step(fn, space, control, contacts, 0.0, 0.0, 0.0, dt, flags)
@@ -299,11 +299,12 @@ def body_memory(cp_body) -> np.ndarray:
 
 @lru_cache(maxsize=1)
 def body_layout() -> np.ndarray | None:
-    """[transform, velocity, rotation]: the indices in :func:`body_memory` of the body
-    transform's first double, of the velocity and of the rotation vector, found on a test
-    body and checked against Chipmunk's getters over a few hundred steps with contacts (and
-    :func:`py_hypot` against this Python's ``math.hypot``, the calls against the getters);
-    None if anything does not agree (then the Python loops run)."""
+    """[transform, velocity]: the indices in :func:`body_memory` of the body transform's
+    first double (its a, b are the rotation vector, as ``cpBodyGetRotation`` reads them) and
+    of the velocity, found on a test body and checked against Chipmunk's getters over a few
+    hundred steps with contacts (and :func:`py_hypot` against this Python's ``math.hypot``,
+    the calls against the getters); None if anything does not agree (then the Python loops
+    run)."""
     if not supported():
         return None
     import pymunk
@@ -326,12 +327,12 @@ def body_layout() -> np.ndarray | None:
     vel_at = find((0.314159, -2.71828))
     if len(rot_at) != 1 or len(vel_at) != 1 or rot_at[0] + 5 >= _BODY_DOUBLES:
         return None
-    lay = np.array([rot_at[0], vel_at[0], rot_at[0]], dtype=np.int64)
+    lay = np.array([rot_at[0], vel_at[0]], dtype=np.int64)
     for _ in range(300):
         space.step(0.02)
         p, v, r = (_cp.cpBodyGetPosition(body._body), _cp.cpBodyGetVelocity(body._body),
                    _cp.cpBodyGetRotation(body._body))
-        got = (*_position(mem, lay), mem[lay[1]], mem[lay[1] + 1], mem[lay[2]], mem[lay[2] + 1])
+        got = (*_position(mem, lay), mem[lay[1]], mem[lay[1] + 1], mem[lay[0]], mem[lay[0] + 1])
         if got != (p.x, p.y, v.x, v.y, r.x, r.y):
             return None
     # this Python's math.hypot is the algorithm py_hypot follows (CPython 3.11's)

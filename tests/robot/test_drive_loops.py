@@ -52,7 +52,7 @@ def test_the_body_struct_is_read_where_chipmunks_getters_read(config, three_room
                        cp.cpBodyGetRotation(w.cp_body))
         mem = w.loops.mem
         assert drive_loops._position(mem, lay) == (p.x, p.y)
-        assert (mem[lay[1]], mem[lay[1] + 1], mem[lay[2]], mem[lay[2] + 1]) == \
+        assert (mem[lay[1]], mem[lay[1] + 1], mem[lay[0]], mem[lay[0] + 1]) == \
             (vel.x, vel.y, rot.x, rot.y)
 
 
