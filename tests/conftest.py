@@ -123,14 +123,14 @@ def pytest_runtest_logreport(report):
 
 
 def pytest_sessionfinish(session, exitstatus):
-    """Keep this run's seconds per file for the next one's order (a whole run only: a run of
-    a few files would forget the others')."""
+    """Keep this run's seconds per file for the next one's order, beside those of the files
+    it did not run (a run that passed: an interrupted one has files cut short)."""
     cache = getattr(session.config, "cache", None)
-    if cache is None or os.environ.get("PYTEST_XDIST_WORKER") or session.config.args != \
-            [str(REPO / "tests")] and session.config.args != ["tests"]:
+    if cache is None or os.environ.get("PYTEST_XDIST_WORKER") or exitstatus != 0:
         return
-    if exitstatus == 0 and len(_seconds_run) > 20:
-        cache.set(FILE_SECONDS, {f: round(t, 2) for f, t in sorted(_seconds_run.items())})
+    seconds = {**(cache.get(FILE_SECONDS, None) or {}),
+               **{f: round(t, 2) for f, t in _seconds_run.items()}}
+    cache.set(FILE_SECONDS, dict(sorted(seconds.items())))
 
 
 #: test files one xdist worker runs together: all three import torch and Stable-Baselines3
