@@ -17,6 +17,10 @@ class CnnavError(Exception):
         self.problems = [p for p in problems if p] or ["unknown error"]
         super().__init__("\n".join(self.problems))
 
+    def __reduce__(self):
+        """Pickled with its problems (an error raised in another process arrives whole)."""
+        return type(self), tuple(self.problems)
+
 
 class ConfigError(CnnavError):
     """A config, arena or model file (or a --set override) is invalid."""

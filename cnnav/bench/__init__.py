@@ -133,7 +133,12 @@ def _learn_run(config: ExperimentConfig):
 
 
 def bench_learn(config: ExperimentConfig) -> list[BenchRow]:
-    """A full default learning run (``learning.max_actions``), logging included."""
+    """A full default learning run (``learning.max_actions``), logging included, after the
+    compiled kernels are loaded (as in a compare's worker; alone, ``--only learn``, they would
+    be loaded in the run)."""
+    from cnnav.jobs.executor import warm_kernels
+
+    warm_kernels()
     summary, wall = _learn_run(config)
     n = summary.actions
     return [

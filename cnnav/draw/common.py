@@ -33,9 +33,11 @@ def save_png(
 ) -> Path:
     """Render ``fig`` to PNG bytes through the Agg canvas (``dpi``; ``bbox_inches="tight"``
     crops to the drawn content, ``None`` keeps the figure size) and write them to ``path``
-    atomically; returns the path."""
+    atomically; returns the path. zlib level 1 instead of Pillow's 6: measured on a learning
+    run's five figures, 20 % less time for 17 % more bytes (0.59 -> 0.47 s, 396 -> 465 KiB)."""
     buf = io.BytesIO()
-    FigureCanvasAgg(fig).print_figure(buf, format="png", dpi=dpi, bbox_inches=bbox_inches)
+    FigureCanvasAgg(fig).print_figure(buf, format="png", dpi=dpi, bbox_inches=bbox_inches,
+                                      pil_kwargs={"compress_level": 1})
     return atomic_write_bytes(Path(path), buf.getvalue())
 
 

@@ -12,6 +12,9 @@ from cnnav.draw.common import FigureTask, draw_pattern, draw_shared, save_png
 from cnnav.recording.curves import Curves
 from cnnav.recording.diagnostics import LearningDiagnostics
 
+#: the learning figures, in the order they are listed
+LEARN_FIGURES = ("new_patterns.png", "weights.png", "reward.png", "targets_collisions.png",
+                 "diagnostics.png")
 WEIGHT_NAMES = ("k_o (optomotor)", "k_a (avoidance)", "k_p (phonotaxis)")
 WEIGHT_COLOURS = ("tab:blue", "tab:red", "tab:green")
 
@@ -98,17 +101,20 @@ def plot_learning(c: Curves, out: Path, diagnostics: LearningDiagnostics | None 
     by ``processes`` processes (:func:`cnnav.draw.common.draw_shared`)."""
     if len(c.step) == 0:
         return []
+    # in an order that shares them evenly between two processes (the first takes the 1st,
+    # 3rd and 5th): weights (~0.23 s), targets and collisions (0.09) and reward (0.07)
+    # against diagnostics (0.25) and new patterns (0.13)
     tasks: list[FigureTask] = [
-        (out / "new_patterns.png", lambda: plot_new_patterns(c, out / "new_patterns.png")),
         (out / "weights.png", lambda: plot_weights(c, out / "weights.png")),
-        (out / "reward.png", lambda: plot_reward(c, out / "reward.png")),
+        (out / "new_patterns.png", lambda: plot_new_patterns(c, out / "new_patterns.png")),
         (out / "targets_collisions.png",
          lambda: plot_targets_collisions(c, out / "targets_collisions.png")),
+        (out / "reward.png", lambda: plot_reward(c, out / "reward.png")),
     ]
     if diagnostics:
-        tasks.append((out / "diagnostics.png",
-                      lambda: plot_diagnostics(diagnostics, out / "diagnostics.png")))
-    return draw_shared(tasks, processes)
+        tasks.insert(1, (out / "diagnostics.png",
+                         lambda: plot_diagnostics(diagnostics, out / "diagnostics.png")))
+    return sorted(draw_shared(tasks, processes), key=lambda p: LEARN_FIGURES.index(p.name))
 
 
 def plot_diagnostics(d: LearningDiagnostics, path: Path) -> Path:

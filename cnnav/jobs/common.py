@@ -7,10 +7,16 @@ from pathlib import Path
 from cnnav.config import ExperimentConfig
 
 
-def open_log(path: Path, config: ExperimentConfig, arena, extra: dict):
-    """An MCAP recorder for a run, its metadata holding seed, version and ``extra``."""
+def open_log(path: Path, config: ExperimentConfig, arena, extra: dict, sidecar=None):
+    """An MCAP recorder for a run, its metadata holding seed, version and ``extra``; written
+    by ``sidecar`` (a :class:`cnnav.jobs.sidecar.Sidecar`) if given, else in this process."""
     from cnnav import __version__
     from cnnav.recording.mcap_log import McapRecorder
+
+    if sidecar is not None:
+        from cnnav.jobs.sidecar import SidecarLog
+
+        return SidecarLog(sidecar, open_log, path, config, arena, extra)
 
     meta = {"seed": str(config.seed), "cnnav_version": __version__,
             **{k: str(v) for k, v in extra.items()}}

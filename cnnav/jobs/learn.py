@@ -12,6 +12,10 @@ model it goes with by its sha256), so a run killed outright (SIGKILL, a crash) c
 continued with ``--resume`` losing at most that many actions; its manifest reads ``died``
 (:func:`cnnav.runs.read_manifest`). A checkpoint at action k is byte for byte what a run
 stopped at action k writes. What a resume keeps and what it cannot: README, "Checkpoints".
+
+On the simulator with two cores or more, :func:`run_learn` hands the log, the checkpoints'
+writing and the figures to a sidecar process on the other core (:mod:`cnnav.jobs.sidecar`):
+the same files, byte for byte, about 0.9 s sooner.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import open_log
+from cnnav.jobs.sidecar import Sidecar, SidecarWriter, start_sidecar
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
 from cnnav.modelfile import ModelFile, check_model, load_model, model_text
@@ -55,6 +60,14 @@ from cnnav.runs import (
 )
 
 STATE_FORMAT = "cnnav-learn-state"
+#: the learning figures, by name: a sidecar imports it, this process need not
+PLOT_LEARNING = "cnnav.draw.learning:plot_learning"
+#: what a sidecar imports while the loop runs (matplotlib: ~0.4 s in a fresh process;
+#: drawing a made-up figure as well, to warm matplotlib's caches, measured no better)
+DRAW_WARM_UP = ("cnnav.draw.learning",)
+#: run_learn's sidecar pays from about this many actions (its fork against ~40 us of the
+#: log's per action)
+SIDECAR_ACTIONS = 1000
 
 
 def _curves_csv(c: Curves) -> str:
@@ -281,13 +294,15 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
           state: LearnState | None = None, arena: Arena | None = None,
           robot: RobotSpec | Robot | None = None, log_path: Path | None = None,
           log_meta: dict | None = None, progress=None,
-          checkpoint_dir: Path | None = None) -> LearnOutcome:
+          checkpoint_dir: Path | None = None, sidecar: Sidecar | None = None) -> LearnOutcome:
     """Run the learning phase (continuing ``model`` from ``state`` if given); writes nothing
     but the log at ``log_path`` and, with ``checkpoint_dir``, a checkpoint there every
     ``config.checkpoint_every`` actions of the run (:func:`write_checkpoint`).
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
-    :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
+    :class:`~cnnav.robot.interface.Robot` to drive (left open). ``sidecar``: the process
+    that writes the log and the checkpoints (:mod:`cnnav.jobs.sidecar`; default: this one,
+    the checkpoints in a thread)."""
     arena = arena or load_placed_arena(config.arena, config.robot.body)
     rng = np.random.default_rng(config.seed)
     first_step, prev_targets, prev_collisions, prev_contact, pose = 0, 0, 0, 0, None
@@ -305,7 +320,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         curves = CurveRecorder()
         recorders = [curves]
         if log_path is not None:
-            recorders.append(open_log(log_path, config, arena, log_meta or {"phase": "learn"}))
+            recorders.append(open_log(log_path, config, arena, log_meta or {"phase": "learn"},
+                                      sidecar=sidecar))
         targets = learning_targets(config, arena, rng, state)
         t0 = time.perf_counter()
         reading = bot.reset(rng=rng, pose=pose, targets=targets)
@@ -330,7 +346,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                 reading=last)
 
         every = config.checkpoint_every
-        writer = BackgroundWriter()  # the loop goes on while a checkpoint is synced
+        # the loop goes on while a checkpoint is synced
+        writer = SidecarWriter(sidecar) if sidecar is not None else BackgroundWriter()
 
         def checkpoint(rec, result: PhaseResult) -> None:
             if (rec.step + 1) % every == 0:
@@ -380,19 +397,24 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
 
 
 def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True,
-                figure_processes: int = 1) -> LearnSummary:
+                figure_processes: int = 1, sidecar: Sidecar | None = None) -> LearnSummary:
     """A learn run's files: model.json and state.json (:func:`write_checkpoint`), curves.csv,
-    the figures (unless not ``figures``; drawn by ``figure_processes`` processes),
-    summary.json; returns the summary with its figures."""
+    the figures (unless not ``figures``; drawn by ``figure_processes`` processes, in
+    ``sidecar`` if given, while this one writes the rest), summary.json; returns the summary
+    with its figures."""
+    draw = (PLOT_LEARNING, outcome.curves, run_dir, outcome.summary.diagnostics)
+    # in the sidecar, where matplotlib is imported already, while this process writes
+    ticket = (sidecar.submit(*draw, processes=figure_processes)
+              if figures and sidecar is not None else None)
     write_checkpoint(run_dir, outcome.model, outcome.state)
     atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
     made = ()
-    if figures:
+    if ticket is not None:
+        made = tuple(p.name for p in sidecar.result(ticket))
+    elif figures:
         from cnnav.draw.learning import plot_learning
 
-        made = tuple(p.name for p in plot_learning(outcome.curves, run_dir,
-                                                   outcome.summary.diagnostics,
-                                                   processes=figure_processes))
+        made = tuple(p.name for p in plot_learning(*draw[1:], processes=figure_processes))
     summary = replace(outcome.summary, figures=made)
     atomic_write_json(run_dir / "summary.json", summary.to_json())
     return summary
@@ -400,9 +422,13 @@ def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True,
 
 def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | None = None,
               resume_overrides: list[str] | None = None, progress=None,
-              log: bool = True, robot: RobotSpec | None = None) -> tuple[Path, LearnSummary]:
+              log: bool = True, robot: RobotSpec | None = None,
+              sidecar: bool | None = None) -> tuple[Path, LearnSummary]:
     """Run the learning phase (on the simulator unless ``robot`` says otherwise) into a fresh
-    run directory; returns the directory and the summary."""
+    run directory; returns the directory and the summary. ``sidecar``: write the log and the
+    checkpoints and draw the figures in a forked process on the spare core
+    (:mod:`cnnav.jobs.sidecar`); default (None): on the simulator, with two cores or more,
+    for a run of ``SIDECAR_ACTIONS`` actions or more."""
     model, state = None, None
     if resume is not None:
         config, model, state = load_resume(resume, resume_overrides or [])
@@ -416,14 +442,20 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
              "robot": (robot or RobotSpec()).kind}
     if resume is not None:  # e.g. died: the run resumed from its last checkpoint
         extra["resumed_from_status"] = (read_manifest(resume) or {}).get("status")
+    remaining = config.learning.max_actions - first_step
+    if sidecar is None:  # not for a robot: a forked process would hold its link too
+        sidecar = (robot is None or robot.kind == "sim") and remaining >= SIDECAR_ACTIONS
     # connect first: a robot that cannot be reached leaves no run directory behind
-    with make_robot(robot, config, arena) as bot, Run.create(config, "learn", out, **extra) as run:
+    with (make_robot(robot, config, arena) as bot,
+          Run.create(config, "learn", out, **extra) as run,
+          (start_sidecar(warm=DRAW_WARM_UP) if sidecar else None) or nullcontext() as side):
         outcome = learn(config, model=model, state=state, arena=arena, robot=bot,
                         log_path=run.path / "log.mcap" if log else None,
                         log_meta={"phase": "learn", **extra}, progress=progress,
-                        checkpoint_dir=run.path)
+                        checkpoint_dir=run.path, sidecar=side)
         # the figures on two cores (0.85 -> 0.5 s): the run's last step, nothing else runs
-        summary = write_learn(run.path, outcome, figure_processes=min(2, _cores()))
+        summary = write_learn(run.path, outcome, figure_processes=min(2, _cores()),
+                              sidecar=side)
         result = outcome.result
         if result.interrupted:
             run.status = "interrupted"

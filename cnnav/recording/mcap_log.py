@@ -32,6 +32,9 @@ survives the death of the process; ``fsync`` would only guard against a power cu
 per call, so it is not used. A killed file has no summary or footer; it reads up to its last
 complete chunk with a streaming reader (:func:`cnnav.recording.inspect.log_info`, Foxglove).
 (If the loop stalls between two records, the open chunk waits for the next record or close.)
+A learning run's log is written by a sidecar process (:class:`cnnav.jobs.sidecar.SidecarLog`:
+the same recorder, fed the records' :func:`log_row`); killed, the run loses only the rows not
+yet sent to it (at most 100 actions, or 0.5 s), and the sidecar finishes the file.
 
 Choice of the writer. Prototypes of each candidate, measured on this machine (2 shared
 cores) on 5,000 synthetic actions of /tf, /sonar (8 beams) and a 45-number /metrics each,
@@ -85,7 +88,7 @@ from cnnav.quantities import flat_quantities
 from cnnav.recording import scene
 from cnnav.recording.schemas import frame_transform_schema, metrics_schema, scene_update_schema
 from cnnav.records import StepRecord
-from cnnav.robot.interface import Reading
+from cnnav.robot.interface import Pose, Reading
 
 _DUMPS_OPT = orjson.OPT_SERIALIZE_NUMPY  # numpy scalars from the model serialise as numbers
 
@@ -100,35 +103,48 @@ def _dumps(obj) -> bytes:
 
 
 @functools.cache
-def _metrics_builder(record: type) -> Callable[[StepRecord], dict]:
-    """A function ``rec -> dict`` with the ``/metrics`` keys of
-    :func:`~cnnav.recording.schemas.metric_quantities` (without the log's counts), in their
-    order, None values left out: generated once per record type from its flat quantities (the
-    way :mod:`dataclasses` writes ``__init__``), one attribute chain per key, so that an
-    action costs no loop over getters (~3 us instead of ~8)."""
-    lines = ["def build(rec):", "    msg = {}"]
+def _metrics_builder(record: type) -> tuple[tuple[str, ...], Callable[[StepRecord], tuple]]:
+    """The ``/metrics`` keys of :func:`~cnnav.recording.schemas.metric_quantities` (without
+    the log's counts), in their order, and a function ``rec -> values`` giving their values
+    in that order (None where a value is None): generated once per record type from its flat
+    quantities (the way :mod:`dataclasses` writes ``__init__``), one attribute chain per key,
+    so that an action costs no loop over getters (~3 us instead of ~8). The values are a
+    plain tuple, cheap to hand to another process (:meth:`McapRecorder.row`)."""
+    lines = ["def values(rec):"]
     groups: list[tuple[tuple[str, ...], list[str], bool]] = []  # path, keys, element-wise
     for q in flat_quantities(record):
         if q.index is None or q.index == 0:
             groups.append((q.path, [q.key], q.index is not None))
         else:
             groups[-1][1].append(q.key)
+    out: list[str] = []
     for n, (path, keys, elements) in enumerate(groups):
         for name in path:
             if not name.isidentifier():  # pragma: no cover - dataclass fields are identifiers
                 raise TypeError(f"{record.__name__}: field {name!r}")
         lines.append(f"    v{n} = rec.{'.'.join(path)}")
-        lines.append(f"    if v{n} is not None:")
         if not elements:
-            lines.append(f"        msg[{keys[0]!r}] = v{n}")
+            out.append(f"v{n}")
         else:
-            names = ", ".join(f"e{n}_{i}" for i in range(len(keys)))
-            lines.append(f"        {names}, = v{n}")  # as many elements as keys, or an error
-            lines.extend(f"        msg[{k!r}] = e{n}_{i}" for i, k in enumerate(keys))
-    lines.append("    return msg")
+            names = [f"e{n}_{i}" for i in range(len(keys))]
+            # as many elements as keys, or an error; all None where the value is None
+            lines.append(f"    {', '.join(names)}, = (None,) * {len(keys)} if v{n} is None "
+                         f"else v{n}")
+            out.extend(names)
+    lines.append(f"    return ({', '.join(out)},)")
     namespace: dict = {}
     exec("\n".join(lines), namespace)  # noqa: S102 - source built above from field names
-    return namespace["build"]
+    keys = tuple(k for _, ks, _ in groups for k in ks)
+    return keys, namespace["values"]
+
+
+def _metrics_from(keys: tuple[str, ...], values: tuple, found: tuple, found_total: int) -> dict:
+    """The ``/metrics`` message from the values of ``keys`` (None ones left out), the targets
+    this action found and the run's total."""
+    msg = {k: v for k, v in zip(keys, values, strict=True) if v is not None}
+    msg["n_found"] = len(found)
+    msg["found_total"] = found_total
+    return msg
 
 
 def metrics_message(rec: StepRecord, found_total: int) -> dict:
@@ -136,10 +152,8 @@ def metrics_message(rec: StepRecord, found_total: int) -> dict:
 
     Optional values that are None are left out: Foxglove's JSON Schema support has no null.
     """
-    msg = _metrics_builder(type(rec))(rec)
-    msg["n_found"] = len(rec.after.targets_found)
-    msg["found_total"] = found_total
-    return msg
+    keys, values = _metrics_builder(type(rec))
+    return _metrics_from(keys, values(rec), rec.after.targets_found, found_total)
 
 
 class JsonTemplate:
@@ -260,6 +274,26 @@ class MessageAdder:
             self._finalize()
 
 
+def reading_part(r: Reading) -> tuple:
+    """What the log takes of a reading, as plain values: time [s], pose x, y [m], theta
+    [deg], the sonar ranges [m], the targets found, the active target and its position."""
+    p = r.pose
+    return (r.time_s, p.x, p.y, p.theta_deg, r.sonar, r.targets_found, r.active_target,
+            r.target_xy)
+
+
+def log_row(rec: StepRecord, start: bool = False) -> tuple:
+    """What :meth:`McapRecorder.record_row` logs of ``rec``, as plain values: the reading
+    before it (with ``start``: the first record of a log, whose start it is; else None), the
+    reading after it (:func:`reading_part`), the ``/metrics`` keys and values. Cheap to make
+    (~4 us) and to hand to another process (:class:`cnnav.recording.sidecar.SidecarLog`),
+    unlike the record's dataclasses; the keys are one tuple per record type, which a pickle
+    of many rows holds once."""
+    keys, values = _metrics_builder(type(rec))
+    return (reading_part(rec.before) if start else None, reading_part(rec.after), keys,
+            values(rec))
+
+
 class McapRecorder:
     """Writes a run's MCAP log (see the module docstring); a :class:`cnnav.records.Recorder`.
 
@@ -345,7 +379,7 @@ class McapRecorder:
         self._found: dict[int, int] = {}
         self._found_total = 0
         self._active: int | None = None
-        self._started = False  # the first record also logs the start (rec.before)
+        self._row_started = False  # the first record also logs the start (rec.before)
         self._last_t = 0
         self._write(self._ch_arena, 0, scene.arena_scene(arena))
         self._write(self._ch_robot, 0, scene.robot_scene(config.robot))
@@ -356,12 +390,13 @@ class McapRecorder:
     def _write(self, channel: int, t_ns: int, msg: dict) -> None:
         self._add(channel, t_ns, _dumps(msg))
 
-    def _write_tf_sonar(self, t_ns: int, reading: Reading) -> None:
-        """``/tf`` and ``/sonar`` of ``reading`` (``/sonar``: the bytes of
-        :meth:`scene.SonarBeams.update`, spliced from a template)."""
+    def _write_tf_sonar(self, t_ns: int, part: tuple) -> None:
+        """``/tf`` and ``/sonar`` of a reading's part of a row (:func:`reading_part`;
+        ``/sonar``: the bytes of :meth:`scene.SonarBeams.update`, spliced from a template)."""
         add = self._add
-        add(self._ch_tf, t_ns, _dumps(scene.frame_transform(t_ns, reading.pose)))
-        add(self._ch_sonar, t_ns, self._sonar_json.encode(self._sonar.values(t_ns, reading.sonar)))
+        _, x, y, theta_deg, sonar = part[:5]
+        add(self._ch_tf, t_ns, _dumps(scene.frame_transform(t_ns, Pose(x, y, theta_deg))))
+        add(self._ch_sonar, t_ns, self._sonar_json.encode(self._sonar.values(t_ns, sonar)))
 
     def _flush(self) -> None:
         self._w.flush()
@@ -371,39 +406,46 @@ class McapRecorder:
     def _targets_msg(self, t_ns: int) -> dict:
         return scene.targets_scene(t_ns, self._positions, self._active, self._found)
 
-    def _targets_changed(self, reading: Reading) -> bool:
-        """Update the target state from ``reading``; True if ``/targets`` must be re-sent."""
-        changed = bool(reading.targets_found)
-        for tid in reading.targets_found:
+    def _targets_changed(self, part: tuple) -> bool:
+        """Update the target state from a reading's part of a row; True if ``/targets`` must
+        be re-sent."""
+        found, active, target_xy = part[5:]
+        changed = bool(found)
+        for tid in found:
             self._found[tid] = self._found.get(tid, 0) + 1
-        if reading.active_target != self._active:
-            self._active = reading.active_target
+        if active != self._active:
+            self._active = active
             changed = True
-        if reading.active_target is not None and reading.target_xy is not None:
-            xy = (float(reading.target_xy[0]), float(reading.target_xy[1]))
-            if self._positions.get(reading.active_target) != xy:
-                self._positions[reading.active_target] = xy
+        if active is not None and target_xy is not None:
+            xy = (float(target_xy[0]), float(target_xy[1]))
+            if self._positions.get(active) != xy:
+                self._positions[active] = xy
                 changed = True
         return changed
 
     def record(self, rec: StepRecord) -> None:
         """Log one action at simulated time ``rec.after.time_s``."""
+        self.record_row(log_row(rec, start=not self._row_started))
+
+    def record_row(self, row: tuple) -> None:
+        """Log one action from its :func:`log_row` (the rows of one run, in order, the first
+        with ``start``)."""
         if self._closed:
             raise RuntimeError(f"{self.path}: record() after close()")
-        t = time_ns(rec.after.time_s)
-        if not self._started:
-            self._started = True
-            b = rec.before
-            t0 = min(time_ns(b.time_s), t)
-            self._write_tf_sonar(t0, b)
-            if self._targets_changed(b):
+        self._row_started = True
+        before, after, keys, values = row
+        t = time_ns(after[0])
+        if before is not None:
+            t0 = min(time_ns(before[0]), t)
+            self._write_tf_sonar(t0, before)
+            if self._targets_changed(before):
                 self._write(self._ch_targets, t0, self._targets_msg(t0))
-        a = rec.after
-        self._write_tf_sonar(t, a)
-        if self._targets_changed(a):
+        self._write_tf_sonar(t, after)
+        if self._targets_changed(after):
             self._write(self._ch_targets, t, self._targets_msg(t))
-        self._found_total += len(a.targets_found)
-        data = encode_metrics(metrics_message(rec, self._found_total))
+        found = after[5]
+        self._found_total += len(found)
+        data = encode_metrics(_metrics_from(keys, values, found, self._found_total))
         self._add(self._ch_metrics, t, data)
         self._last_t = t
         self._since_flush += 1
@@ -412,6 +454,11 @@ class McapRecorder:
             or time.monotonic() - self._flushed_at >= self.flush_interval_s
         ):
             self._flush()
+
+    def record_rows(self, rows: list[tuple]) -> None:
+        """:meth:`record_row` of each row, in order."""
+        for row in rows:
+            self.record_row(row)
 
     def close(self) -> None:
         """Finish the file (summary, footer); idempotent."""
