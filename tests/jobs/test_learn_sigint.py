@@ -34,9 +34,8 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
     ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     log = out / "log.mcap"
-    # wait until the run has started acting (the log file grows past its header)
+    # wait until the run is acting (its log grows past its header: a chunk of 500 actions)
     wait_for(lambda: log.exists() and log.stat().st_size > 20_000, 60, "the run's actions")
-    time.sleep(0.5)
     os.kill(proc.pid, signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
