@@ -10,6 +10,7 @@ import textwrap
 
 import pytest
 from mcap.reader import make_reader
+from waiting import until, wait_for
 
 from cnnav.arena import load_arena
 from cnnav.bench.mcap import synthetic_records
@@ -19,7 +20,6 @@ from cnnav.jobs.learn import run_learn
 from cnnav.jobs.sidecar import Sidecar, SidecarError, SidecarLog, SidecarWriter, start_sidecar
 from cnnav.recording.inspect import log_info
 from cnnav.recording.mcap_log import McapRecorder
-from tests.waiting import until, wait_for
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
 
