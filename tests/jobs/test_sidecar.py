@@ -4,9 +4,6 @@ a learning run gives the same files with it and without it."""
 
 import os
 import signal
-import subprocess
-import sys
-import textwrap
 
 import pytest
 from mcap.reader import make_reader
@@ -58,25 +55,19 @@ def test_the_log_is_the_recorders_byte_for_byte(side, tmp_path):
 
 def test_a_killed_job_still_leaves_a_complete_log(tmp_path):
     out = tmp_path / "log.mcap"
-    script = textwrap.dedent(f"""
-        import os, signal
-        from cnnav.arena import load_arena
-        from cnnav.bench.mcap import synthetic_records
-        from cnnav.config import ExperimentConfig
-        from cnnav.jobs.sidecar import Sidecar, SidecarLog
-        from cnnav.recording.mcap_log import McapRecorder
-        config, arena = ExperimentConfig(seed=1), load_arena("three_rooms")
-        side = Sidecar()
-        log = SidecarLog(side, McapRecorder, {str(out)!r}, config, arena, {{}}, batch=100,
-                         interval_s=1e9)
-        for r in synthetic_records(config, arena, 1050, seed=4):
-            log.record(r)
-        print(side.pid, flush=True)
-        os.kill(os.getpid(), signal.SIGKILL)  # 1,000 rows sent, 50 not
-    """)
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=120)
-    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    config, arena = ExperimentConfig(seed=1), load_arena("three_rooms")
+    records = synthetic_records(config, arena, 1050, seed=4)
+    pid = os.fork()
+    if pid == 0:  # the job: it logs 1,050 actions through a sidecar, then is killed
+        try:
+            log = SidecarLog(Sidecar(), McapRecorder, out, config, arena, {}, batch=100,
+                             interval_s=1e9)
+            for r in records:
+                log.record(r)
+        finally:
+            os.kill(os.getpid(), signal.SIGKILL)  # 1,000 rows sent, 50 not
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFSIGNALED(status) and os.WTERMSIG(status) == signal.SIGKILL
     wait_for(lambda: out.exists() and log_info(out)["complete"], what="the complete log")
     info = log_info(out)
     metrics = {c["topic"]: c["messages"] for c in info["channels"]}["/metrics"]

@@ -59,20 +59,20 @@ def test_a_wall_stops_the_robot_and_counts_collisions(make_arena, make_sim):
 
 
 def _capsule_gap(body: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance (K,) from the convex polygon ``body`` (N, 2) to each segment a[k]-b[k]
-    (0 if they intersect), by plain geometry, independent of pymunk."""
+    """Distance (..., K) from each convex polygon ``body`` (..., N, 2) to each segment
+    a[k]-b[k] (0 if they intersect), by plain geometry, independent of pymunk."""
 
     def point_seg(p, s0, s1):  # p (..., 2), s0/s1 broadcastable
         d = s1 - s0
         t = np.clip(((p - s0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-300), 0, 1)
         return np.linalg.norm(p - (s0 + t[..., None] * d), axis=-1)
 
-    e0, e1 = body, np.roll(body, -1, axis=0)  # polygon edges (N, 2)
+    e0, e1 = body, np.roll(body, -1, axis=-2)  # polygon edges (..., N, 2)
+    A, B = a[:, None], b[:, None]  # (K, 1, 2)
+    E0, E1 = e0[..., None, :, :], e1[..., None, :, :]  # (..., 1, N, 2)
     gaps = np.minimum(
-        point_seg(body[:, None], a[None], b[None]).min(0),  # vertices to segments
-        np.minimum(
-            point_seg(a[:, None], e0[None], e1[None]), point_seg(b[:, None], e0[None], e1[None])
-        ).min(1),
+        point_seg(body[..., :, None, :], a, b).min(-2),  # vertices to segments
+        np.minimum(point_seg(A, E0, E1), point_seg(B, E0, E1)).min(-1),  # ends to edges
     )
 
     def cross(o, p, q):
@@ -80,18 +80,17 @@ def _capsule_gap(body: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
             q[..., 0] - o[..., 0]
         )
 
-    A, B, E0, E1 = a[:, None], b[:, None], e0[None], e1[None]
     crossing = ((cross(A, B, E0) * cross(A, B, E1)) < 0) & (
         (cross(E0, E1, A) * cross(E0, E1, B)) < 0
     )
-    inside = (cross(E0, E1, A) >= 0).all(1) | (cross(E0, E1, B) >= 0).all(1)  # CCW body
-    return np.where(crossing.any(1) | inside, 0.0, gaps)
+    inside = (cross(E0, E1, A) >= 0).all(-1) | (cross(E0, E1, B) >= 0).all(-1)  # CCW body
+    return np.where(crossing.any(-1) | inside, 0.0, gaps)
 
 
 def test_random_actions_never_end_inside_a_wall(config, three_rooms):
     """10,000 random actions in three_rooms: after each, the body overlaps no wall or obstacle
     by more than the settle tolerance (pymunk's own contacts) and keeps its distance from every
-    wall segment (plain geometry), and stays in the arena."""
+    wall segment (plain geometry, on every pose at once), and stays in the arena."""
     rng = np.random.default_rng(11)
     caps = three_rooms.wall_capsules()
     a = np.array([c[0] for c in caps], dtype=float)
@@ -99,23 +98,25 @@ def test_random_actions_never_end_inside_a_wall(config, three_rooms):
     radius = np.array([c[2] for c in caps])
     local = np.array(config.robot.body)
     tol = config.sim.settle_m + 1e-3
+    poses, worst, collisions = [], 0.0, 0
     with SimRobot(config, three_rooms) as robot:
         robot.reset(rng=rng, targets=random_target_order((1, 2, 3, 4, 5, 6), rng))
         w = robot.world
-        turns = rng.uniform(-90, 90, 10_000)
-        collisions = worst = 0.0
-        for turn in turns:
+        for turn in rng.uniform(-90, 90, 10_000):
             robot.act(Action(float(turn), 0.25))
             worst = max(worst, world.penetration(w.space, w.shape))
             x, y = w.body.position
-            c, s = math.cos(w.body.angle), math.sin(w.body.angle)
-            body = np.c_[
-                x + c * local[:, 0] - s * local[:, 1], y + s * local[:, 0] + c * local[:, 1]
-            ]
-            gap = _capsule_gap(body, a, b) - radius
-            assert gap.min() > -tol, f"body {gap.min():.4f} m into a wall at {robot.sense().pose}"
-            assert three_rooms.bounds.contains(x, y)
+            poses.append((x, y, w.body.angle))
             collisions += w.touched
+    x, y, angle = np.array(poses).T
+    assert all(three_rooms.bounds.contains(*p) for p in zip(x, y, strict=True))
+    c, s = np.cos(angle)[:, None], np.sin(angle)[:, None]
+    bodies = np.stack([x[:, None] + c * local[:, 0] - s * local[:, 1],
+                       y[:, None] + s * local[:, 0] + c * local[:, 1]], axis=-1)
+    gap = np.concatenate([_capsule_gap(bodies[k:k + 1000], a, b) for k in range(0, 10_000, 1000)])
+    gap = (gap - radius).min(-1)
+    k = int(gap.argmin())
+    assert gap[k] > -tol, f"body {gap[k]:.4f} m into a wall after action {k} at {poses[k]}"
     assert worst <= tol
     assert 0 < collisions < 10_000  # the walk does meet walls (so the check is not vacuous)
 
@@ -128,6 +129,14 @@ def test_capsule_gap_helper_sees_overlaps():
         np.array([[2.0, 5.0], [0.0, 5.0], [0.2, 0.0]]),
     )
     assert gap.tolist() == pytest.approx([1.0, 0.0, 0.0])
+    # a batch of bodies: each row is that body's gaps (the square moved by 3 m, then by -0.5)
+    ends = (np.array([[2.0, -5.0], [0.0, -5.0], [-0.2, 0.0]]),
+            np.array([[2.0, 5.0], [0.0, 5.0], [0.2, 0.0]]))
+    batch = _capsule_gap(np.stack([body, body + [3.0, 0.0], body - [0.5, 0.0]]), *ends)
+    assert batch.shape == (3, 3)
+    assert batch[0].tolist() == pytest.approx([1.0, 0.0, 0.0])
+    assert batch[1].tolist() == pytest.approx([0.0, 2.0, 1.8])
+    assert batch[2].tolist() == pytest.approx([1.5, 0.0, 0.0])
 
 
 def test_a_target_is_found_mid_action_and_the_next_appears(make_arena, make_sim):
