@@ -1,14 +1,15 @@
 """A sidecar: a forked process that does a job's side work on the spare core while the job's
-loop runs on its own: it writes the run's MCAP log (:class:`SidecarLog`) and draws its
-figures (:meth:`Sidecar.call`), with matplotlib imported there while the loop runs.
+loop runs on its own: it writes the run's MCAP log (:class:`SidecarLog`) and its checkpoints
+(:class:`SidecarWriter`), and draws its figures (:meth:`Sidecar.call`), with matplotlib
+imported there while the loop runs.
 
 Why. A learning run's loop is one thread; on this project's 2-core machine the other core
-idles. Writing the log in the loop (JSON encoding, zstd) cost ~45 us of an action's ~200,
-and the figures ~0.5 s after it, of which importing matplotlib was a third in a fresh
-process. The loop now only turns each record into a tuple of plain values
-(:func:`cnnav.recording.mcap_log.log_row`, ~4 us) and pickles them a hundred at a time
-(~2 us each); the sidecar writes the same messages, in the same order, with the same
-:class:`~cnnav.recording.mcap_log.McapRecorder`.
+idled. Writing the log in the loop (JSON encoding, zstd) cost ~45 us of an action's ~200
+(0.6-0.7 s of a default run), a writer thread for the checkpoints ~0.2 s, importing
+matplotlib for the figures ~0.4 s in a fresh process. The loop now only turns each record
+into a tuple of plain values (:func:`cnnav.recording.mcap_log.log_row`, ~4 us) and pickles
+them a hundred at a time (~2 us each); the sidecar writes the same messages, in the same
+order, with the same :class:`~cnnav.recording.mcap_log.McapRecorder`.
 
 How it ends. The sidecar ignores SIGINT and SIGTERM (a Ctrl-C reaches the whole process
 group; the job decides how to stop) and serves requests until the end of its pipe, then
@@ -26,7 +27,6 @@ file descriptor until it ends, a robot's link included.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import importlib
 import os
 import signal
@@ -76,7 +76,9 @@ class Sidecar:
         down_r, down_w = Pipe(duplex=False)  # requests: here -> there
         up_r, up_w = Pipe(duplex=False)  # replies: there -> here
         for conn in (down_w, up_w):
-            with contextlib.suppress(AttributeError, OSError):  # not Linux, or a lower limit
+            with contextlib.suppress(ImportError, AttributeError, OSError):  # not Linux, or a
+                import fcntl  # lower limit: the default 64 KiB hold a batch of rows
+
                 fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, _PIPE_BYTES)
         # a Ctrl-C between the fork and the child's SIG_IGN would end the child: both block
         # the two signals across the fork (one that came meanwhile reaches this process after)
