@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from collections.abc import Iterator
 from contextlib import nullcontext
@@ -35,7 +34,7 @@ from cnnav.arena import Arena, Target
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
-from cnnav.jobs.common import open_log
+from cnnav.jobs.common import cores, open_log
 from cnnav.jobs.sidecar import Sidecar, SidecarWriter, start_sidecar
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
@@ -402,9 +401,9 @@ def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True,
     the figures (unless not ``figures``; drawn by ``figure_processes`` processes, in
     ``sidecar`` if given, while this one writes the rest), summary.json; returns the summary
     with its figures."""
-    draw = (PLOT_LEARNING, outcome.curves, run_dir, outcome.summary.diagnostics)
+    args = (outcome.curves, run_dir, outcome.summary.diagnostics)
     # in the sidecar, where matplotlib is imported already, while this process writes
-    ticket = (sidecar.submit(*draw, processes=figure_processes)
+    ticket = (sidecar.submit(PLOT_LEARNING, *args, processes=figure_processes)
               if figures and sidecar is not None else None)
     write_checkpoint(run_dir, outcome.model, outcome.state)
     atomic_write_text(run_dir / "curves.csv", _curves_csv(outcome.curves))
@@ -414,7 +413,7 @@ def write_learn(run_dir: Path, outcome: LearnOutcome, figures: bool = True,
     elif figures:
         from cnnav.draw.learning import plot_learning
 
-        made = tuple(p.name for p in plot_learning(*draw[1:], processes=figure_processes))
+        made = tuple(p.name for p in plot_learning(*args, processes=figure_processes))
     summary = replace(outcome.summary, figures=made)
     atomic_write_json(run_dir / "summary.json", summary.to_json())
     return summary
@@ -454,7 +453,7 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
                         log_meta={"phase": "learn", **extra}, progress=progress,
                         checkpoint_dir=run.path, sidecar=side)
         # the figures on two cores (0.85 -> 0.5 s): the run's last step, nothing else runs
-        summary = write_learn(run.path, outcome, figure_processes=min(2, _cores()),
+        summary = write_learn(run.path, outcome, figure_processes=min(2, cores()),
                               sidecar=side)
         result = outcome.result
         if result.interrupted:
@@ -465,14 +464,6 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         raise type(result.error)(*result.error.problems,
                                  f"what was done is saved in {run.path}") from None
     return run.path, summary
-
-
-def _cores() -> int:
-    """The CPUs this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
 
 
 def learning_targets(config: ExperimentConfig, arena: Arena, rng: np.random.Generator,

@@ -40,6 +40,7 @@ from types import TracebackType
 from typing import Any
 
 from cnnav.errors import CnnavError
+from cnnav.jobs import common
 from cnnav.records import StepRecord
 from cnnav.runs import atomic_write_files
 
@@ -57,8 +58,7 @@ def start_sidecar(warm: Sequence[str] = (), cores: int | None = None) -> Sidecar
     if not hasattr(os, "fork"):  # pragma: no cover - not POSIX
         return None
     if cores is None:
-        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (
-            os.cpu_count() or 1)
+        cores = common.cores()
     return Sidecar(warm) if cores >= 2 else None
 
 
@@ -272,9 +272,11 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
                 kind, ticket, *body = requests.recv()
             except EOFError:
                 return 0
+            if failed is not None:  # everything after a failure fails with it
+                if ticket is not None:
+                    replies.send((ticket, False, failed))
+                continue
             try:
-                if failed is not None:
-                    raise RuntimeError("an earlier request failed")
                 if kind in ("call", "run"):
                     if kind == "call" and warming is not None:
                         warming.join()
@@ -290,12 +292,11 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
                     value = getattr(kept[handle], name)(*args)
             except BaseException as exc:
                 why = exc if isinstance(exc, CnnavError) else traceback.format_exc()[-8000:]
-                if ticket is None:
-                    if failed is None:  # reported at once: the next send() raises it
-                        failed = why
-                        replies.send((None, None, why))
-                    continue
-                replies.send((ticket, False, failed or why))
+                if ticket is None:  # reported at once: the next send() raises it
+                    failed = why
+                    replies.send((None, None, why))
+                else:
+                    replies.send((ticket, False, why))
                 continue
             if ticket is not None:
                 replies.send((ticket, True, value))

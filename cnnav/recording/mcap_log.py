@@ -109,7 +109,7 @@ def _metrics_builder(record: type) -> tuple[tuple[str, ...], Callable[[StepRecor
     in that order (None where a value is None): generated once per record type from its flat
     quantities (the way :mod:`dataclasses` writes ``__init__``), one attribute chain per key,
     so that an action costs no loop over getters (~3 us instead of ~8). The values are a
-    plain tuple, cheap to hand to another process (:meth:`McapRecorder.row`)."""
+    plain tuple, cheap to hand to another process (:func:`log_row`)."""
     lines = ["def values(rec):"]
     groups: list[tuple[tuple[str, ...], list[str], bool]] = []  # path, keys, element-wise
     for q in flat_quantities(record):
@@ -286,7 +286,7 @@ def log_row(rec: StepRecord, start: bool = False) -> tuple:
     """What :meth:`McapRecorder.record_row` logs of ``rec``, as plain values: the reading
     before it (with ``start``: the first record of a log, whose start it is; else None), the
     reading after it (:func:`reading_part`), the ``/metrics`` keys and values. Cheap to make
-    (~4 us) and to hand to another process (:class:`cnnav.recording.sidecar.SidecarLog`),
+    (~4 us) and to hand to another process (:class:`cnnav.jobs.sidecar.SidecarLog`),
     unlike the record's dataclasses; the keys are one tuple per record type, which a pickle
     of many rows holds once."""
     keys, values = _metrics_builder(type(rec))
@@ -379,7 +379,7 @@ class McapRecorder:
         self._found: dict[int, int] = {}
         self._found_total = 0
         self._active: int | None = None
-        self._row_started = False  # the first record also logs the start (rec.before)
+        self._started = False  # the first record also logs the start (rec.before)
         self._last_t = 0
         self._write(self._ch_arena, 0, scene.arena_scene(arena))
         self._write(self._ch_robot, 0, scene.robot_scene(config.robot))
@@ -425,14 +425,14 @@ class McapRecorder:
 
     def record(self, rec: StepRecord) -> None:
         """Log one action at simulated time ``rec.after.time_s``."""
-        self.record_row(log_row(rec, start=not self._row_started))
+        self.record_row(log_row(rec, start=not self._started))
 
     def record_row(self, row: tuple) -> None:
         """Log one action from its :func:`log_row` (the rows of one run, in order, the first
         with ``start``)."""
         if self._closed:
             raise RuntimeError(f"{self.path}: record() after close()")
-        self._row_started = True
+        self._started = True
         before, after, keys, values = row
         t = time_ns(after[0])
         if before is not None:
