@@ -13,9 +13,9 @@ continued with ``--resume`` losing at most that many actions; its manifest reads
 (:func:`cnnav.runs.read_manifest`). A checkpoint at action k is byte for byte what a run
 stopped at action k writes. What a resume keeps and what it cannot: README, "Checkpoints".
 
-On the simulator with two cores or more, :func:`run_learn` hands the log, the checkpoints'
-writing and the figures to a sidecar process on the other core (:mod:`cnnav.jobs.sidecar`):
-the same files, byte for byte, about 0.9 s sooner.
+On the simulator with two cores or more, :func:`run_learn` hands the log and the figures to a
+sidecar process on the other core (:mod:`cnnav.jobs.sidecar`): the same files, byte for
+byte, about 0.9 s sooner.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import cores, open_log
-from cnnav.jobs.sidecar import Sidecar, SidecarWriter, start_sidecar
+from cnnav.jobs.sidecar import Sidecar, start_sidecar
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
 from cnnav.modelfile import ModelFile, check_model, load_model, model_text
@@ -300,8 +300,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
 
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open). ``sidecar``: the process
-    that writes the log and the checkpoints (:mod:`cnnav.jobs.sidecar`; default: this one,
-    the checkpoints in a thread)."""
+    that writes the log (:mod:`cnnav.jobs.sidecar`; default: this one); the checkpoints are
+    written here, in a thread without a sidecar, at once beside one."""
     arena = arena or load_placed_arena(config.arena, config.robot.body)
     rng = np.random.default_rng(config.seed)
     first_step, prev_targets, prev_collisions, prev_contact, pose = 0, 0, 0, 0, None
@@ -345,13 +345,18 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                 reading=last)
 
         every = config.checkpoint_every
-        # the loop goes on while a checkpoint is synced
-        writer = SidecarWriter(sidecar) if sidecar is not None else BackgroundWriter()
+        # alone, the loop goes on while a checkpoint is synced; beside a sidecar, a writer
+        # thread cost ~0.2 s of GIL hand-offs per run and writing at once ~0.02 s. The
+        # checkpoints stay in this process: a killed run's are final once it is gone
+        writer = BackgroundWriter() if sidecar is None else None
 
         def checkpoint(rec, result: PhaseResult) -> None:
             if (rec.step + 1) % every == 0:
                 model, st = controller.model(), state_now(result)  # taken now, written after
-                writer.submit(lambda: checkpoint_files(checkpoint_dir, model, st))
+                if writer is None:
+                    write_checkpoint(checkpoint_dir, model, st)
+                else:
+                    writer.submit(lambda: checkpoint_files(checkpoint_dir, model, st))
 
         try:
             result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
@@ -362,7 +367,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
         finally:
             for r in recorders:
                 r.close()
-            writer.close()
+            if writer is not None:
+                writer.close()
         wall = time.perf_counter() - t0
     new_state = state_now(result)
     c = curves.curves()
@@ -424,8 +430,8 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
               log: bool = True, robot: RobotSpec | None = None,
               sidecar: bool | None = None) -> tuple[Path, LearnSummary]:
     """Run the learning phase (on the simulator unless ``robot`` says otherwise) into a fresh
-    run directory; returns the directory and the summary. ``sidecar``: write the log and the
-    checkpoints and draw the figures in a forked process on the spare core
+    run directory; returns the directory and the summary. ``sidecar``: write the log and draw
+    the figures in a forked process on the spare core
     (:mod:`cnnav.jobs.sidecar`); default (None): on the simulator, with two cores or more,
     for a run of ``SIDECAR_ACTIONS`` actions or more."""
     model, state = None, None

@@ -1,15 +1,17 @@
 """A sidecar: a forked process that does a job's side work on the spare core while the job's
-loop runs on its own: it writes the run's MCAP log (:class:`SidecarLog`) and its checkpoints
-(:class:`SidecarWriter`), and draws its figures (:meth:`Sidecar.call`), with matplotlib
-imported there while the loop runs.
+loop runs on its own: it writes the run's MCAP log (:class:`SidecarLog`) and draws its
+figures (:meth:`Sidecar.call`), with matplotlib imported there while the loop runs.
 
 Why. A learning run's loop is one thread; on this project's 2-core machine the other core
 idled. Writing the log in the loop (JSON encoding, zstd) cost ~45 us of an action's ~200
-(0.6-0.7 s of a default run), a writer thread for the checkpoints ~0.2 s, importing
-matplotlib for the figures ~0.4 s in a fresh process. The loop now only turns each record
-into a tuple of plain values (:func:`cnnav.recording.mcap_log.log_row`, ~4 us) and pickles
-them a hundred at a time (~2 us each); the sidecar writes the same messages, in the same
-order, with the same :class:`~cnnav.recording.mcap_log.McapRecorder`.
+(0.6-0.7 s of a default run), importing matplotlib for the figures ~0.4 s in a fresh
+process. The loop now only turns each record into a tuple of plain values
+(:func:`cnnav.recording.mcap_log.log_row`, ~4 us) and pickles them a hundred at a time
+(~2 us each); the sidecar writes the same messages, in the same order, with the same
+:class:`~cnnav.recording.mcap_log.McapRecorder`. The checkpoints are not sent here: a killed
+job's checkpoint must be final once the job is gone (``--resume`` reads it), and a sidecar
+goes on with what it was sent (it once replaced ``model.json`` after the job's SIGKILL,
+between two reads of a test).
 
 How it ends. The sidecar ignores SIGINT and SIGTERM (a Ctrl-C reaches the whole process
 group; the job decides how to stop) and serves requests until the end of its pipe, then
@@ -42,7 +44,6 @@ from typing import Any
 from cnnav.errors import CnnavError
 from cnnav.jobs import common
 from cnnav.records import StepRecord
-from cnnav.runs import atomic_write_files
 
 _PIPE_BYTES = 1 << 20  # pipe buffer asked for (Linux; pipe-max-size is 1 MiB by default)
 
@@ -72,7 +73,7 @@ class Sidecar:
 
     def __init__(self, warm: Sequence[str] = ()):
         """``warm``: modules the sidecar imports first, in a thread beside the other requests
-        (a log's, a checkpoint's); a :meth:`call` or :meth:`submit` waits for them."""
+        (a log's); a :meth:`call` or :meth:`submit` waits for them."""
         down_r, down_w = Pipe(duplex=False)  # requests: here -> there
         up_r, up_w = Pipe(duplex=False)  # replies: there -> here
         for conn in (down_w, up_w):
@@ -158,16 +159,6 @@ class Sidecar:
         :meth:`submit`); its result (pickled back)."""
         return self.result(self.submit(fn, *args, **kwargs))
 
-    def post(self, fn: Callable | str, *args, **kwargs) -> None:
-        """Run ``fn(*args, **kwargs)`` in the sidecar in its turn, not waiting for the
-        warm-up, and go on; an error there is raised by a later request (:meth:`send`)."""
-        self._send("run", fn, args, kwargs, wait=False)
-
-    def sync(self) -> None:
-        """Wait until every request sent so far is done; raise the error of one that
-        failed."""
-        self.result(self._send("run", _nothing, (), {}, wait=True))
-
     def new(self, fn: Callable | str, *args, **kwargs) -> int:
         """Keep ``fn(*args, **kwargs)`` in the sidecar; its handle. What it keeps is closed
         (``close()``, if it has one) when the sidecar ends, the last made first."""
@@ -177,8 +168,7 @@ class Sidecar:
 
     def send(self, handle: int, method: str, *args) -> None:
         """Call ``method(*args)`` of a kept object without waiting; an error there is raised
-        by the next request (a ``send`` or ``post`` once it has arrived here, or one that
-        waits)."""
+        by the next request (a ``send`` once it has arrived here, or one that waits)."""
         self._send("method", handle, method, args, wait=False)
 
     def call_method(self, handle: int, method: str, *args) -> Any:
@@ -246,10 +236,6 @@ def _function(fn: Callable | str) -> Callable:
     return obj
 
 
-def _nothing() -> None:
-    """What :meth:`Sidecar.sync` runs."""
-
-
 def _warm(modules: tuple[str, ...]) -> None:  # pragma: no cover - runs in the child
     """Import each module; one that fails is only a cold start for what follows (whose
     import then says why)."""
@@ -277,8 +263,8 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
                     replies.send((ticket, False, failed))
                 continue
             try:
-                if kind in ("call", "run"):
-                    if kind == "call" and warming is not None:
+                if kind == "call":
+                    if warming is not None:
                         warming.join()
                         warming = None
                     fn, args, kwargs = body
@@ -305,25 +291,6 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
             with contextlib.suppress(BaseException):
                 if hasattr(obj, "close"):
                     obj.close()
-
-
-class SidecarWriter:
-    """:class:`cnnav.runs.BackgroundWriter` with the files written by the sidecar: ``submit``
-    makes a batch's bytes here (``batch()``, ~2.5 ms for a learning checkpoint) and the
-    sidecar writes and syncs them (:func:`cnnav.runs.atomic_write_files`), in order; an error
-    there is raised by a later ``submit`` or by ``close``, which waits for the last batch. A
-    writer thread in the loop's process cost a learning run ~0.2 s (15 checkpoints: the
-    thread and the loop handing the GIL to each other around every system call); this
-    costs ~0.04 s, and a batch sent is written even if the job is killed."""
-
-    def __init__(self, sidecar: Sidecar):
-        self._sidecar = sidecar
-
-    def submit(self, batch: Callable[[], list[tuple[Path, bytes]]]) -> None:
-        self._sidecar.post(atomic_write_files, batch())
-
-    def close(self) -> None:
-        self._sidecar.sync()
 
 
 class SidecarLog:

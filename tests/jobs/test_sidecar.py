@@ -14,7 +14,7 @@ from cnnav.bench.mcap import synthetic_records
 from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
 from cnnav.jobs.learn import run_learn
-from cnnav.jobs.sidecar import Sidecar, SidecarError, SidecarLog, SidecarWriter, start_sidecar
+from cnnav.jobs.sidecar import Sidecar, SidecarError, SidecarLog, start_sidecar
 from cnnav.recording.inspect import log_info
 from cnnav.recording.mcap_log import McapRecorder
 
@@ -102,19 +102,6 @@ def test_a_request_that_does_not_wait_fails_at_the_next_one(side):
     assert fails("no_such_method") or until(lambda: fails("clear"), timeout=10)
     with pytest.raises(SidecarError, match="no_such_method"):  # and so does every later one
         side.call(divmod, 7, 2)
-
-
-def test_the_checkpoint_writer_writes_in_order_and_reports_errors(side, tmp_path):
-    writer = SidecarWriter(side)
-    writer.submit(lambda: [(tmp_path / "a.json", b"1"), (tmp_path / "b.json", b"2")])
-    writer.submit(lambda: [(tmp_path / "a.json", b"3")])
-    writer.close()
-    assert (tmp_path / "a.json").read_bytes() == b"3"
-    assert (tmp_path / "b.json").read_bytes() == b"2"
-    (tmp_path / "plain").write_text("a file where a directory must be")
-    with pytest.raises(SidecarError, match="FileExistsError|NotADirectoryError"):
-        writer.submit(lambda: [(tmp_path / "plain" / "c.json", b"4")])  # raised here if the
-        writer.close()  # sidecar was that quick, else here
 
 
 def test_a_function_by_name_and_a_failing_warm_up(tmp_path):
