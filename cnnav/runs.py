@@ -41,11 +41,13 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
     return atomic_write_files([(path, data)])[0]
 
 
-def atomic_write_files(items: list[tuple[Path, bytes]]) -> list[Path]:
+def atomic_write_files(items: list[tuple[Path, bytes]], fsync: bool = True) -> list[Path]:
     """Write several files, each as :func:`atomic_write_bytes` does: every temporary file is
     written and synced first, then they replace their targets in order, so a kill leaves each
     file whole and the window between the first and the last replacement is a few system
-    calls (the temporaries not yet renamed are then left behind, ``.NAME.*.tmp``)."""
+    calls (the temporaries not yet renamed are then left behind, ``.NAME.*.tmp``).
+    ``fsync=False``: not synced (each file still whole after a kill of the process, which
+    hands its data to the kernel; only a power cut could lose it), for files rewritten often."""
     temps: list[tuple[str, Path]] = []
     try:
         for path, data in items:
@@ -57,7 +59,8 @@ def atomic_write_files(items: list[tuple[Path, bytes]]) -> list[Path]:
                 fh.write(data)
                 fh.flush()
                 os.fchmod(fh.fileno(), file_mode())
-                os.fsync(fh.fileno())
+                if fsync:
+                    os.fsync(fh.fileno())
         for tmp, path in temps:
             os.replace(tmp, path)
     except BaseException:

@@ -231,9 +231,10 @@ def checkpoint_files(run_dir: Path, model: ModelFile, state: LearnState
     return [(run_dir / "model.json", text), (run_dir / "state.json", f"{{\n{lines}\n}}\n".encode())]
 
 
-def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState) -> None:
-    """:func:`checkpoint_files`, each written atomically."""
-    atomic_write_files(checkpoint_files(run_dir, model, state))
+def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState,
+                     fsync: bool = True) -> None:
+    """:func:`checkpoint_files`, each written atomically (synced unless not ``fsync``)."""
+    atomic_write_files(checkpoint_files(run_dir, model, state), fsync=fsync)
 
 
 def _read_state(path: Path) -> dict:
@@ -345,16 +346,18 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                 reading=last)
 
         every = config.checkpoint_every
-        # alone, the loop goes on while a checkpoint is synced; beside a sidecar, a writer
-        # thread cost ~0.2 s of GIL hand-offs per run and writing at once ~0.02 s. The
-        # checkpoints stay in this process: a killed run's are final once it is gone
+        # alone, the loop goes on while a checkpoint is synced. Beside a sidecar a writer
+        # thread cost ~0.2 s of GIL hand-offs per run, and syncing each in the loop ~0.15 s:
+        # they are written at once, not synced (a kill of this process, what they are for,
+        # loses nothing the kernel has; the run's last model and state are synced). They stay
+        # in this process: a killed run's checkpoint is final once it is gone
         writer = BackgroundWriter() if sidecar is None else None
 
         def checkpoint(rec, result: PhaseResult) -> None:
             if (rec.step + 1) % every == 0:
                 model, st = controller.model(), state_now(result)  # taken now, written after
                 if writer is None:
-                    write_checkpoint(checkpoint_dir, model, st)
+                    write_checkpoint(checkpoint_dir, model, st, fsync=False)
                 else:
                     writer.submit(lambda: checkpoint_files(checkpoint_dir, model, st))
 
