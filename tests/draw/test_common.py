@@ -1,12 +1,11 @@
 import os
 import struct
-import subprocess
 import sys
-import textwrap
 import time
 
 import pytest
 from matplotlib.figure import Figure
+from nopyplot import no_pyplot, pyplot_imports
 
 from cnnav.draw.arena import ARENA_DPI, arena_figure, save_arena_png
 from cnnav.draw.common import draw_shared, save_png
@@ -21,49 +20,40 @@ def png_size(data: bytes) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
-def test_drawing_never_imports_pyplot(repo, tmp_path):
-    script = textwrap.dedent(
-        f"""
-        import sys
-        from pathlib import Path
-
-        import numpy as np
-
-        import cnnav.draw
-        from cnnav.arena import load_arena
-        from cnnav.config import ExperimentConfig
-        from cnnav.draw.arena import save_arena_png
-        from cnnav.draw.learning import plot_learning
-        from cnnav.recording.curves import Curves
-
-        repo, out = Path({str(repo)!r}), Path({str(tmp_path)!r})
-        config = ExperimentConfig()
-        save_arena_png(config, load_arena(config.arena), out / "arena.png")
-        n = 1200
-        rng = np.random.default_rng(0)
-        curves = Curves(
-            step=np.arange(n),
-            code=rng.integers(0, 6, n),
-            new_pattern=rng.random(n) < 0.05,
-            k=rng.random((n, 3)),
-            rf=rng.normal(size=n),
-            collided=rng.random(n) < 0.1,
-            new_contact=rng.random(n) < 0.03,
-            found=(rng.random(n) < 0.01).astype(int),
-            sigma=rng.random(n),
-        )
-        written = plot_learning(curves, out)
-        assert len(written) == 4, written
-        print("pyplot imported:", "matplotlib.pyplot" in sys.modules)
-        """
+def test_no_cnnav_module_imports_pyplot(repo):
+    """Static: cnnav's own code (its drawing imports matplotlib.figure and the Agg backend
+    only); at run time, the figures' tests draw inside :func:`nopyplot.no_pyplot`."""
+    snippet = (
+        "import matplotlib.pyplot as plt\n"
+        "from matplotlib import pyplot\n"
+        "def f():\n    import pylab\n"
+        "g = importlib.import_module('matplotlib.pyplot')\n"
+        "import matplotlib.figure\nfrom matplotlib import colors\n"
+        "'no pyplot here'\n"
     )
-    done = subprocess.run(
-        [sys.executable, "-c", script], capture_output=True, text=True, cwd=repo, timeout=120
-    )
-    assert done.returncode == 0, done.stderr
-    assert "pyplot imported: False" in done.stdout
-    for name in ("arena", "new_patterns", "weights", "reward", "targets_collisions"):
-        assert (tmp_path / f"{name}.png").read_bytes()[:8] == PNG_SIGNATURE
+    assert pyplot_imports(snippet) == [1, 2, 4, 5]  # the scan sees each form
+    found = {
+        str(f.relative_to(repo)): lines
+        for f in sorted((repo / "cnnav").rglob("*.py"))
+        if (lines := pyplot_imports(f.read_text()))
+    }
+    assert found == {}
+
+
+def test_the_guard_fails_a_test_that_imports_pyplot_even_if_it_swallows_the_error():
+    with pytest.raises(ImportError, match="matplotlib.pyplot imported while drawing"):
+        with no_pyplot():
+            import matplotlib.pyplot  # noqa: F401
+    with pytest.raises(AssertionError, match=r"drawing imported \['matplotlib.pyplot'\]"):
+        with no_pyplot():
+            try:
+                from matplotlib import pyplot  # noqa: F401
+            except ImportError:
+                pass
+    import matplotlib
+
+    with no_pyplot():  # nor is a copy imported before reachable
+        assert "pyplot" not in vars(matplotlib) and "matplotlib.pyplot" not in sys.modules
 
 
 def test_save_png_writes_a_png_atomically_at_the_given_dpi(tmp_path):
@@ -87,7 +77,8 @@ def test_save_png_crops_tight_by_default(tmp_path):
 
 def test_arena_png_keeps_its_own_dpi_and_size(config, three_rooms, tmp_path):
     w_in, h_in = arena_figure(config, three_rooms).get_size_inches()
-    data = save_arena_png(config, three_rooms, tmp_path / "arena.png").read_bytes()
+    with no_pyplot():
+        data = save_arena_png(config, three_rooms, tmp_path / "arena.png").read_bytes()
     assert png_size(data) == (int(w_in * ARENA_DPI), int(h_in * ARENA_DPI))  # not cropped
     assert sorted(p.name for p in tmp_path.iterdir()) == ["arena.png"]
 

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 from matplotlib.collections import LineCollection
+from nopyplot import no_pyplot
 
 from cnnav.draw.compare import headings_figure, metric_figure
 from cnnav.evaluation import PAPER_TABLE4, stat
@@ -43,7 +44,8 @@ def rows(metric):
 
 @pytest.fixture(scope="module")
 def figures():
-    return {m: metric_figure(rows(m), m, 3, CAP) for m in ("actions", "collisions")}
+    with no_pyplot():
+        return {m: metric_figure(rows(m), m, 3, CAP) for m in ("actions", "collisions")}
 
 
 def legend_labels(ax):
@@ -112,7 +114,8 @@ def table4():
                            actions=int(rng.integers(50, 300)), collisions=int(rng.integers(0, 20)),
                            contact_actions=int(rng.integers(0, 40)))
            for pol in ("fixed", "learned") for _ in range(10)]
-    return headings_figure(eps, "table4", "Table 4", PAPER_TABLE4), eps
+    with no_pyplot():
+        return headings_figure(eps, "table4", "Table 4", PAPER_TABLE4), eps
 
 
 def test_table4_draws_the_papers_values_beside_ours(table4):

@@ -4,6 +4,7 @@ pattern sequence puts each pattern's weight bars beside its own tile, with a cap
 from types import SimpleNamespace
 
 import pytest
+from nopyplot import no_pyplot
 
 from cnnav.arena import load_arena
 from cnnav.draw.trajectory import panel_figure, pattern_sequence_figure
@@ -16,8 +17,9 @@ RUNS = [{"code": c, "start": s, "length": n, "k": k} for c, s, n, k in (
 
 @pytest.fixture(scope="module")
 def patterns():
-    fig = pattern_sequence_figure(RUNS)
-    fig.draw_without_rendering()  # lays it out
+    with no_pyplot():
+        fig = pattern_sequence_figure(RUNS)
+        fig.draw_without_rendering()  # lays it out
     return fig
 
 
@@ -60,7 +62,8 @@ def test_the_panel_has_a_key_of_start_targets_collisions_and_end():
         traj = SimpleNamespace(path=[(1.0, 1.0), (1.2, 1.1), (1.5, 1.3)],
                                collisions=[(1.2, 1.1)], target_path=[])
         episodes.append((result, traj))
-    fig = panel_figure(arena, episodes, "Fig. 8")
+    with no_pyplot():
+        fig = panel_figure(arena, episodes, "Fig. 8")
     assert len(fig.axes) == 3 and len(fig.legends) == 1
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert labels == ["start", "target (its number)", "collision (contact event)", "end", "path"]

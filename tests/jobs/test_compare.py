@@ -29,7 +29,10 @@ TABLES = ("table2", "table3", "table4", "table5")
 @pytest.fixture(scope="module")
 def compared(tmp_path_factory, repo):
     """Every file of a compare run; the learning runs' figures are drawn by a stand-in that
-    names them (they are tested in tests/draw: twenty PNGs here would cost a few seconds)."""
+    names them (they are tested in tests/draw: twenty PNGs here would cost a few seconds).
+    In this process (``jobs=1``): a process pool's fork server and workers would cost ~2 s
+    of CPU for the same results (pool and inline give the same tasks:
+    test_sweep_signals.py; compare in a pool, and its signals: test_compare_signals.py)."""
     import cnnav.draw.learning as learning
 
     tmp = tmp_path_factory.mktemp("compare")
@@ -38,7 +41,7 @@ def compared(tmp_path_factory, repo):
         mp.setattr(learning, "plot_learning", lambda curves, out, diagnostics=None, processes=1: [
             out / n for n in ("new_patterns.png", "weights.png", "reward.png",
                               "targets_collisions.png", "diagnostics.png")])
-        path, summary = run_compare(c, seeds=2, jobs=2, out=tmp / "run")
+        path, summary = run_compare(c, seeds=2, jobs=1, out=tmp / "run")
     return c, path, summary
 
 

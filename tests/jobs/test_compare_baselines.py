@@ -15,7 +15,7 @@ if importlib.util.find_spec("stable_baselines3") is None:
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
 from cnnav.config import load_config  # noqa: E402
-from cnnav.evaluation import POLICY_ORDER  # noqa: E402
+from cnnav.evaluation import COMPARED_ORDER, POLICY_ORDER  # noqa: E402
 from cnnav.jobs.compare import episode_specs, run_compare  # noqa: E402
 from cnnav.jobs.report import compare_tables  # noqa: E402
 from cnnav.rl.baseline import ppo_episode  # noqa: E402
@@ -81,16 +81,35 @@ def test_training_runs_and_wall_times_beside_the_tables(compared):
     assert not (path / "baseline" / "ppo-seed-0" / "curves.png").exists()  # --no-figures
 
 
-def test_the_figures_draw_the_ppo_column(compared, tmp_path):
+def test_the_figures_draw_the_ppo_column(compared, tmp_path, monkeypatch):
+    """The report's figures, with a PPO bar in each metric's and a PPO box in each heading
+    table's panels (the figures as drawn; their rendering to PNG: tests/jobs/test_compare.py)."""
+    import cnnav.draw.compare as draw_compare
     from cnnav.jobs.report import write_report
     from cnnav.jobs.test import EpisodeResult
 
+    drawn = {}
+
+    def save_png(fig, path):  # what the report lists is what is in its directory
+        drawn[path.name] = fig
+        path.touch()
+        return path
+
+    monkeypatch.setattr(draw_compare, "save_png", save_png)
     c, path, summary, episodes = compared
     eps = [EpisodeResult.from_json(e) for e in episodes]
     again = write_report(tmp_path, c, eps, {}, summary.learning, summary.seeds, None,
                          figures=True, baselines=summary.baselines)
     assert again.figures == ["actions.png", "collisions.png", "table4.png", "table5.png"]
     assert again.tables == summary.tables
+    for name in ("actions.png", "collisions.png"):
+        _, labels = drawn[name].axes[0].get_legend_handles_labels()
+        assert [x for x in labels if x in COMPARED_ORDER] == ["random", "fixed", "learned",
+                                                             "ppo"], name
+    for name in ("table4.png", "table5.png"):
+        for ax in drawn[name].axes:
+            assert [t.get_text().split("\n")[0] for t in ax.get_xticklabels()] == [
+                "fixed", "learned", "ppo"], name
 
 
 def test_a_compare_episode_is_what_the_saved_model_plays(compared):

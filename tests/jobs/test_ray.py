@@ -1,6 +1,6 @@
 """``--executor ray`` on a real local Ray: the same task functions give the same results as
-the local process pool, for a sweep and for compare; without ray, a clear error. Ray starts
-once for the module."""
+in this process (``inline``; the local process pool gives those too: test_sweep_signals.py),
+for a sweep and for compare; without ray, a clear error. Ray starts once for the module."""
 
 import importlib.util
 import json
@@ -44,44 +44,46 @@ def local_ray():
 
 
 @pytest.fixture(scope="module")
-def local_sweep(tmp_path_factory, default_config_path):
-    """1 cell x 2 seeds in the local process pool."""
-    tmp = tmp_path_factory.mktemp("local")
+def inline_sweep(tmp_path_factory, default_config_path):
+    """1 cell x 2 seeds in this process."""
+    tmp = tmp_path_factory.mktemp("inline")
     plan = build_plan(
         [("learning.sigma0", (1.0,))],
         config=default_config_path,
         sets=[f"output_dir={tmp}", *SETS],
         seeds=2,
     )
-    path, summary = run_sweep(plan, out=tmp / "run", executor="local", jobs=1)
+    path, summary = run_sweep(plan, out=tmp / "run", executor="inline")
     return plan, path, summary
 
 
-def test_a_sweep_on_ray_equals_the_local_pool(local_ray, local_sweep, tmp_path):
-    plan, local, s_local = local_sweep
+def test_a_sweep_on_ray_equals_the_sweep_here(local_ray, inline_sweep, tmp_path):
+    plan, here, s_here = inline_sweep
     on_ray, s_ray = run_sweep(plan, out=tmp_path / "ray", executor="ray")
-    assert s_ray.tasks_done == s_local.tasks_done == 2
+    assert s_ray.tasks_done == s_here.tasks_done == 2
     for key in plan.tasks():
-        a, b = read_task(task_path(on_ray, *key)), read_task(task_path(local, *key))
+        a, b = read_task(task_path(on_ray, *key)), read_task(task_path(here, *key))
         assert a.without_timing() == b.without_timing()
         assert a.learn.actions == 200 and a.model.patterns  # the model's content came back
-    assert [r.to_json() for r in s_ray.rows] == [r.to_json() for r in s_local.rows]
+    assert [r.to_json() for r in s_ray.rows] == [r.to_json() for r in s_here.rows]
     assert json.loads((on_ray / "manifest.json").read_text())["executor"] == "ray"
 
 
-def test_compare_on_ray_gives_the_sweep_tasks_of_the_local_pool(local_ray, local_sweep, tmp_path):
+def test_compare_on_ray_gives_the_sweep_tasks_computed_here(local_ray, inline_sweep, tmp_path):
     """compare and sweep run the same tasks: compare on Ray learns the models and drives the
-    episodes that the sweep's tasks computed in local worker processes."""
-    plan, local, _ = local_sweep
+    episodes that the sweep's tasks computed in this process (no figures: they are the
+    executor's business nowhere)."""
+    plan, here, _ = inline_sweep
     cell = plan.cells[0].id
-    path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray", executor="ray")
+    path, summary = run_compare(plan.configs[cell], seeds=1, out=tmp_path / "ray", executor="ray",
+                                figures=False)
     assert summary.episodes == 3 * 2 + 2 and summary.interrupted is None  # + Table 4
     assert json.loads((path / "manifest.json").read_text())["executor"] == "ray"
     episodes = [
         EpisodeResult.from_json(e) for e in json.loads((path / "episodes.json").read_text())
     ]
     for seed in plan.seeds[:1]:
-        task = read_task(task_path(local, cell, seed))
+        task = read_task(task_path(here, cell, seed))
         # the parent wrote the learning run from the model content the Ray task returned
         assert load_model(path / "learn" / f"seed-{seed}" / "model.json") == task.model
         ours = sorted(

@@ -1,7 +1,8 @@
 """Real signals to a running ``cnnav sweep``, one sweep through three processes: Ctrl-C to
 the process group stops the workers (none survives) and keeps the finished tasks; the
 resumed sweep, SIGKILLed, loses only the task in flight and its worker dies with it; resumed
-again, it ends with the tables of an uninterrupted sweep of the same plan. (SIGTERM and
+again (inline), it ends with the tables of an uninterrupted sweep of the same plan, computed
+here: so the local pool's tasks are those of this process. (SIGTERM and
 SIGINT to the parent alone take the same path in the parent: test_compare_signals.py.)"""
 
 import json
@@ -87,12 +88,14 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     assert manifest["status"] == "running" and len(manifest["resumed"]) == 1
     before = {p.name: p.read_text() for p in task_files(out)}
     assert len(before) < SEEDS and all(before[k] == v for k, v in first.items())
-    # 3. resume to the end
-    proc = start(["sweep", "--resume", str(out), "--quiet", "--jobs", "1"], tmp_path / "pids3")
+    # 3. resume to the end, in the sweep's own process (a resumed sweep may change executor)
+    proc = start(["sweep", "--resume", str(out), "--quiet", "--executor", "inline"],
+                 tmp_path / "pids3")
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert f"sweep done: {SEEDS}/{SEEDS} tasks" in stdout
     assert {p.name: p.read_text() for p in task_files(out) if p.name in before} == before
+    assert pids(tmp_path / "pids3") == []  # no worker
     manifest = json.loads((out / "manifest.json").read_text())
     assert manifest["status"] == "complete" and len(manifest["resumed"]) == 2
     # the same plan, uninterrupted, in this process
