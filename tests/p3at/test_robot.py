@@ -153,7 +153,11 @@ def test_actions_end_on_their_goal_at_rest_within_two_seconds(emulators, config,
     """Velocity control closed on odometry: MobileSim's proportional MOVE took ~14 s for
     250 mm and was counted done 10 mm short, the rest creeping into the next rotation;
     whole-degree THPOS left rotations ~1 deg short after a 1 s 'no progress' STOP."""
-    emu = emulators(config, corridor_free, speed=6.0, profile=profile)
+    # three times real time, not six: the robot's time per action is the same at any speed
+    # while the client answers every SIP in time (-83 deg on arcos: 2.0 s, at the limit, at
+    # speeds 2 to 10), and one SIP answered late makes it 2.1 s; at speed 3 a late answer is
+    # one 33 ms after its SIP, not 17 ms (a loaded 2-core machine made the latter, rarely)
+    emu = emulators(config, corridor_free, speed=3.0, profile=profile)
     host = f"127.0.0.1:{emu.serve_tcp(0)}"
     with open_robot("mobilesim", config, corridor_free, host=host) as robot:
         robot.simulator = profile == "mobilesim"  # the firmware has no SIM_* commands
@@ -163,8 +167,10 @@ def test_actions_end_on_their_goal_at_rest_within_two_seconds(emulators, config,
             robot.act(Action(rot, 0.25))
             robot_s = (robot.link.latest().count - count) * 0.1  # SIPs: the robot's time
             after = emu.snapshot().pose
-            assert abs(math.remainder(after.theta_deg - before.theta_deg - rot, 360)) <= 2.0
-            assert abs(after.distance_to(before.x, before.y) - 0.25) <= 0.010
-            assert robot_s <= 2.0
+            turn_err = math.remainder(after.theta_deg - before.theta_deg - rot, 360)
+            move_err = after.distance_to(before.x, before.y) - 0.25
+            print(f"{profile} {rot}: turn error {turn_err:+.2f} deg, move error "
+                  f"{1000 * move_err:+.1f} mm, {robot_s:.1f} s of the robot's time")
+            assert abs(turn_err) <= 2.0 and abs(move_err) <= 0.010 and robot_s <= 2.0
             robot.link.wait_new(robot.link.latest().count + 1, 1.0)  # two cycles later ...
             assert emu.snapshot().pose == after  # ... nothing creeps on
