@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -67,16 +65,12 @@ def test_names_and_paths(tmp_path, monkeypatch):
     ]
 
 
-def test_the_default_arena_works_from_any_directory(tmp_path):
-    code = (
-        "from cnnav.arena import load_arena; from cnnav.config import ExperimentConfig; "
-        "from cnnav.robot.sim import SimRobot; import numpy as np; c = ExperimentConfig(); "
-        "r = SimRobot(c, load_arena(c.arena)); print(r.reset(rng=np.random.default_rng(0)).pose)"
-    )
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path
-    )
-    assert "x=2.2" in out.stdout and "y=1.2" in out.stdout, out.stdout
+def test_the_default_arena_works_from_any_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no arenas/ here: the bundled one, by name
+    c = ExperimentConfig()
+    with SimRobot(c, load_arena(c.arena)) as robot:
+        pose = robot.reset(rng=np.random.default_rng(0)).pose
+    assert (pose.x, pose.y) == pytest.approx((2.2, 1.2))
 
 
 @pytest.mark.parametrize(
@@ -253,12 +247,6 @@ def test_bad_arenas_are_rejected_naming_file_and_element(tmp_path, case):
     else:
         with pytest.raises(ConfigError):
             load_arena(path)
-
-
-def test_the_arena_module_is_plain_data():
-    code = "import sys, cnnav.arena; print('pymunk' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
 
 
 def test_the_good_arena_is_good(tmp_path):

@@ -8,26 +8,19 @@ import pytest
 import cnnav
 
 
-def _fresh(code: str) -> str:
-    return subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, check=True
-    ).stdout.strip()
-
-
-def test_import_cnnav_loads_neither_numba_nor_pymunk():
-    out = _fresh(
-        "import sys, cnnav; print(sorted(m for m in ('numba', 'pymunk', 'pydantic', "
-        "'cnnav.config') if m in sys.modules))"
-    )
-    assert out == "[]"
-
-
-def test_a_name_is_imported_on_first_use():
-    out = _fresh(
-        "import sys; from cnnav import SimRobot; "
-        "print(SimRobot.__module__, 'pymunk' in sys.modules)"
-    )
-    assert out == "cnnav.robot.sim True"
+def test_imports_in_a_fresh_interpreter_load_only_what_they_need():
+    """One interpreter, three steps: ``import cnnav`` loads none of numba, pymunk, pydantic
+    or the config; the arena module is plain data (pydantic, no pymunk: its placement checks
+    live with the world); a name of the namespace is imported on first use."""
+    out = subprocess.run([sys.executable, "-c", (
+        "import sys\n"
+        "def loaded(): return sorted(m for m in ('numba', 'pymunk', 'pydantic', 'cnnav.config')"
+        " if m in sys.modules)\n"
+        "import cnnav; print(loaded())\n"
+        "import cnnav.arena; print(loaded())\n"
+        "from cnnav import SimRobot; print(SimRobot.__module__, 'pymunk' in sys.modules)\n"
+    )], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out == ["[]", "['cnnav.config', 'pydantic']", "cnnav.robot.sim True"]
 
 
 def test_every_exported_name_is_the_defining_modules_object():

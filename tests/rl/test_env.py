@@ -215,14 +215,15 @@ def test_step_before_reset_is_refused():
         NavArenaEnv().step(np.zeros(1, np.float32))
 
 
-def test_the_readme_example_runs(repo):
+def test_the_readme_example_runs(repo, capsys, monkeypatch):
+    """In this process (a fresh interpreter's import of cnnav.rl registering the env is the
+    entry point test's subject, above; the rest is the same code)."""
     text = (repo / "README.md").read_text()
     block = text.split("<!-- env example")[1].split("```python\n")[1].split("```")[0]
     assert len(block.strip().splitlines()) == 5
-    out = subprocess.run([sys.executable, "-c", block], capture_output=True, text=True,
-                         timeout=120, cwd=repo)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.startswith("(6,) 0 () (")
+    monkeypatch.chdir(repo)
+    exec(compile(block, "README.md", "exec"), {"__name__": "__main__"})
+    assert capsys.readouterr().out.startswith("(6,) 0 () (")
 
 
 def test_vectorised_like_any_gymnasium_env():
