@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib.util
 import json
-import subprocess
 import sys
 
 import numpy as np
@@ -113,16 +112,13 @@ def test_bad_baseline_arguments(argv, message, tmp_path):
 
 @pytest.mark.parametrize("argv", [["compare", "--baselines", "ppo", "--seeds", "1"],
                                   ["baseline", "train", "ppo"]])
-def test_without_the_rl_extra_one_line_names_it(argv, tmp_path):
-    """A process in which stable_baselines3 cannot be found (sys.modules[...] = None)."""
-    code = ("import sys; sys.modules['stable_baselines3'] = None\n"
-            "from cnnav.cli import main\n"
-            f"sys.argv = ['cnnav', *{argv!r}, '--set', 'output_dir={tmp_path}']\n"
-            "main()\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120)
-    assert out.returncode == 2
-    assert out.stderr.strip().splitlines() == [
+def test_without_the_rl_extra_one_line_names_it(argv, tmp_path, monkeypatch):
+    """As if stable_baselines3 could not be found (``sys.modules[...] = None``: find_spec
+    gives None, an import raises)."""
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    res = CliRunner().invoke(app, [*argv, "--set", f"output_dir={tmp_path}"])
+    assert res.exit_code == 2 and isinstance(res.exception, SystemExit)
+    assert res.stderr.strip().splitlines() == [
         "error: the PPO baseline needs the rl extra: pip install 'cnnav[rl]'"]
     assert not any(tmp_path.iterdir())  # no run directory was started
 
