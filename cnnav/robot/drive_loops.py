@@ -212,7 +212,7 @@ def turn_loop(fn, space, body, control, mem, lay, contacts, flags, state, goal, 
         t += dt
         previous = angle
         angle = _call_d(fn[_GET_A], body)
-        x, y = _position(mem, lay)
+        x, y = _position(mem, lay) if has_target else (0.0, 0.0)  # read only for a target
         still = abs(angle - previous) < stall and abs(remaining) > tol
         status, stalled = _after_step(state, x, y, has_target, tx, ty, r2, still, stalled,
                                       stall_substeps)
