@@ -717,6 +717,10 @@ def sweep_cmd(
     config: ConfigOpt = None,
     set_: SetOpt = None,
     out: OutOpt = None,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="draw the cross-cell figure "
+                           "(--no-figures: tables only)")
+    ] = True,
     quiet: QuietOpt = False,
 ) -> None:
     """A grid of config overrides x seeds: per (cell, seed) learn, then Tables 2-4; a
@@ -747,7 +751,7 @@ def sweep_cmd(
                          "so it can be checked against the run's")
     with _progress("sweep", quiet=quiet, counts=True) as bar:
         path, summary = run_sweep(plan, out=out, resume=resume, jobs=jobs, executor=str(executor),
-                                  address=address, progress=bar)
+                                  address=address, progress=bar, figures=figures)
     typer.echo((path / "sweep.md").read_text(), nl=False)
     state = "interrupted, partial results" if summary.interrupted else "done"
     typer.echo(f"sweep {state}: {summary.tasks_done}/{summary.tasks_total} tasks -> {path}")

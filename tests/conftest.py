@@ -33,6 +33,19 @@ from cnnav.config import ExperimentConfig  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
+@pytest.hookimpl(tryfirst=True)
+def pytest_unconfigure(config):
+    """An xdist worker's session is over (its results are with the controller): the objects
+    still alive are frozen out of the two full garbage collections with which pytest ends
+    (for unraisable exceptions of finalizers; 0.3 s each in a worker that has loaded torch,
+    ~1.5 s of CPU a run in all). A worker leaves without finalizing them anyway (above);
+    unraisable exceptions raised during the tests are reported test by test, as before."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import gc
+
+        gc.freeze()
+
+
 def pytest_configure(config):
     """Compile the numba kernels once, here, before the xdist workers start (a no-op once
     numba's cache holds them): in a fresh clone the workers and the `python -m cnnav` runs of

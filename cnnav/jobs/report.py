@@ -419,8 +419,10 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
                  baselines: dict[str, dict[int, dict]] | None = None) -> CompareSummary:
     """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
     summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
-    Figs. 8-9 panels."""
-    from cnnav.draw.compare import plot_headings, plot_metric
+    Figs. 8-9 panels. Without ``figures`` matplotlib is not imported (a sweep's per-cell
+    reports, ``compare --no-figures``: 0.3 s of a process's start)."""
+    if figures:
+        from cnnav.draw.compare import plot_headings, plot_metric
 
     episodes = sorted(episodes, key=episode_order)
     # the seeds that ran an episode (an interrupted compare may not have reached them all)

@@ -510,11 +510,10 @@ class SweepSummary:
                 "rows": [r.to_json() for r in self.rows], "figure": self.figure}
 
 
-def write_sweep_report(out: Path, plan: SweepPlan,
-                       results: dict[tuple[str, int], TaskResult]) -> SweepSummary:
-    """Per-cell Tables 2-4 (``cells/<id>/``), the cross-cell table and its figure."""
-    from cnnav.draw.sweep import plot_sweep
-
+def write_sweep_report(out: Path, plan: SweepPlan, results: dict[tuple[str, int], TaskResult],
+                       figures: bool = True) -> SweepSummary:
+    """Per-cell Tables 2-4 (``cells/<id>/``), the cross-cell table and (unless not
+    ``figures``) its figure."""
     for c in plan.cells:
         done = [results[(c.id, s)] for s in plan.seeds if (c.id, s) in results]
         if not done:
@@ -529,7 +528,9 @@ def write_sweep_report(out: Path, plan: SweepPlan,
     atomic_write_text(out / "sweep.md", sweep_markdown(plan, rows))
     atomic_write_text(out / "sweep.csv", sweep_csv(plan, rows))
     figure = None
-    if results:
+    if results and figures:
+        from cnnav.draw.sweep import plot_sweep
+
         figure = plot_sweep(plan, rows, out / f"sweep_{plan.metric}.png").name
     summary = SweepSummary(plan=plan, rows=rows, tasks_done=len(results),
                            tasks_total=len(plan.tasks()), figure=figure)
@@ -540,11 +541,12 @@ def write_sweep_report(out: Path, plan: SweepPlan,
 # --------------------------------------------------------------------------- the job
 def run_sweep(plan: SweepPlan | None, *, out: Path | None = None, resume: Path | None = None,
               jobs: int | None = None, executor: str = "local", address: str | None = None,
-              progress=None) -> tuple[Path, SweepSummary]:
+              progress=None, figures: bool = True) -> tuple[Path, SweepSummary]:
     """Run the plan's tasks not yet finished, writing each task's file as it ends, then the
-    tables. ``resume``: continue that sweep run in its directory (``plan`` None: the run's
-    own; else it must be the same). SIGINT and SIGTERM stop the workers at once (the tasks in
-    flight are lost), keep what finished and write its tables."""
+    tables and (unless not ``figures``) the cross-cell figure. ``resume``: continue that sweep
+    run in its directory (``plan`` None: the run's own; else it must be the same). SIGINT and
+    SIGTERM stop the workers at once (the tasks in flight are lost), keep what finished and
+    write its tables."""
     check_executor(executor, jobs, address)
     if resume is not None:
         stored = load_plan(resume)
@@ -580,7 +582,7 @@ def run_sweep(plan: SweepPlan | None, *, out: Path | None = None, resume: Path |
                         progress(len(results), total, f"{cell} seed {seed}")
         except KeyboardInterrupt:
             run.status = "interrupted"
-        summary = write_sweep_report(run.path, plan, results)
+        summary = write_sweep_report(run.path, plan, results, figures)
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)
     return run.path, summary

@@ -1,5 +1,5 @@
 import numpy as np
-from nopyplot import no_pyplot
+from importguard import no_pyplot
 
 from cnnav.draw.basins import plot_basins, plot_fig3
 from cnnav.model.basins import BasinsMap

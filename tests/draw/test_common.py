@@ -4,8 +4,8 @@ import sys
 import time
 
 import pytest
+from importguard import no_import, no_pyplot, pyplot_imports
 from matplotlib.figure import Figure
-from nopyplot import no_pyplot, pyplot_imports
 
 from cnnav.draw.arena import ARENA_DPI, arena_figure, save_arena_png
 from cnnav.draw.common import draw_shared, save_png
@@ -22,7 +22,7 @@ def png_size(data: bytes) -> tuple[int, int]:
 
 def test_no_cnnav_module_imports_pyplot(repo):
     """Static: cnnav's own code (its drawing imports matplotlib.figure and the Agg backend
-    only); at run time, the figures' tests draw inside :func:`nopyplot.no_pyplot`."""
+    only); at run time, the figures' tests draw inside :func:`importguard.no_pyplot`."""
     snippet = (
         "import matplotlib.pyplot as plt\n"
         "from matplotlib import pyplot\n"
@@ -41,10 +41,10 @@ def test_no_cnnav_module_imports_pyplot(repo):
 
 
 def test_the_guard_fails_a_test_that_imports_pyplot_even_if_it_swallows_the_error():
-    with pytest.raises(ImportError, match="matplotlib.pyplot imported while drawing"):
+    with pytest.raises(ImportError, match="matplotlib.pyplot: not to be imported here"):
         with no_pyplot():
             import matplotlib.pyplot  # noqa: F401
-    with pytest.raises(AssertionError, match=r"drawing imported \['matplotlib.pyplot'\]"):
+    with pytest.raises(AssertionError, match=r"imported \['matplotlib.pyplot'\]"):
         with no_pyplot():
             try:
                 from matplotlib import pyplot  # noqa: F401
@@ -54,6 +54,15 @@ def test_the_guard_fails_a_test_that_imports_pyplot_even_if_it_swallows_the_erro
 
     with no_pyplot():  # nor is a copy imported before reachable
         assert "pyplot" not in vars(matplotlib) and "matplotlib.pyplot" not in sys.modules
+    import cnnav.draw.common as common
+
+    with pytest.raises(AssertionError, match=r"imported \['cnnav.draw'\]"):
+        with no_import("cnnav.draw"):  # a package: its modules too, given back afterwards
+            assert "cnnav.draw" not in sys.modules and "cnnav.draw.common" not in sys.modules
+            assert "draw" not in vars(sys.modules["cnnav"])
+            with pytest.raises(ImportError, match="cnnav.draw: not to be imported here"):
+                import cnnav.draw.learning  # noqa: F401
+    assert sys.modules["cnnav.draw.common"] is common and sys.modules["cnnav"].draw.common is common
 
 
 def test_save_png_writes_a_png_atomically_at_the_given_dpi(tmp_path):

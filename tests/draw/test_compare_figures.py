@@ -5,8 +5,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from importguard import no_pyplot
 from matplotlib.collections import LineCollection
-from nopyplot import no_pyplot
 
 from cnnav.draw.compare import headings_figure, metric_figure
 from cnnav.evaluation import PAPER_TABLE4, stat

@@ -1,7 +1,7 @@
 import struct
 
 import numpy as np
-from nopyplot import no_pyplot
+from importguard import no_pyplot
 
 import cnnav.draw.learning as learning
 from cnnav.draw.learning import LEARN_FIGURES, plot_diagnostics, plot_learning

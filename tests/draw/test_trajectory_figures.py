@@ -4,7 +4,7 @@ pattern sequence puts each pattern's weight bars beside its own tile, with a cap
 from types import SimpleNamespace
 
 import pytest
-from nopyplot import no_pyplot
+from importguard import no_pyplot
 
 from cnnav.arena import load_arena
 from cnnav.draw.trajectory import panel_figure, pattern_sequence_figure

@@ -7,9 +7,6 @@ from cnnav.config import load_config
 from cnnav.jobs.learn import LearnSummary, _curves_csv, learn, run_learn
 from cnnav.modelfile import load_model, save_model
 
-LEARN_FIGURES = ["new_patterns.png", "weights.png", "reward.png", "targets_collisions.png",
-                 "diagnostics.png"]
-
 
 def cfg(default_config_path, tmp_path, *sets):
     return load_config(default_config_path, [f"output_dir={tmp_path}", *sets])
@@ -72,7 +69,8 @@ def test_stop_rules(default_config_path, tmp_path):
     assert s.stop_reason == "max_actions" and s.actions == 50
 
 
-def test_ctrl_c_saves_what_is_done_and_every_file(default_config_path, tmp_path):
+def test_ctrl_c_saves_what_is_done_and_every_file(default_config_path, tmp_path, no_figures):
+    """The figures of an interrupted run: test_learn_sigint.py (a real SIGINT)."""
     c = cfg(default_config_path, tmp_path, "learning.max_actions=5000")
 
     def interrupt(rec, result):
@@ -84,9 +82,6 @@ def test_ctrl_c_saves_what_is_done_and_every_file(default_config_path, tmp_path)
     assert json.loads((path / "manifest.json").read_text())["status"] == "interrupted"
     model = load_model(path / "model.json")
     assert sum(p.count for p in model.patterns) == 200
-    assert list(s.figures) == LEARN_FIGURES
-    for png in LEARN_FIGURES:
-        assert (path / png).read_bytes()[:4] == b"\x89PNG"
     assert json.loads((path / "summary.json").read_text()) == s.to_json()
     state = json.loads((path / "state.json").read_text())
     assert state["format"] == "cnnav-learn-state" and state["step"] == 200

@@ -11,6 +11,7 @@ import pytest
 from procs import compare_args
 from waiting import wait_for
 
+from cnnav.draw.learning import LEARN_FIGURES
 from cnnav.modelfile import load_model
 from cnnav.recording.inspect import log_info
 
@@ -49,7 +50,9 @@ def test_sigint_saves_model_figures_and_a_valid_log(tmp_path, default_config_pat
     info = log_info(out / "log.mcap")
     counts = {c["topic"]: c["messages"] for c in info["channels"]}
     assert info["complete"] and counts["/metrics"] == summary["actions"]
-    assert (out / "weights.png").exists() and (out / "state.json").exists()
+    assert summary["figures"] == list(LEARN_FIGURES) and (out / "state.json").exists()
+    for png in LEARN_FIGURES:
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_ctrl_c_on_compare_keeps_partial_results(tmp_path, default_config_path):

@@ -45,7 +45,7 @@ def local_ray():
 
 @pytest.fixture(scope="module")
 def inline_sweep(tmp_path_factory, default_config_path):
-    """1 cell x 2 seeds in this process."""
+    """1 cell x 2 seeds in this process (tables only: the executors are tested here)."""
     tmp = tmp_path_factory.mktemp("inline")
     plan = build_plan(
         [("learning.sigma0", (1.0,))],
@@ -53,13 +53,13 @@ def inline_sweep(tmp_path_factory, default_config_path):
         sets=[f"output_dir={tmp}", *SETS],
         seeds=2,
     )
-    path, summary = run_sweep(plan, out=tmp / "run", executor="inline")
+    path, summary = run_sweep(plan, out=tmp / "run", executor="inline", figures=False)
     return plan, path, summary
 
 
 def test_a_sweep_on_ray_equals_the_sweep_here(local_ray, inline_sweep, tmp_path):
     plan, here, s_here = inline_sweep
-    on_ray, s_ray = run_sweep(plan, out=tmp_path / "ray", executor="ray")
+    on_ray, s_ray = run_sweep(plan, out=tmp_path / "ray", executor="ray", figures=False)
     assert s_ray.tasks_done == s_here.tasks_done == 2
     for key in plan.tasks():
         a, b = read_task(task_path(on_ray, *key)), read_task(task_path(here, *key))

@@ -326,3 +326,17 @@ def test_table5_is_table4_of_the_third_arena_with_no_paper_values():
     tables = compare_tables(eps, ["P0"])
     assert tables.table5 == t5 and tables.to_json()["table5"]["steps"]["paper"] is None
     assert tables.table4["steps"].ours["learned"].mean == 999.0
+
+
+def test_a_report_without_figures_imports_no_drawing(config, tmp_path):
+    """A sweep's per-cell reports and ``compare --no-figures`` write tables only, without
+    importing matplotlib (0.3 s of a process's start)."""
+    from importguard import no_import
+
+    from cnnav.jobs.report import write_report
+
+    with no_import("matplotlib", "cnnav.draw"):
+        summary = write_report(tmp_path, config, EPISODES, {}, {}, [0, 1], None, figures=False)
+    assert summary.figures == [] and summary.panels == [] and not list(tmp_path.glob("*.png"))
+    assert json.loads((tmp_path / "table2.json").read_text())["P0"] == \
+        summary.tables.table2["P0"].to_json()

@@ -2,8 +2,9 @@
 the process group stops the workers (none survives) and keeps the finished tasks; the
 resumed sweep, SIGKILLed, loses only the task in flight and its worker dies with it; resumed
 again (inline), it ends with the tables of an uninterrupted sweep of the same plan, computed
-here: so the local pool's tasks are those of this process. (SIGTERM and
-SIGINT to the parent alone take the same path in the parent: test_compare_signals.py.)"""
+here: so the local pool's tasks are those of this process. Tables only (``--no-figures``;
+the sweep's figure: test_sweep.py). SIGTERM and SIGINT to the parent alone take the same
+path in the parent: test_compare_signals.py."""
 
 import json
 import os
@@ -53,6 +54,7 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
             "2",
             "--out",
             str(out),
+            "--no-figures",
             *[a for s in SETS for a in ("--set", s)],
         ],
         tmp_path / "pids1",
@@ -77,7 +79,8 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     assert table4["steps"]["ours"]["learned"]["n"] == len(done)
     # 2. resume with one worker, SIGKILL the parent once one more task is done
     first = {p.name: p.read_text() for p in task_files(out)}
-    proc = start(["sweep", "--resume", str(out), "--quiet", "--jobs", "1"], tmp_path / "pids2")
+    proc = start(["sweep", "--resume", str(out), "--quiet", "--jobs", "1", "--no-figures"],
+                 tmp_path / "pids2")
     wait_for(lambda: len(task_files(out)) > len(first), what="a resumed task")
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=30)
@@ -89,8 +92,8 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
     before = {p.name: p.read_text() for p in task_files(out)}
     assert len(before) < SEEDS and all(before[k] == v for k, v in first.items())
     # 3. resume to the end, in the sweep's own process (a resumed sweep may change executor)
-    proc = start(["sweep", "--resume", str(out), "--quiet", "--executor", "inline"],
-                 tmp_path / "pids3")
+    proc = start(["sweep", "--resume", str(out), "--quiet", "--executor", "inline",
+                  "--no-figures"], tmp_path / "pids3")
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 0, stderr
     assert f"sweep done: {SEEDS}/{SEEDS} tasks" in stdout
@@ -103,7 +106,7 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
         [("learning.sigma0", (1.0,))], config=default_config_path, sets=SETS, seeds=SEEDS
     )
     assert load_plan(out).to_json() == plan.to_json()
-    ref, _ = run_sweep(plan, out=tmp_path / "ref", executor="inline")
+    ref, _ = run_sweep(plan, out=tmp_path / "ref", executor="inline", figures=False)
     cell = plan.cells[0].id
     for name in ("table2.json", "table3.json", "table4.json"):
         assert (out / "cells" / cell / name).read_text() == (
@@ -111,6 +114,7 @@ def test_ctrl_c_then_sigkill_then_resume_gives_the_tables_of_an_uninterrupted_sw
         ).read_text()
     a, b = (json.loads((d / "sweep.json").read_text()) for d in (out, ref))
     assert a["rows"] == b["rows"] and a["tasks_done"] == b["tasks_done"] == SEEDS
+    assert a["figure"] is None and not list(out.rglob("*.png"))  # --no-figures: tables only
     for k in plan.tasks():
         assert (
             read_task(task_path(out, *k)).without_timing()
