@@ -57,6 +57,7 @@ def pytest_configure(config):
     the Ctrl-C tests would see none of their SIGINTs."""
     if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
         signal.signal(signal.SIGINT, signal.default_int_handler)
+    _build_each_cli_once()
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return
     # the kernels' cache is keyed by their source files' stat: once warmed for these sources
@@ -68,6 +69,28 @@ def pytest_configure(config):
     _warm_kernels()
     if cache is not None:
         cache.set("cnnav/kernels_warmed_for", stamp)
+
+
+def _build_each_cli_once() -> None:
+    """typer's ``CliRunner.invoke(app, ...)`` builds the click command from the signatures of
+    every command on each call (19 ms; the suite's 182 calls: 3.4 s of CPU). Built once per
+    app, as a ``cnnav`` process builds it once: click commands are made to be invoked again
+    (the command holds no state of an invocation; the functions it calls are those
+    registered at import either way)."""
+    import typer.testing
+
+    build = typer.testing._get_command
+    if getattr(build, "cnnav_once", False):
+        return
+    built: dict[int, tuple[object, object]] = {}
+
+    def once(app):
+        if id(app) not in built:
+            built[id(app)] = (app, build(app))  # the app kept: its id stays its own
+        return built[id(app)][1]
+
+    once.cnnav_once = True
+    typer.testing._get_command = once
 
 
 def _sources_stamp() -> str:
