@@ -148,3 +148,31 @@ def test_list_items_are_named_with_brackets_in_files_and_overrides(tmp_path, def
         f"{default_config_path}: rdcnn: dt: forward Euler diverges for dt > 0.01 "
         "(stiffest eigenvalue ~ -104)"
     ]
+
+
+def test_yaml_on_libyaml_reads_and_writes_what_pyyamls_python_does(repo):
+    """yaml_load / yaml_dump (libyaml's parser and emitter where PyYAML has them) give the
+    values and the text of yaml.safe_load / safe_dump, on every shipped YAML file, the
+    resolved default config, and --set values that YAML 1.1 resolves by form."""
+    from cnnav.config import _DUMPER, _LOADER, yaml_dump, yaml_load
+
+    assert _LOADER is yaml.CSafeLoader and _DUMPER is yaml.CSafeDumper  # the wheel has libyaml
+    files = sorted({*repo.glob("configs/**/*.yaml"), *repo.glob("cnnav/**/*.yaml")})
+    assert len(files) >= 6
+    for f in files:
+        text = f.read_text()
+        data = yaml_load(text)
+        assert data == yaml.safe_load(text), f
+        assert yaml_dump(data) == yaml.safe_dump(data, sort_keys=False), f
+    resolved = ExperimentConfig().model_dump(mode="json")
+    assert ExperimentConfig().to_yaml() == yaml.safe_dump(resolved, sort_keys=False)
+    for raw in ("1e3", "1.0e3", "0x1f", "on", "null", "~", "[1, 2.5]", "{a: b}", "2026-12-14",
+                ".inf", "0.1", "-0", "'x'"):
+        assert yaml_load(raw) == yaml.safe_load(raw), raw
+    for bad in ("seed: 1\nrdcnn:\n  dt: [0.1\n  mu: 2\n", "a: @x\n", "a:\n  - 1\n - 2\n"):
+        errors = []
+        for load in (yaml_load, yaml.safe_load):
+            with pytest.raises(yaml.YAMLError) as e:
+                load(bad)
+            errors.append(str(e.value))
+        assert errors[0] == errors[1]  # the Python parser's message: "found character '@' ..."

@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from cnnav.arena import Arena
-from cnnav.config import ExperimentConfig, load_config
+from cnnav.config import ExperimentConfig, load_config, yaml_load
 from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
 from cnnav.evaluation import Stat, stat
 from cnnav.jobs.compare import episode_specs
@@ -122,7 +122,7 @@ def read_sweep_file(path: Path) -> SweepFile:
     if not path.is_file():
         raise ConfigError(located(path, None, "file not found"))
     try:
-        data = yaml.safe_load(path.read_text())
+        data = yaml_load(path.read_text())
     except yaml.YAMLError as exc:
         raise ConfigError(located(path, None, f"YAML syntax error: {exc}")) from None
     if not isinstance(data, dict):
@@ -151,7 +151,7 @@ def parse_grid_option(text: str) -> tuple[str, tuple[Any, ...]]:
     values = []
     for p in parts:
         try:
-            values.append(yaml.safe_load(p) if p.strip() else None)
+            values.append(yaml_load(p) if p.strip() else None)
         except yaml.YAMLError:
             values.append(p)
     if not key.strip() or any(v is None for v in values):

@@ -76,13 +76,12 @@ from pathlib import Path
 from types import TracebackType
 
 import orjson
-import yaml
 from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from cnnav import __version__
 from cnnav.arena import Arena
-from cnnav.config import ExperimentConfig
+from cnnav.config import ExperimentConfig, yaml_dump
 from cnnav.errors import CnnavError, located
 from cnnav.quantities import flat_quantities
 from cnnav.recording import scene
@@ -350,7 +349,7 @@ class McapRecorder:
         w = self._w
         w.start(profile="", library=f"cnnav {__version__}")
         w.add_attachment(0, 0, "config.yaml", "application/yaml", config.to_yaml().encode())
-        arena_yaml = yaml.safe_dump(arena.model_dump(mode="json"), sort_keys=False)
+        arena_yaml = yaml_dump(arena.model_dump(mode="json"))
         w.add_attachment(0, 0, "arena.yaml", "application/yaml", arena_yaml.encode())
         meta = {
             "seed": str(config.seed),
