@@ -1,3 +1,5 @@
+from __future__ import annotations
+
 import os
 import signal
 import sys
@@ -19,16 +21,19 @@ if os.environ.get("PYTEST_XDIST_WORKER"):
     # end of every run. Children die with their parent (forkserver, PR_SET_PDEATHSIG).
     atexit.register(os._exit, 0)
 
-import matplotlib  # noqa: E402
-
-matplotlib.use("Agg")
+# Agg for anything that would import pyplot (cnnav never does: tests/importguard.py), here and
+# in every process the suite starts; set, not imported: the controller, which starts the
+# workers, imports neither matplotlib nor cnnav (0.26 s sooner)
+os.environ["MPLBACKEND"] = "Agg"
 
 from pathlib import Path  # noqa: E402
+from typing import TYPE_CHECKING  # noqa: E402
 
 import pytest  # noqa: E402
 
-from cnnav.arena import Arena, load_arena  # noqa: E402
-from cnnav.config import ExperimentConfig  # noqa: E402
+if TYPE_CHECKING:
+    from cnnav.arena import Arena
+    from cnnav.config import ExperimentConfig
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -202,11 +207,15 @@ def default_config_path() -> Path:
 @pytest.fixture
 def config() -> ExperimentConfig:
     """The model defaults in the three-room arena, without sonar noise (exact readings)."""
+    from cnnav.config import ExperimentConfig
+
     return ExperimentConfig(robot={"sonar": {"noise_m": 0.0}})
 
 
 @pytest.fixture
 def three_rooms() -> Arena:
+    from cnnav.arena import load_arena
+
     return load_arena("three_rooms")
 
 
