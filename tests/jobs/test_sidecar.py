@@ -145,14 +145,23 @@ def test_a_learning_run_is_the_same_with_and_without_it(default_config_path, tmp
     from cnnav.config import load_config
     from cnnav.draw import learning
 
+    def drawn_by(curves, out, diagnostics=None, processes=1):
+        """plot_learning's stand-in, which names the process that called it (the figures
+        themselves: tests/draw/test_learning.py; drawn by a sidecar after a real SIGINT:
+        test_learn_sigint.py)"""
+        for name in learning.LEARN_FIGURES:
+            (out / name).write_text(str(os.getpid()))
+        return [out / name for name in learning.LEARN_FIGURES]
+
+    monkeypatch.setattr(learning, "plot_learning", drawn_by)  # the sidecar forks with it
     config = load_config(default_config_path, ["learning.max_actions=150",
                                                f"output_dir={tmp_path}"])
     with_it, s1 = run_learn(config, tmp_path / "with", sidecar=True)
-    assert s1.figures == learning.LEARN_FIGURES  # drawn there, in the order listed
-    for png in s1.figures:
-        assert (with_it / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    monkeypatch.setattr(learning, "plot_learning", lambda *a, **k: [])  # drawn once is enough
+    assert s1.figures == learning.LEARN_FIGURES  # in the order listed, drawn there
+    (drew,) = {(with_it / png).read_text() for png in s1.figures}
+    assert int(drew) != os.getpid()
     without, s2 = run_learn(config, tmp_path / "without", sidecar=False)
+    assert {(without / png).read_text() for png in s2.figures} == {str(os.getpid())}
     for name in ("model.json", "state.json", "curves.csv"):
         assert (with_it / name).read_bytes() == (without / name).read_bytes(), name
     assert _messages(with_it / "log.mcap") == _messages(without / "log.mcap")
