@@ -36,7 +36,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from cnnav.arena import Arena
-from cnnav.config import ExperimentConfig, load_config, yaml_load
+from cnnav.config import ExperimentConfig, _read_yaml, load_config, yaml_load
 from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
 from cnnav.evaluation import Stat, stat
 from cnnav.jobs.compare import episode_specs
@@ -119,14 +119,7 @@ class SweepFile(BaseModel):
 def read_sweep_file(path: Path) -> SweepFile:
     """Read and validate a sweep file (one problem per line: file, key, what; exit 2)."""
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(located(path, None, "file not found"))
-    try:
-        data = yaml_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(located(path, None, f"YAML syntax error: {exc}")) from None
-    if not isinstance(data, dict):
-        raise ConfigError(located(path, None, "the top level must be a mapping of keys"))
+    data = _read_yaml(path)  # a config's checks: found, a file, readable, YAML, a mapping
     try:
         return SweepFile.model_validate(data)
     except ValidationError as exc:

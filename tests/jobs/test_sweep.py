@@ -116,6 +116,13 @@ def test_sweep_file_errors_are_one_line_per_problem_exit_2(tmp_path, repo):
     assert (
         res.exit_code == 2 and f"error: {wrong}: grid: learning.sigmaX: unknown key" in res.output
     )
+    broken = tmp_path / "b.yaml"  # read as a config file is: one line, where it broke
+    broken.write_text("grid: [1, 2\n")
+    res = CliRunner().invoke(app, ["sweep", str(broken)])
+    assert res.exit_code == 2 and res.stderr.splitlines() == [
+        f"error: {broken}: line 2, column 1: YAML syntax error: expected ',' or ']', but got "
+        "'<stream end>'"
+    ]
 
 
 def test_the_shipped_example_sweep_file_is_valid(repo):
