@@ -96,20 +96,11 @@ def _build_each_cli_once() -> None:
     app, as a ``cnnav`` process builds it once: click commands are made to be invoked again
     (the command holds no state of an invocation; the functions it calls are those
     registered at import either way)."""
+    import functools
+
     import typer.testing
 
-    build = typer.testing._get_command
-    if getattr(build, "cnnav_once", False):
-        return
-    built: dict[int, tuple[object, object]] = {}
-
-    def once(app):
-        if id(app) not in built:
-            built[id(app)] = (app, build(app))  # the app kept: its id stays its own
-        return built[id(app)][1]
-
-    once.cnnav_once = True
-    typer.testing._get_command = once
+    typer.testing._get_command = functools.cache(typer.testing._get_command)
 
 
 def _sources_stamp() -> str:
