@@ -13,11 +13,12 @@ import contextlib
 import importlib.abc
 import sys
 
-PYPLOT = "matplotlib.pyplot"
+PYPLOT = ("matplotlib.pyplot", "pylab")
 
 
-def _is_pyplot(name: str | None) -> bool:
-    return bool(name) and (name in (PYPLOT, "pylab") or name.startswith(PYPLOT + "."))
+def _within(name: str | None, names: tuple[str, ...]) -> bool:
+    """Whether module ``name`` is one of ``names`` or a submodule of one."""
+    return bool(name) and any(name == n or name.startswith(n + ".") for n in names)
 
 
 class _Blocker(importlib.abc.MetaPathFinder):
@@ -40,7 +41,7 @@ def no_import(*names: str):
     the guard; an import that was caught and swallowed still fails at the exit."""
 
     def blocked(name: str | None) -> bool:
-        return bool(name) and any(name == n or name.startswith(n + ".") for n in names)
+        return _within(name, names)
 
     modules = {k: sys.modules.pop(k) for k in list(sys.modules) if blocked(k)}
     attributes = {}
@@ -64,7 +65,7 @@ def no_import(*names: str):
 def no_pyplot():
     """Drawing inside must not import pyplot (nor reach a copy imported earlier in this
     process). Processes forked inside inherit the guard."""
-    return no_import(PYPLOT, "pylab")
+    return no_import(*PYPLOT)
 
 
 def pyplot_imports(source: str) -> list[int]:
@@ -80,6 +81,6 @@ def pyplot_imports(source: str) -> list[int]:
             names = [node.value]
         else:
             continue
-        if any(_is_pyplot(n) for n in names):
+        if any(_within(n, PYPLOT) for n in names):
             lines.append(node.lineno)
     return sorted(lines)
