@@ -159,6 +159,8 @@ class Policy(enum.StrEnum):
     learned = "learned"
     fixed = "fixed"
     random = "random"
+    ceiling = "ceiling"
+    oracle = "oracle"
 
 
 class RobotKind(enum.StrEnum):
@@ -463,7 +465,9 @@ def test_cmd(
     policy: Annotated[Policy, typer.Option("--policy", help="the policy")] = Policy.learned,
     model: Annotated[
         Path | None,
-        typer.Option("--model", help="learn run or its model.json (default: the newest complete learn run)"),
+        typer.Option("--model", help="learn run or its model.json (default: the newest complete "
+                     "learn run); with --policy ceiling or oracle, a ceiling table (default "
+                     "ceiling.table)"),
     ] = None,
     arena: Annotated[
         str | None,
@@ -557,6 +561,11 @@ def compare_cmd(
         typer.Option("--baseline-steps", help="the baseline's training budget, in actions "
                      "(default baseline.steps, else learning.max_actions)"),
     ] = None,
+    oracle: Annotated[
+        bool, typer.Option("--oracle", help="search a ceiling table in each heading table's "
+                           "own arena first (minutes) and add its column there: the upper "
+                           "bound of the family in that arena")
+    ] = False,
 ) -> None:
     """The paper's evaluation (Tables 2-4, and Table 5) over several seeds, with 95 % CIs.
 
@@ -572,7 +581,7 @@ def compare_cmd(
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
                                     progress=bar, robot=bot, executor=str(executor),
                                     address=address, figures=figures, baselines=names,
-                                    baseline_steps=baseline_steps)
+                                    baseline_steps=baseline_steps, oracle=oracle)
     if as_json:
         interrupted = summary.interrupted.name if summary.interrupted else None
         typer.echo(strict_json({"run_dir": str(path), "interrupted": interrupted}
@@ -591,6 +600,48 @@ def compare_cmd(
                    f"{'seed' if len(summary.seeds) == 1 else 'seeds'} {seeds_text} -> {path}")
     if summary.interrupted:
         raise typer.Exit(128 + summary.interrupted)
+
+
+@app.command("ceiling")
+def ceiling_cmd(
+    protocol: Annotated[
+        str, typer.Option("--protocol", help="sequences (Table 2's: P0-P3 from H in the "
+                          "arena) or headings (Table 4's: the arena's sequence from every "
+                          "heading)")
+    ] = "sequences",
+    arena: Annotated[
+        str | None, typer.Option("--arena", help="arena to search in (default: the learning "
+                                 "arena; with --protocol headings test.second_arena)")
+    ] = None,
+    jobs: JobsOpt = None,
+    executor: ExecutorOpt = Executor.local,
+    address: AddressOpt = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    out: OutOpt = None,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="write search.png")] = True,
+    quiet: QuietOpt = False,
+) -> None:
+    """Search a ceiling table by CMA-ES: weights per context of the stimuli, no RD-CNN.
+
+    Scores each candidate on the validation seeds (ceiling.seed, default 100) and writes
+    ceiling.json, which `cnnav test --policy ceiling --model` and `--set ceiling.table=`
+    take; ceiling.md and search.png show the table and the search."""
+    from cnnav.jobs.ceiling import run_ceiling
+
+    cfg = _config(config, set_)
+    with _progress("ceiling", quiet=quiet, counts=True) as bar:
+        path, result = run_ceiling(cfg, kind=protocol, arena=arena, out=out, jobs=jobs,
+                                   executor=str(executor), address=address, figures=figures,
+                                   progress=bar)
+    if result.interrupted:
+        typer.echo(f"ceiling interrupted: the best table so far (mean actions "
+                   f"{result.select_score:.1f} on the search seeds) -> {path / 'ceiling.json'}")
+        raise typer.Exit(128 + result.interrupted)
+    seeds = result.table.search["select_seeds"]
+    typer.echo(f"ceiling done: mean actions {result.select_score:.1f} (fixed "
+               f"{result.fixed_score:.1f}) on seeds {seeds[0]}-{seeds[-1]}, "
+               f"{result.evaluations} evaluations -> {path / 'ceiling.json'}")
 
 
 def _print_tables(tables, n_seeds: int) -> None:
@@ -759,6 +810,51 @@ def sweep_cmd(
         raise typer.Exit(128 + summary.interrupted)
 
 
+@app.command("generalise")
+def generalise_cmd(
+    family: Annotated[str, typer.Option("--family", help="the generated arenas: validation "
+                                        "(seeds 1000-1019) or test (2000-2049, reported "
+                                        "once)")] = "validation",
+    seeds: Annotated[int, typer.Option("--seeds", help="learning runs (config seed, +1, ...)")] = 5,
+    arenas: Annotated[
+        int | None, typer.Option("--arenas", help="only the family's first N arenas")
+    ] = None,
+    resume: Annotated[
+        Path | None, typer.Option("--resume", help="continue this generalise run (its own "
+                                  "plan)")
+    ] = None,
+    jobs: JobsOpt = None,
+    executor: ExecutorOpt = Executor.local,
+    address: AddressOpt = None,
+    config: ConfigOpt = None,
+    set_: SetOpt = None,
+    out: OutOpt = None,
+    figures: Annotated[
+        bool, typer.Option("--figures/--no-figures", help="draw lf.png and arenas.png")
+    ] = True,
+    quiet: QuietOpt = False,
+) -> None:
+    """Table 4's protocol over a family of generated arenas (Table 6): random, fixed,
+    learned (learned once per seed in the learning arena) and the ceiling, from every
+    heading in every arena; the share of arenas where learned beats fixed beyond the CI and
+    the median L/F."""
+    from cnnav.jobs.generalise import run_generalise
+
+    if resume is not None and (out is not None or config is not None or set_):
+        raise CnnavError("--resume RUN continues the run's own plan: drop --out, --config "
+                         "and --set")
+    cfg = None if resume is not None else _config(config, set_)
+    with _progress("generalise", quiet=quiet, counts=True) as bar:
+        path, summary = run_generalise(cfg, family=family, seeds=seeds, arenas=arenas, out=out,
+                                       resume=resume, jobs=jobs, executor=str(executor),
+                                       address=address, progress=bar, figures=figures)
+    typer.echo((path / "table6.md").read_text(), nl=False)
+    state = "interrupted, partial results" if summary.interrupted else "done"
+    typer.echo(f"generalise {state}: {summary.tasks_done}/{summary.tasks_total} tasks -> {path}")
+    if summary.interrupted:
+        raise typer.Exit(128 + summary.interrupted)
+
+
 # bench -------------------------------------------------------------------------------------------
 @app.command("bench")
 def bench_cmd(
@@ -917,6 +1013,44 @@ def _check_new_file(out: Path, force: bool) -> None:
         raise CnnavError(f"--out {out}: {parent} is a file, not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise CnnavError(f"--out {out}: cannot write in {parent} (permission denied)")
+
+
+@arena_app.command("generate")
+def arena_generate(
+    out: Annotated[Path, typer.Option("--out", help="the arena file to write (.yaml); with "
+                                      "--family, a new directory for all of them")],
+    seed: Annotated[int | None, typer.Option("--seed", help="the arena's seed (families: "
+                                             "validation 1000-1019, test 2000-2049)")] = None,
+    family: Annotated[str | None, typer.Option("--family", help="every arena of a family: "
+                                               "validation or test")] = None,
+    kind: Annotated[str | None, typer.Option("--kind", help="rooms, clutter or mixed "
+                                             "(default: drawn from the seed)")] = None,
+    tries: Annotated[int, typer.Option("--tries", help="draws before giving up")] = 200,
+    force: Annotated[bool, typer.Option("--force", help="replace an existing --out file")] = False,
+) -> None:
+    """Generate a seeded arena (or a family's) at the paper's scale: 5-9 m sides, rooms with
+    doorways >= 1 m and/or pillars and crates, 3-6 targets, every target reachable from the
+    start by the robot's body (checked before it is written)."""
+    from cnnav.generator import generate
+    from cnnav.jobs.generalise import write_family
+    from cnnav.runs import atomic_write_text
+
+    if (seed is None) == (family is None):
+        raise CnnavError("arena generate: give --seed N or --family NAME (not both)")
+    if family is not None:
+        paths = write_family(family, out, kind, tries)
+        typer.echo(f"{len(paths)} arenas -> {out}")
+        return
+    if out.suffix not in (".yaml", ".yml"):
+        raise CnnavError(f"--out {out}: an arena file needs a .yaml suffix")
+    _check_new_file(out, force)
+    g = generate(seed, kind, tries)
+    try:
+        atomic_write_text(out, g.yaml())
+    except OSError as exc:
+        raise CnnavError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+    typer.echo(f"{out} ({g.kind}, {len(g.arena.targets)} targets, {g.draws} "
+               f"draw{'s' if g.draws > 1 else ''})")
 
 
 @arena_app.command("export-map")

@@ -109,6 +109,13 @@ class SensingConfig(Frozen):
         "C(1,4) and C(4,1), every other first-layer cell 0; afferent learning on those two "
         "SNs only)",
     )
+    afferent: Literal["negative", "below_baseline"] = Field(
+        "negative",
+        description="when the SNs are perturbed (§2.3.4): after an action with DRF < 0 "
+        "('negative', the paper's rule), or with DRF below the pattern's running average "
+        "increase b_q ('below_baseline': the paper's 'can be improved by including the "
+        "dependence on the Reward function fluctuations')",
+    )
     monotone: bool = Field(
         False,
         description="keep every SN an increasing function (§2.3.4: 'an increasing function "
@@ -154,6 +161,13 @@ class LearningConfig(Frozen):
     target_clearance_m: float = Field(
         0.4, ge=0, le=2, description="random targets: least distance to a wall or obstacle [m]"
     )
+    phase_deg: float = Field(
+        0.0, ge=0, le=90,
+        description="per-pattern action phase (§4.1: 'the phase of the actions associated "
+        "with each pattern is randomly initialized within the range [-20°, 20°]'): a rotation "
+        "offset phi_q ~ U(-phase_deg, phase_deg) at a pattern's first occurrence, added to A_F "
+        "and learned by the motor map as k is (its noise sigma_q * phase_deg); 0: none [deg]",
+    )
 
 
 # --------------------------------------------------------------------------- reward (SPEC §7)
@@ -177,6 +191,26 @@ class Weights(Frozen):
     k_p: float = Field(ge=0, description="phonotaxis weight [dimensionless]")
 
 
+class BumperReflexConfig(Frozen):
+    """The bumper reflex of obstacle avoidance (paper §3: "for the obstacle avoidance behavior
+    both contact sensors (i.e. front and rear bumpers) and distance sensors were considered";
+    :func:`cnnav.model.behaviours.bumper_escape`): after an action that pressed the front
+    bumper, the next action backs off and turns on the spot away from the pressed side,
+    whatever the pattern's weights (a pre-wired reflex, the same for every policy;
+    docs/reproduction.md)."""
+
+    enabled: bool = Field(True, description="use the bumper reflex (false: the sonars only, "
+                          "as before it existed)")
+    reverse_m: float = Field(0.1, ge=0, le=1, description="the escape backs off this far "
+                             "first [m]")
+    turn_deg: float = Field(45.0, gt=0, le=180, description="then turns this far away from "
+                            "the pressed side [deg]")
+    blocked_frac: float = Field(0.2, gt=0, le=1, description="only after an action whose "
+                                "forward move fell short of this share of the one commanded "
+                                "(the bump stopped the robot; 1: after every front bump) "
+                                "[dimensionless]")
+
+
 class BehaviourConfig(Frozen):
     """Basic behaviours and the final action."""
 
@@ -188,6 +222,7 @@ class BehaviourConfig(Frozen):
         Weights(k_o=0.05, k_a=0.35, k_p=0.2),
         description="weights of the 'fixed' policy (paper §4.3)",
     )
+    bumper: BumperReflexConfig = BumperReflexConfig()
 
 
 # --------------------------------------------------------------------------- robot and sensors (SPEC §8)
@@ -261,6 +296,27 @@ class TargetSensorConfig(Frozen):
     occluded: bool = Field(False, description="walls block the target sensor")
 
 
+class BumperGeometry(Frozen):
+    """Where the bumpers are on the body (:mod:`cnnav.robot.bumpers`)."""
+
+    front_x_m: float = Field(0.18, description="contacts ahead of this press the front bumper "
+                             "(the front face and diagonals of the P3-AT octagon) [m]")
+    rear_x_m: float = Field(-0.18, description="contacts behind this press the rear bumper [m]")
+    half_width_m: float = Field(0.2525, gt=0, description="each bumper spans the robot's width, "
+                                "2 half_width_m, cut into the segments [m]")
+    segments: int = Field(5, ge=1, le=7, description="segments of each bumper (a P3-AT's: 5; "
+                          "the SIP has room for 7) [count]")
+    press_cos: float = Field(0.5, ge=0, le=1, description="a contact presses a bumper only if "
+                             "its normal's component along the robot's axis is at least this "
+                             "(pushed in, not a corner sliding along a wall) [dimensionless]")
+
+    @model_validator(mode="after")
+    def _order(self) -> BumperGeometry:
+        if self.rear_x_m >= self.front_x_m:
+            raise ValueError("rear_x_m must be behind front_x_m")
+        return self
+
+
 class RobotConfig(Frozen):
     """The robot's body and sensors (Pioneer P3-AT)."""
 
@@ -269,6 +325,7 @@ class RobotConfig(Frozen):
     )
     sonar: SonarConfig = SonarConfig()
     target: TargetSensorConfig = TargetSensorConfig()
+    bumpers: BumperGeometry = BumperGeometry()
 
 
 class SimConfig(Frozen):
@@ -376,6 +433,44 @@ class TestPhaseConfig(Frozen):
     moving_max_actions: int = Field(
         400, ge=1, description="the moving-target run gives up after this many actions [count]"
     )
+
+
+class CeilingConfig(Frozen):
+    """The ceiling (:mod:`cnnav.model.ceiling`, ``cnnav ceiling``): a table of weights per
+    context of the stimuli, found by CMA-ES on the validation seeds, and the table that
+    ``cnnav compare`` tests beside the paper's policies."""
+
+    table: str | None = Field(
+        "three_rooms",
+        description="the ceiling table compare tests: a bundled table's name (cnnav/ceilings/, "
+        "searched in that arena), a ceiling file (relative to the config file), or null: no "
+        "ceiling column",
+    )
+    front_m: tuple[float, ...] = Field((0.6, 1.2), description="front range bin edges of the "
+                                       "contexts [m]")
+    phase_deg: tuple[float, ...] = Field((30.0,), description="|target phase| bin edges of the "
+                                         "contexts [deg]")
+    seed: int = Field(100, ge=0, description="first seed of the search (validation seeds: "
+                      "nothing reported is searched on)")
+    search_seeds: int = Field(3, ge=1, le=50, description="seeds each candidate is scored on "
+                              "[count]")
+    select_seeds: int = Field(10, ge=1, le=100, description="seeds the final candidates are "
+                              "scored on to pick the table [count]")
+    generations: int = Field(30, ge=1, le=1000, description="CMA-ES generations [count]")
+    popsize: int = Field(14, ge=4, le=200, description="CMA-ES candidates per generation "
+                         "[count]")
+    sigma0: float = Field(0.25, gt=0, le=1, description="CMA-ES initial step size [weight]")
+    max_actions: int = Field(1000, ge=1, description="the search's episodes give up after this "
+                             "many actions (the final selection's after test.max_actions) "
+                             "[count]")
+
+    @model_validator(mode="after")
+    def _edges(self) -> CeilingConfig:
+        for name in ("front_m", "phase_deg"):
+            v = getattr(self, name)
+            if any(b <= a for a, b in zip(v, v[1:], strict=False)) or any(e < 0 for e in v):
+                raise ValueError(f"{name}: bin edges must be >= 0 and increasing")
+        return self
 
 
 # --------------------------------------------------------------------------- P3-AT link (SPEC §9)
@@ -542,9 +637,9 @@ MODEL_SECTIONS: dict[str, frozenset[str]] = {
 #: fields added to a model section after model files were written -> their default: left out
 #: of the section's digest while at that default, so those files still fit the config
 DIGEST_ADDED_FIELDS: dict[str, dict[str, Any]] = {
-    "sensing": {"inputs": "six", "monotone": False},
+    "sensing": {"inputs": "six", "monotone": False, "afferent": "negative"},
     "learning": {"weights": "clip", "weight_sum": 1.0, "targets": "places",
-                 "target_clearance_m": 0.4},
+                 "target_clearance_m": 0.4, "phase_deg": 0.0},
 }
 
 
@@ -579,6 +674,7 @@ class ExperimentConfig(Frozen):
     test: TestPhaseConfig = TestPhaseConfig()
     link: LinkConfig = LinkConfig()
     baseline: BaselineConfig = BaselineConfig()
+    ceiling: CeilingConfig = CeilingConfig()
 
     def digest(self) -> str:
         """sha256 of the canonical JSON of the whole config (what logs record)."""
@@ -737,12 +833,12 @@ def check_runnable(config: ExperimentConfig, source: str | Path, overridden=()) 
 
 
 def is_bundled_name(value: str | Path) -> bool:
-    """True for the name of an arena bundled in the package (``three_rooms``, see
-    :func:`cnnav.arena.arena_file`), False for a file path: a name has no path separator and no
-    ``.yaml`` / ``.yml`` suffix."""
+    """True for the name of an arena (or a ceiling table) bundled in the package
+    (``three_rooms``, see :func:`cnnav.arena.arena_file`), False for a file path: a name has
+    no path separator and no ``.yaml`` / ``.yml`` / ``.json`` suffix."""
     text = str(value)
     return not any(sep and sep in text for sep in ("/", os.sep, os.altsep)) and not (
-        text.endswith((".yaml", ".yml"))
+        text.endswith((".yaml", ".yml", ".json"))
     )
 
 
@@ -752,8 +848,12 @@ PATH_KEYS = (("arena",), ("test", "second_arena"), ("test", "third_arena"),
              ("test", "moving_arena"))
 
 
+#: config values that are files or bundled names: the arenas and the ceiling table
+FILE_KEYS = (*PATH_KEYS, ("ceiling", "table"))
+
+
 def _resolve_paths(data: dict[str, Any], base: Path) -> None:
-    for key in PATH_KEYS:
+    for key in FILE_KEYS:
         node, model = data, ExperimentConfig
         for part in key[:-1]:
             node = node.setdefault(part, {}) if isinstance(node, dict) else None

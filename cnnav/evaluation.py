@@ -13,10 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 
 POLICY_ORDER = ("random", "fixed", "learned")
-#: the deep-RL baselines a compare may add (``--baselines``), after the paper's policies
+#: the bounds a compare may add, after the paper's policies: the ceiling table searched in the
+#: learning arena (``ceiling.table``) and, with ``--oracle``, the one searched in each heading
+#: table's own arena (Tables 4-5 only)
+BOUND_ORDER = ("ceiling", "oracle")
+#: the deep-RL baselines a compare may add (``--baselines``), after the bounds
 BASELINE_ORDER = ("ppo",)
 #: every policy a compare table may hold, in column order
-COMPARED_ORDER = POLICY_ORDER + BASELINE_ORDER
+COMPARED_ORDER = POLICY_ORDER + BOUND_ORDER + BASELINE_ORDER
+#: the policies of the heading tables (Tables 4-5), in column order
+HEADING_ORDER = ("fixed", "learned") + BOUND_ORDER + BASELINE_ORDER
 
 #: the paper's Tables 2-4 (simulation) for side-by-side display
 PAPER_TABLE2 = {  # actions to retrieve all six targets
@@ -111,3 +117,51 @@ def stat(values) -> Stat:
         return Stat(mean, None, None, 1)
     std = float(a.std(ddof=1))
     return Stat(mean, std, t_quantile_975(n - 1) * std / math.sqrt(n), n)
+
+
+@dataclass(frozen=True)
+class GainShare:
+    """The learned policy's share of the gain a bound achieves over the fixed weights,
+    ``(F - L) / (F - C)`` of the means over seeds (1: as good as the bound, 0: as fixed,
+    negative: worse than fixed), with a 95 % bootstrap interval over the seeds (None: one
+    seed). ``value`` None: the bound is not better than fixed (no gain to share)."""
+
+    value: float | None
+    lo: float | None
+    hi: float | None
+    n: int
+
+    def text(self) -> str:
+        if self.value is None:
+            return "– (bound not better than fixed)"
+        if self.lo is None:
+            return f"{self.value:.2f}"
+        return f"{self.value:.2f} [{self.lo:.2f}, {self.hi:.2f}]"
+
+    def as_dict(self) -> dict:
+        return {"value": self.value, "ci95_low": self.lo, "ci95_high": self.hi, "n": self.n}
+
+
+def gain_share(fixed, learned, bound, resamples: int = 2000) -> GainShare:
+    """:class:`GainShare` of per-seed values (three sequences paired by seed, lower is
+    better): the point value from the means, the interval from ``resamples`` resamplings of
+    the seeds (a generator seeded 0: the same numbers every time; resamplings where the
+    bound is not better than fixed are left out)."""
+    f, lo_, b = (np.asarray(list(v), dtype=np.float64) for v in (fixed, learned, bound))
+    n = len(f)
+    if n == 0 or not len(lo_) == len(b) == n:
+        raise ValueError("gain_share needs the same, non-zero number of values for each")
+    den = f.mean() - b.mean()
+    if den <= 0:
+        return GainShare(None, None, None, n)
+    value = float((f.mean() - lo_.mean()) / den)
+    if n < 2:
+        return GainShare(value, None, None, n)
+    idx = np.random.default_rng(0).integers(0, n, size=(resamples, n))
+    fd = f[idx].mean(axis=1)
+    d = fd - b[idx].mean(axis=1)
+    ok = d > 0
+    r = (fd[ok] - lo_[idx][ok].mean(axis=1)) / d[ok]
+    lo, hi = np.percentile(r, [2.5, 97.5]) if len(r) else (None, None)
+    return GainShare(value, None if lo is None else float(lo), None if hi is None else float(hi),
+                     n)

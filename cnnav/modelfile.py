@@ -18,10 +18,11 @@ and ``patterns`` may be empty (a model holding only sensing-neuron step amplitud
 from __future__ import annotations
 
 import json
+from importlib import resources
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from cnnav.errors import ConfigError, located, pydantic_problems
 from cnnav.model.rdcnn import STIMULUS_NAMES
@@ -32,6 +33,8 @@ if TYPE_CHECKING:
 
 MODEL_FORMAT = "cnnav-model"
 MODEL_VERSION = 2
+CEILING_FORMAT = "cnnav-ceiling"
+CEILING_VERSION = 1
 
 
 class _Strict(BaseModel):
@@ -49,6 +52,8 @@ class PatternEntry(_Strict):
     count: int = Field(0, ge=0, description="times used [count]")
     first_step: int = Field(0, ge=0, description="step of first occurrence [action]")
     last_step: int = Field(0, ge=0, description="step of last occurrence (occurrence lag) [action]")
+    phase: float = Field(0.0, ge=-180, le=180, description="action phase phi_q added to A_F "
+                         "(learning.phase_deg) [deg]")
 
 
 class SensingState(_Strict):
@@ -102,6 +107,117 @@ class ModelFile(_Strict):
         return v
 
 
+class CeilingFile(_Strict):
+    """A ceiling table (``cnnav ceiling``; :mod:`cnnav.model.ceiling`): the weights k per
+    context of the stimuli, found by a black-box search in ``arena``.
+
+    ``front_m``, ``phase_deg``: the contexts' bin edges [m], [deg] (increasing); ``k``: one
+    (k_o, k_a, k_p) in [0, 1] per context; ``settings_digest``: sha256 of the config sections
+    the search's episodes depended on (:func:`ceiling_digest`); ``search``: how it was found
+    (method, seeds, budget, scores), for the record."""
+
+    format: str = Field(CEILING_FORMAT)
+    version: int = Field(CEILING_VERSION)
+    arena: str = Field(description="the arena the table was searched in")
+    front_m: tuple[float, ...] = Field(description="front range bin edges [m]")
+    phase_deg: tuple[float, ...] = Field(description="|target phase| bin edges [deg]")
+    k: tuple[tuple[float, float, float], ...] = Field(description="(k_o, k_a, k_p) per context")
+    settings_digest: dict[str, str] | None = None
+    search: dict | None = None
+
+    @field_validator("format")
+    @classmethod
+    def _format(cls, v):
+        if v != CEILING_FORMAT:
+            raise ValueError(f"not a cnnav ceiling file (format {v!r}, expected "
+                             f"{CEILING_FORMAT!r})")
+        return v
+
+    @field_validator("version")
+    @classmethod
+    def _version(cls, v):
+        if v != CEILING_VERSION:
+            raise ValueError(f"unsupported ceiling version {v} (this cnnav reads "
+                             f"{CEILING_VERSION})")
+        return v
+
+    @field_validator("front_m", "phase_deg")
+    @classmethod
+    def _increasing(cls, v):
+        if any(b <= a for a, b in zip(v, v[1:], strict=False)) or any(e < 0 for e in v):
+            raise ValueError("bin edges must be >= 0 and increasing")
+        return v
+
+    @field_validator("k")
+    @classmethod
+    def _unit(cls, v):
+        if any(not 0.0 <= w <= 1.0 for row in v for w in row):
+            raise ValueError("every weight must lie in [0, 1]")
+        return v
+
+    @model_validator(mode="after")
+    def _rows(self) -> CeilingFile:
+        from cnnav.model.ceiling import n_contexts
+
+        want = n_contexts(self.front_m, self.phase_deg)
+        if len(self.k) != want:
+            raise ValueError(f"k: {len(self.k)} rows, but the bins make {want} contexts")
+        return self
+
+
+#: the config sections a ceiling's episodes depend on (it neither perceives nor learns)
+CEILING_SECTIONS = ("behaviours", "robot", "sim")
+
+
+def ceiling_digest(config: ExperimentConfig) -> dict[str, str]:
+    """sha256 of each section of :data:`CEILING_SECTIONS` (what a ceiling file records)."""
+    from cnnav.config import _sha256
+
+    return {name: _sha256(getattr(config, name).model_dump(mode="json"))
+            for name in CEILING_SECTIONS}
+
+
+#: the bundled ceiling tables: cnnav/ceilings/NAME.json, package data (``cnnav ceiling``)
+CEILINGS_DIR = "ceilings"
+
+
+def bundled_ceilings() -> tuple[str, ...]:
+    """Names of the ceiling tables shipped in the package."""
+    folder = resources.files("cnnav") / CEILINGS_DIR
+    return tuple(sorted(f.name[: -len(".json")] for f in folder.iterdir()
+                        if f.name.endswith(".json")))
+
+
+def load_ceiling(value: str | Path) -> CeilingFile:
+    """Read and validate a ceiling file: a bundled table by name (``three_rooms``) or a file
+    (a path has a '/' or a .json suffix; a run directory means its ``ceiling.json``)."""
+    from cnnav.config import is_bundled_name
+
+    if is_bundled_name(value):
+        ref = resources.files("cnnav") / CEILINGS_DIR / f"{value}.json"
+        if not ref.is_file():
+            raise ConfigError(located(value, None, "no bundled ceiling table of that name "
+                                      f"(bundled: {', '.join(bundled_ceilings()) or 'none'}); "
+                                      "a file path needs a '/' or a .json suffix"))
+        with resources.as_file(ref) as path:
+            return _read_ceiling(path)
+    p = Path(value)
+    return _read_ceiling(p / "ceiling.json" if p.is_dir() else p)
+
+
+def _read_ceiling(p: Path) -> CeilingFile:
+    data = _read_json(p, "ceiling file")
+    try:
+        return CeilingFile.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(*pydantic_problems(exc, p)) from None
+
+
+def ceiling_text(ceiling: CeilingFile) -> str:
+    """The text of a ceiling file."""
+    return ceiling.model_dump_json(indent=1) + "\n"
+
+
 def resolve_model_path(path: str | Path) -> Path:
     """A run directory means its ``model.json``."""
     p = Path(path)
@@ -146,9 +262,10 @@ def check_model(model: ModelFile, config: ExperimentConfig, path: str | Path,
         raise ConfigError(located(p, None, "; ".join(problems + ([hint] if hint else []))))
 
 
-def _read_model(p: Path) -> ModelFile:
+def _read_json(p: Path, what: str) -> dict:
+    """The JSON object of the file ``p`` (a ``what``), or a ConfigError naming it."""
     if not p.exists():
-        raise ConfigError(located(p, None, "model file not found"))
+        raise ConfigError(located(p, None, f"{what} not found"))
     try:
         data = json.loads(p.read_text())
     except json.JSONDecodeError as exc:
@@ -157,6 +274,11 @@ def _read_model(p: Path) -> ModelFile:
         raise ConfigError(located(p, None, f"cannot read: {exc}")) from None
     if not isinstance(data, dict):
         raise ConfigError(located(p, None, "the top level must be a JSON object"))
+    return data
+
+
+def _read_model(p: Path) -> ModelFile:
+    data = _read_json(p, "model file")
     try:
         return ModelFile.model_validate(data)
     except ValidationError as exc:

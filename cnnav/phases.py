@@ -60,7 +60,8 @@ class PhaseResult:
 class LearningStop:
     """SPEC §5's stop rules: mean sigma of the patterns used over the last ``stop_window``
     actions below ``stop_sigma``, or ``stop_targets`` targets found (``targets_before``: found
-    by the run this one resumes)."""
+    by the run this one resumes). An action of the bumper reflex used no pattern: it is not
+    in the window."""
 
     def __init__(self, cfg: LearningConfig, targets_before: int = 0,
                  window: tuple[tuple[float, ...], float] | None = None):
@@ -74,11 +75,12 @@ class LearningStop:
             self._sum = total if len(sigmas) <= cfg.stop_window else sum(self._sigmas)
 
     def __call__(self, rec: StepRecord, result: PhaseResult) -> str | None:
-        sigma = rec.decision.sigma * self.cfg.lam  # the pattern's sigma after this use
-        if len(self._sigmas) == self._sigmas.maxlen:
-            self._sum -= self._sigmas[0]
-        self._sigmas.append(sigma)
-        self._sum += sigma
+        if not rec.decision.reflex:  # the bumper reflex drove it: no pattern was used
+            sigma = rec.decision.sigma * self.cfg.lam  # the pattern's sigma after this use
+            if len(self._sigmas) == self._sigmas.maxlen:
+                self._sum -= self._sigmas[0]
+            self._sigmas.append(sigma)
+            self._sum += sigma
         if self.targets_before + len(result.targets_found) >= self.cfg.stop_targets:
             return "targets"
         if len(self._sigmas) == self._sigmas.maxlen and self._sum / len(self._sigmas) < self.cfg.stop_sigma:
@@ -157,7 +159,8 @@ class Phase:
     resumed run), handing each record to the ``recorders`` and to ``progress``, until the
     robot is done, the ``stop`` rule says why, the cap or Ctrl-C. ``checkpoint`` is called
     after every action the phase goes on from (after the stop rule); ``prev_rotation_deg``:
-    the last rotation of the run it resumes [deg]."""
+    the last rotation of the run it resumes [deg], ``prev_reflex``: the bumper reflex drove
+    it."""
 
     robot: Robot
     controller: Controller
@@ -169,12 +172,13 @@ class Phase:
     first_step: int = 0
     checkpoint: Progress | None = None
     prev_rotation_deg: float = 0.0
+    prev_reflex: bool = False
 
     def run(self, reading: Reading) -> PhaseResult:
         """Drive the robot from ``reading``; a lost link (CnnavError) ends the phase with
         ``stop_reason`` error and the error in the result."""
         result = PhaseResult(last_reading=reading)
-        self.controller.start(reading, self.prev_rotation_deg)
+        self.controller.start(reading, self.prev_rotation_deg, self.prev_reflex)
         try:
             with _DeferredInterrupt(getattr(self.robot, "defer_interrupts", True)) as ctrl_c:
                 self._loop(reading, result, ctrl_c)

@@ -47,3 +47,21 @@ def test_t_quantiles_are_scipys():
 
     assert [t_quantile_975(d) for d in range(1, len(_T975) + 3)] == [
         float(t.ppf(0.975, d)) for d in range(1, len(_T975) + 3)]  # the table, then scipy
+
+
+def test_gain_share_is_the_learned_share_of_the_bounds_gain_over_fixed():
+    from cnnav.evaluation import gain_share
+
+    g = gain_share([10, 12, 14], [6, 7, 8], [2, 2, 2])  # means 12, 7, 2
+    assert g.value == pytest.approx(0.5) and g.n == 3
+    assert g.lo <= g.value <= g.hi
+    assert gain_share([10, 12, 14], [6, 7, 8], [2, 2, 2]) == g  # the same resamples
+    assert gain_share([10, 10], [10, 10], [5, 5]).value == 0.0  # as fixed
+    assert gain_share([10, 10], [12, 12], [5, 5]).value == pytest.approx(-0.4)  # worse
+    assert gain_share([10, 10], [5, 5], [5, 5]).value == pytest.approx(1.0)
+    none = gain_share([10, 10], [5, 5], [11, 12])  # the bound is no better than fixed
+    assert none.value is None and "not better" in none.text()
+    one = gain_share([10], [6], [2])
+    assert one.value == pytest.approx(0.5) and one.lo is None and one.text() == "0.50"
+    with pytest.raises(ValueError):
+        gain_share([1, 2], [1], [1, 2])

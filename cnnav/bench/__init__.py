@@ -184,6 +184,26 @@ def bench_sweep(config: ExperimentConfig, seeds: int = 10) -> BenchRow:
                     "s", "<= 180", wall <= 180)
 
 
+def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5) -> BenchRow:
+    """``cnnav generalise --family validation --arenas 20 --seeds 5`` (random, fixed,
+    learned and the ceiling from ten headings in each arena, the learning included); opt-in:
+    ``--only generalise``."""
+    import tempfile
+
+    from cnnav.jobs.generalise import run_generalise
+
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = config.model_copy(update={"output_dir": tmp})
+        t0 = time.perf_counter()
+        _, summary = run_generalise(cfg, family="validation", arenas=arenas, seeds=seeds,
+                                    out=Path(tmp) / "run")
+        wall = time.perf_counter() - t0
+    pols = len(summary.plan.policies)
+    return BenchRow("generalise_20x5_s", f"cnnav generalise, {arenas} arenas x "
+                    f"{len(config.test.headings_deg)} headings x {pols} policies x {seeds} seeds",
+                    wall, "s", "<= 900", wall <= 900)
+
+
 #: the benchmarks, in table order
 BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_settle_single,
@@ -195,9 +215,11 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_learn,
     bench_compare,
     bench_sweep,
+    bench_generalise,
 )
-#: run only when asked for by name (``--only compare``, ``--only sweep``): they take minutes
-OPT_IN = ("compare", "sweep")
+#: run only when asked for by name (``--only compare``, ``--only sweep``, ``--only
+#: generalise``): they take minutes
+OPT_IN = ("compare", "sweep", "generalise")
 #: run after the others (their rows keep their place in the table): numba's parallel kernels
 #: leave OpenMP threads spinning on the other core for a while, and a single-threaded row
 #: measured after them ran up to 30 % slower (world 12,300 actions/s after the batch row,

@@ -101,7 +101,8 @@ def synthetic_records(
             stimuli=tuple(float(v) for v in u), sn=tuple(float(v) for v in u * 1.1), code=code,
             new_pattern=new_pattern, settled=True, settle_time=settle_time,
             k=tuple(kw.tolist()), noise=tuple(g.tolist()),
-            sigma=sigma, rotations=rotations, action=Action(a_f, 0.25),
+            sigma=sigma, rotations=rotations, phase=0.0, phase_noise=0.0,
+            action=Action(a_f, 0.25), reflex=False,
             entry=PatternState(code=code, k=kw.copy(), sigma=sigma),
         )
         rf, rf_o, rf_a, rf_p = (float(v) for v in rng.normal(size=4))

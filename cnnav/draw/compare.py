@@ -12,7 +12,7 @@ from matplotlib.patches import Patch
 
 from cnnav.draw.common import save_png
 from cnnav.draw.trajectory import POLICY_COLOURS
-from cnnav.evaluation import BASELINE_ORDER, COMPARED_ORDER, POLICY_ORDER
+from cnnav.evaluation import COMPARED_ORDER, HEADING_ORDER, POLICY_ORDER
 
 #: the metrics of Tables 2-3 drawn on a symmetric log axis (linear below ``linthresh``): the
 #: random policy's outliers (hundreds to thousands of contact events) would squash the others
@@ -123,7 +123,7 @@ def headings_figure(episodes: list, name: str, title: str,
                  + ("; black diamonds: the paper's mean ± std" if paper else ""), fontsize=9)
     for ax, (metric, label, key) in zip(axes, HEADING_PANELS, strict=True):
         data, labels = [], []
-        for pol in ("fixed", "learned", *BASELINE_ORDER):
+        for pol in HEADING_ORDER:
             vals = [getattr(e, metric) for e in episodes if e.spec.sequence_name == name
                     and e.spec.policy == pol]
             if vals:

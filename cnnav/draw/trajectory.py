@@ -15,7 +15,7 @@ from cnnav.draw.arena import TARGET, draw_arena
 from cnnav.draw.common import draw_pattern, save_png
 
 POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue",
-                  "ppo": "tab:green"}
+                  "ceiling": "tab:gray", "oracle": "tab:olive", "ppo": "tab:green"}
 
 
 def draw_path(ax, arena, traj, result, colour=None) -> None:

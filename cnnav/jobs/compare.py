@@ -30,12 +30,11 @@ from pathlib import Path
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
-from cnnav.evaluation import BASELINE_ORDER, POLICY_ORDER
+from cnnav.evaluation import HEADING_ORDER, POLICY_ORDER
 from cnnav.jobs.diagnostics import write_learning_table
 from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnOutcome, learn, write_learn
 from cnnav.jobs.report import (
-    TABLE4_POLICIES,
     CompareSummary,
     LearnedSeed,
     heading_tables,
@@ -43,15 +42,21 @@ from cnnav.jobs.report import (
 )
 from cnnav.jobs.test import EpisodeResult, EpisodeSpec, check_finished_run, run_episode
 from cnnav.model.policies import POLICIES
-from cnnav.modelfile import ModelFile, load_model, resolve_model_path
+from cnnav.modelfile import (
+    CEILING_SECTIONS,
+    CeilingFile,
+    ModelFile,
+    ceiling_digest,
+    load_ceiling,
+    load_model,
+    resolve_model_path,
+)
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run, now
 
-#: the compared policies that test a learned model (they wait for their seed's learning run),
-#: and those that start fresh (they run at once)
+#: the compared policies that test a learned model (they wait for their seed's learning run)
 MODEL_POLICIES = tuple(p for p in POLICY_ORDER if POLICIES[p].uses_model)
-FRESH_POLICIES = tuple(p for p in POLICY_ORDER if not POLICIES[p].uses_model)
 
 
 # --------------------------------------------------------------------------- worker tasks
@@ -81,7 +86,8 @@ def baseline_episode_task(config: ExperimentConfig, spec: EpisodeSpec, model_zip
     return ppo_episode(config, spec, model_zip, keep_traj)
 
 
-def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile | None,
+def episode_task(config: ExperimentConfig, spec: EpisodeSpec,
+                 model: ModelFile | CeilingFile | None,
                  keep_traj: bool, robot: RobotSpec | None
                  ) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
     """The episode's result (``model``: the learned policy's content), and its trajectory if
@@ -93,28 +99,69 @@ def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile |
 
 
 # --------------------------------------------------------------------------- the plan
+def compared_policies(config: ExperimentConfig) -> tuple[str, ...]:
+    """The policies a compare (and a sweep's task) tests: the paper's three, and the ceiling
+    when ``ceiling.table`` names one."""
+    return POLICY_ORDER + (("ceiling",) if config.ceiling.table is not None else ())
+
+
 def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
-                  policies=POLICY_ORDER) -> list[EpisodeSpec]:
+                  policies=None, oracles: dict[str, str] | None = None) -> list[EpisodeSpec]:
     """The episodes of one seed: the Tables 2-3 sequences, then per heading table (Table 4 in
     the second arena, Table 5 in the third: :func:`~cnnav.jobs.report.heading_tables`) the
-    arena's own sequence from every heading, its ``sequence_name`` the table's."""
+    arena's own sequence from every heading, its ``sequence_name`` the table's. ``model``:
+    the learned policy's file; ``policies``: default :func:`compared_policies` (the ceiling
+    drives ``ceiling.table``); ``oracles``: the oracle's table per heading table (the oracle
+    drives only those)."""
+    policies = compared_policies(config) if policies is None else policies
+    ceiling = config.ceiling.table
     specs = []
     tables = [(t.name, path, load_placed_arena(path, config.robot.body).default_sequence())
               for t, path in heading_tables(config)]
+    cap = config.test.max_actions
     for policy in policies:
-        m = model if policy in POLICIES and POLICIES[policy].uses_model else None
-        for name, ids in config.test.sequences.items():
-            specs.append(EpisodeSpec(policy=policy, sequence_name=name, sequence=ids,
-                                     arena=config.arena, seed=seed, model=m,
-                                     max_actions=config.test.max_actions))
-        if policy in TABLE4_POLICIES or policy in BASELINE_ORDER:
-            for name, path, sequence in tables:
-                for h in config.test.headings_deg:
-                    specs.append(EpisodeSpec(policy=policy, sequence_name=name,
-                                             sequence=sequence, arena=path, seed=seed,
-                                             heading_deg=float(h), model=m,
-                                             max_actions=config.test.max_actions))
+        kind = POLICIES.get(policy)
+        m = (model if kind is not None and kind.uses_model
+             else ceiling if kind is not None and kind.uses_ceiling else None)
+        if policy != "oracle":
+            for name, ids in config.test.sequences.items():
+                specs.append(EpisodeSpec(policy=policy, sequence_name=name, sequence=ids,
+                                         arena=config.arena, seed=seed, model=m,
+                                         max_actions=cap))
+        if policy not in HEADING_ORDER:
+            continue
+        for name, path, sequence in tables:
+            if policy == "oracle":
+                if name not in (oracles or {}):
+                    continue
+                m = oracles[name]
+            for h in config.test.headings_deg:
+                specs.append(EpisodeSpec(policy=policy, sequence_name=name,
+                                         sequence=sequence, arena=path, seed=seed,
+                                         heading_deg=float(h), model=m, max_actions=cap))
     return specs
+
+
+def search_oracles(config: ExperimentConfig, run_dir: Path, jobs, executor, address,
+                   figures: bool, progress=None) -> dict[str, str]:
+    """The oracle of every heading table: a ceiling search in its own arena (Table 4's
+    protocol, :func:`cnnav.jobs.ceiling.search_ceiling`), written to
+    ``oracle/<table>/ceiling.json``; returns the files by table. A Ctrl-C during a search
+    ends the compare (:class:`~cnnav.jobs.executor.Interrupted`)."""
+    from cnnav.jobs.ceiling import protocol, search_ceiling, write_ceiling
+
+    out = {}
+    for t, arena in heading_tables(config):
+        bar = (lambda d, n, w, name=t.name: progress(d, n, f"oracle {name}: {w}")
+               ) if progress else None
+        result = search_ceiling(config, protocol(config, "headings", arena), jobs=jobs,
+                                executor=executor, address=address, progress=bar)
+        folder = run_dir / "oracle" / t.name
+        write_ceiling(folder, result, figures)
+        if result.interrupted:
+            raise Interrupted(result.interrupted)
+        out[t.name] = str(folder / "ceiling.json")
+    return out
 
 
 #: seconds an interrupted compare waits for the running tasks to stop after their current
@@ -126,8 +173,14 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 jobs: int | None = None, out: Path | None = None, log: bool = False,
                 progress=None, robot: RobotSpec | None = None, executor: str = "local",
                 address: str | None = None, figures: bool = True, baselines=(),
-                baseline_steps: int | None = None) -> tuple[Path, CompareSummary]:
+                baseline_steps: int | None = None,
+                oracle: bool = False) -> tuple[Path, CompareSummary]:
     """Learn (unless ``model``), test, tabulate and plot; returns the run dir and summary.
+
+    The ceiling table of ``ceiling.table`` (searched once in the learning arena, ``cnnav
+    ceiling``) drives the ceiling column of every table; ``oracle`` first searches a table
+    in each heading table's own arena (Table 4's protocol, validation seeds:
+    :mod:`cnnav.jobs.ceiling`) into ``oracle/<table>/`` and adds its column there.
 
     ``executor``: local (``jobs`` processes), inline or ray (see
     :mod:`cnnav.jobs.executor`); with a real robot (p3at, mobilesim), or local with ``jobs``
@@ -137,6 +190,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     (simulator only). ``figures``: False writes the
     tables and no PNG (nor the learning runs' figures). SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
+    warnings: list[str] = []
     if seeds < 1:
         raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
     if jobs is not None and jobs < 1:
@@ -164,6 +218,14 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         check_finished_run(model)
         model_path = str(resolve_model_path(model))
         model_file = load_model(model_path, config)
+    ceiling_path, contents = config.ceiling.table, {}
+    policies = compared_policies(config)
+    if ceiling_path is not None:
+        contents["ceiling"] = load_ceiling(ceiling_path)
+        if contents["ceiling"].settings_digest != ceiling_digest(config):
+            warnings.append(f"the ceiling table {ceiling_path} was searched with other "
+                            f"{', '.join(CEILING_SECTIONS)} settings than this config's: "
+                            "`cnnav ceiling` searches one for them")
     seed_list = [config.seed + i for i in range(seeds)]
     # work estimate: a learning run ~ max_actions, an episode ~ its cap / 4
     learn_units = config.learning.max_actions
@@ -185,16 +247,21 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         trained: dict[str, dict[int, dict]] = {b: {} for b in baselines}
         failure: CnnavError | None = None
         done = {"units": 0, "stopped": False}
+        fresh = tuple(p for p in policies if not POLICIES[p].uses_model)
+        oracles: dict[str, str] = {}  # filled by the searches, before any task
         ex = make_executor(executor, jobs, address)
         panelled = [t.name for t, _ in heading_tables(config)]
 
         def submit_episodes(seed, policies, m_path, m):
-            for spec in episode_specs(config, seed, m_path, policies):
+            for spec in episode_specs(config, seed, m_path, policies, oracles):
                 keep = figures and seed == seed_list[0] and spec.sequence_name in (
                     "P0", *panelled) and spec.heading_deg in (None, config.test.headings_deg[0])
+                kind = POLICIES[spec.policy]
+                content = (m if kind.uses_model else contents.get(
+                    f"oracle:{spec.sequence_name}" if spec.policy == "oracle"
+                    else spec.policy))
                 ex.submit(("episode", seed, ep_units), episode_task,
-                          config.model_copy(update={"seed": seed}), spec,
-                          m if POLICIES[spec.policy].uses_model else None, keep, robot)
+                          config.model_copy(update={"seed": seed}), spec, content, keep, robot)
 
         def submit_baseline_episodes(seed, name, model_zip):
             for spec in episode_specs(config, seed, None, (name,)):
@@ -244,6 +311,11 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         try:
             with ex:
                 try:
+                    if oracle:
+                        oracles.update(search_oracles(config, run.path, jobs, executor,
+                                                      address, figures, progress))
+                        contents.update({f"oracle:{n}": load_ceiling(p)
+                                         for n, p in oracles.items()})
                     for seed in seed_list:
                         if model_path is None:
                             cfg = config.model_copy(update={"seed": seed})
@@ -254,9 +326,11 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                             ex.submit(("learn", seed, learn_units), learn_task, cfg,
                                       str(lrun.path / "log.mcap") if log else None, robot,
                                       None if executor == "ray" else str(lrun.path))
-                            submit_episodes(seed, FRESH_POLICIES, None, None)
+                            submit_episodes(seed, fresh + tuple(oracles and ("oracle",)),
+                                            None, None)
                         else:
-                            submit_episodes(seed, POLICY_ORDER, model_path, model_file)
+                            submit_episodes(seed, policies + tuple(oracles and ("oracle",)),
+                                            model_path, model_file)
                         for name in baselines:
                             cfg = config.model_copy(update={"seed": seed})
                             brun = Run.create(cfg, "baseline",
@@ -268,8 +342,9 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                     for key, res in ex.as_completed():
                         if not take(key, res):
                             raise Interrupted(got["signal"] or signal.SIGINT)
-                except KeyboardInterrupt:
+                except KeyboardInterrupt as exc:
                     run.status = "interrupted"
+                    got["signal"] = got["signal"] or getattr(exc, "signum", None)
                     for key, res in ex.interrupt(GRACE_S):
                         take(key, res, late=True)
                 except CnnavError as exc:  # a lost robot link: keep what was done, report
@@ -279,7 +354,8 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
             for lrun in [*learn_runs.values(), *baseline_runs.values()]:  # never came back
                 lrun.write_manifest(run.status or "failed", ended=now())
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
-                               model_path, figures=figures, baselines=trained)
+                               model_path, figures=figures, baselines=trained,
+                               notes=warnings)
         write_learning_table(run.path, {s: x.summary for s, x in learned.items()})
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)

@@ -100,6 +100,8 @@ class LearnState:
     active_target_xy: tuple[float, float] | None = None
     #: the last rotation A_F [deg] (the optomotor behaviour's and RF_o's A_F(t-1))
     prev_rotation_deg: float = 0.0
+    #: the bumper reflex drove the last action (the next escape turns its way)
+    prev_reflex: bool = False
     #: the sigma stop rule's window and running sum (None in a state written before they
     #: were kept: the window starts empty)
     sigma_window: tuple[tuple[float, ...], float] | None = None
@@ -113,7 +115,7 @@ class LearnState:
                "contact_actions": self.contact_actions,
                "pose": {"x": self.pose.x, "y": self.pose.y, "theta_deg": self.pose.theta_deg},
                "active_target": self.active_target, "rng": self.rng,
-               "prev_rotation_deg": self.prev_rotation_deg}
+               "prev_rotation_deg": self.prev_rotation_deg, "prev_reflex": self.prev_reflex}
         if self.active_target_xy is not None:
             out["active_target_xy"] = list(self.active_target_xy)
         if self.sigma_window is not None:
@@ -133,6 +135,7 @@ class LearnState:
                    contact_actions=int(d.get("contact_actions", 0)),
                    active_target_xy=None if xy is None else (float(xy[0]), float(xy[1])),
                    prev_rotation_deg=float(d.get("prev_rotation_deg", 0.0)),
+                   prev_reflex=bool(d.get("prev_reflex", False)),
                    sigma_window=None if window is None else (
                        tuple(float(v) for v in window), float(d["sigma_sum"])),
                    reading=_reading_from_json(d["reading"]) if "reading" in d else None)
@@ -342,7 +345,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
                 contact_actions=prev_contact + result.contact_actions,
                 pose=last.pose, active_target=last.active_target, rng=rng.bit_generator.state,
                 active_target_xy=last.target_xy if config.learning.targets == "random" else None,
-                prev_rotation_deg=controller.prev_rotation, sigma_window=stop.window,
+                prev_rotation_deg=controller.prev_rotation,
+                prev_reflex=controller.prev_reflex, sigma_window=stop.window,
                 reading=last)
 
         every = config.checkpoint_every
@@ -365,8 +369,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
             result = Phase(bot, controller, "learn", remaining, recorders, stop=stop,
                            progress=progress, first_step=first_step,
                            checkpoint=checkpoint if checkpoint_dir and every else None,
-                           prev_rotation_deg=state.prev_rotation_deg if state else 0.0
-                           ).run(reading)
+                           prev_rotation_deg=state.prev_rotation_deg if state else 0.0,
+                           prev_reflex=state.prev_reflex if state else False).run(reading)
         finally:
             for r in recorders:
                 r.close()

@@ -21,12 +21,14 @@ from pathlib import Path
 
 from cnnav.config import ExperimentConfig
 from cnnav.evaluation import (
-    BASELINE_ORDER,
     COMPARED_ORDER,
+    HEADING_ORDER,
     PAPER_TABLE2,
     PAPER_TABLE3,
     PAPER_TABLE4,
     POLICY_ORDER,
+    GainShare,
+    gain_share,
     improvement,
     stat,
 )
@@ -39,15 +41,25 @@ from cnnav.runs import atomic_write_json, atomic_write_text
 METRICS = {"table2": ("actions", PAPER_TABLE2), "table3": ("collisions", PAPER_TABLE3)}
 #: the episode metric shown beside a sequence table's own (Table 3: actions in contact)
 SECONDARY = {"table3": "contact_actions"}
+#: the paper's policies of Table 4
 TABLE4_POLICIES = ("fixed", "learned")
-#: column titles of the policies and baselines
-LABELS = {"random": "Random", "fixed": "Fixed", "learned": "Learned", "ppo": "PPO"}
+#: column titles of the policies, bounds and baselines
+LABELS = {"random": "Random", "fixed": "Fixed", "learned": "Learned", "ceiling": "Ceiling",
+          "oracle": "Oracle", "ppo": "PPO"}
 
 
 def columns(rows) -> tuple[str, ...]:
-    """The policy columns of a Table 2-3: the paper's three, then each baseline with a cell."""
-    return POLICY_ORDER + tuple(b for b in BASELINE_ORDER
-                                if any(b in r.ours for r in rows.values()))
+    """The policy columns of a Table 2-3: the paper's three, then each bound and baseline
+    with a cell."""
+    return POLICY_ORDER + tuple(b for b in COMPARED_ORDER if b not in POLICY_ORDER
+                                and any(b in r.ours for r in rows.values()))
+
+
+def heading_columns(rows) -> tuple[str, ...]:
+    """The policy columns of a heading table: fixed and learned, then each bound and
+    baseline with a cell."""
+    return TABLE4_POLICIES + tuple(b for b in HEADING_ORDER if b not in TABLE4_POLICIES
+                                   and any(b in r.ours for r in rows.values()))
 #: the heading tables' rows: the table's key of the metric, the episode's, the row's label
 TABLE4_METRICS = (("steps", "actions", "number of steps"),
                   ("collisions", "collisions", "number of collisions (contact events)"),
@@ -223,6 +235,10 @@ class CompareSummary:
     #: per baseline (``--baselines``) and seed, its training run's summary (budget, actions,
     #: training wall time, ...)
     baselines: dict[str, dict[int, dict]] = field(default_factory=dict)
+    #: the learned policy's share of each bound's gain (:func:`gain_shares`)
+    shares: dict[str, dict[str, dict[str, GainShare]]] = field(default_factory=dict)
+    #: warnings about the run (e.g. a ceiling table searched with other settings)
+    notes: list[str] = field(default_factory=list)
 
     def to_json(self) -> dict:
         return {
@@ -235,6 +251,9 @@ class CompareSummary:
             "figures": self.figures,
             "panels": self.panels,
             "baselines": {b: {str(s): v[s] for s in sorted(v)} for b, v in self.baselines.items()},
+            "shares": {t: {r: {b: g.as_dict() for b, g in by.items()} for r, by in rows.items()}
+                       for t, rows in self.shares.items()},
+            "notes": self.notes,
         }
 
 
@@ -287,7 +306,7 @@ def heading_table(episodes: list[EpisodeResult], table: HeadingTable = HEADING_T
     out = {}
     for key, metric, _ in TABLE4_METRICS:
         row = {}
-        for pol in TABLE4_POLICIES + BASELINE_ORDER:
+        for pol in HEADING_ORDER:
             eps = _of(episodes, table.name, pol)
             if not eps:
                 continue
@@ -374,8 +393,7 @@ def heading_markdown(rows: dict[str, Table4Row], table: HeadingTable = HEADING_T
                      ) -> str:
     """A heading table (default Table 4) in Markdown."""
     labels = {key: label for key, _, label in TABLE4_METRICS}
-    pols = TABLE4_POLICIES + tuple(b for b in BASELINE_ORDER
-                                   if any(b in r.ours for r in rows.values()))
+    pols = heading_columns(rows)
     lines = [f"### {table.title} (mean ± std over runs)", "",
              "| | " + " | ".join(LABELS[p] for p in pols) + " | Paper fixed | Paper learned |",
              "|---|" + "---|" * (len(pols) + 2)]
@@ -403,6 +421,63 @@ def heading_csv(rows: dict[str, Table4Row]) -> str:
     return buf.getvalue()
 
 
+def _per_seed(episodes: list[EpisodeResult], sequences, policy: str, metric: str
+              ) -> dict[int, float]:
+    """Per seed: the mean of ``metric`` over the episodes of ``policy`` on ``sequences``
+    (one episode per sequence in Tables 2-3, one per heading in Tables 4-5)."""
+    by: dict[int, list[float]] = {}
+    for e in episodes:
+        if e.spec.policy == policy and e.spec.sequence_name in sequences:
+            by.setdefault(e.spec.seed, []).append(getattr(e, metric))
+    return {s: sum(v) / len(v) for s, v in by.items()}
+
+
+def gain_shares(episodes: list[EpisodeResult], config: ExperimentConfig
+                ) -> dict[str, dict[str, dict[str, GainShare]]]:
+    """The learned policy's share of each bound's gain over the fixed weights,
+    (F - L) / (F - C) (:func:`~cnnav.evaluation.gain_share`), on the seeds where all three
+    ran: Tables 2 (actions) and 3 (contact events) per sequence and over all of them, the
+    heading tables' steps and contact events. {table: {row: {bound: share}}}; empty without
+    a bound's episodes."""
+    seqs = list(config.test.sequences)
+    rows: dict[str, list[tuple[str, list[str], str]]] = {
+        "table2": [(q, [q], "actions") for q in seqs] + [("P0-P3", seqs, "actions")],
+        "table3": [(q, [q], "collisions") for q in seqs] + [("P0-P3", seqs, "collisions")],
+    }
+    for t, _ in heading_tables(config):
+        rows[t.name] = [("steps", [t.name], "actions"), ("collisions", [t.name], "collisions")]
+    out: dict[str, dict[str, dict[str, GainShare]]] = {}
+    for table, items in rows.items():
+        for row, names, metric in items:
+            f = _per_seed(episodes, names, "fixed", metric)
+            learned = _per_seed(episodes, names, "learned", metric)
+            for bound in ("ceiling", "oracle"):
+                b = _per_seed(episodes, names, bound, metric)
+                common = sorted(set(f) & set(learned) & set(b))
+                if not common:
+                    continue
+                out.setdefault(table, {}).setdefault(row, {})[bound] = gain_share(
+                    [f[s] for s in common], [learned[s] for s in common],
+                    [b[s] for s in common])
+    return out
+
+
+def shares_markdown(shares: dict[str, dict[str, dict[str, GainShare]]]) -> str:
+    """The gain shares as Markdown: a row per table and row, a column per bound."""
+    bounds = [b for b in ("ceiling", "oracle")
+              if any(b in r for t in shares.values() for r in t.values())]
+    lines = ["### Learned's share of the achievable gain, (F − L) / (F − C), 95 % bootstrap "
+             "interval over seeds", "",
+             "1: learned as good as the bound; 0: as fixed; < 0: worse than fixed.", "",
+             "| Table | Row | " + " | ".join(f"vs {LABELS[b].lower()}" for b in bounds) + " |",
+             "|---|---|" + "---|" * len(bounds)]
+    for table, rows in shares.items():
+        for row, by in rows.items():
+            cells = [by[b].text() if b in by else "–" for b in bounds]
+            lines.append(f"| {table} | {row} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 TITLES = {"table2": "Table 2: actions to retrieve all targets (mean ± 95 % CI over seeds)",
           "table3": "Table 3: collisions, i.e. contact events (mean ± 95 % CI over seeds)"}
 
@@ -416,7 +491,8 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
                  trajectories: dict[tuple[str, str], TrajectoryRecorder],
                  learned: dict[int, LearnedSeed], seeds: list[int],
                  model: str | None, figures: bool = True,
-                 baselines: dict[str, dict[int, dict]] | None = None) -> CompareSummary:
+                 baselines: dict[str, dict[int, dict]] | None = None,
+                 notes=()) -> CompareSummary:
     """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
     summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
     Figs. 8-9 panels. Without ``figures`` matplotlib is not imported (a sweep's per-cell
@@ -451,16 +527,27 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
         atomic_write_json(out / f"{table.name}.json", {k: r.to_json() for k, r in rows.items()})
         if figures and any(r.ours for r in rows.values()):
             plot_headings(episodes, table.name, table.title, out / f"{table.name}.png", table.paper)
+    shares = gain_shares(episodes, config)
+    if shares:
+        text = shares_markdown(shares)
+        md.append(text)
+        atomic_write_text(out / "shares.md", text)
+        atomic_write_json(out / "shares.json", {t: {r: {b: g.as_dict() for b, g in by.items()}
+                                                     for r, by in rows.items()}
+                                                 for t, rows in shares.items()})
     baselines = baselines or {}
     if baselines:
         text = baselines_markdown(baselines)
         md.append(text)
         atomic_write_text(out / "baselines.md", text)
+    if notes:
+        md.insert(0, "".join(f"> note: {n}\n" for n in notes))
     atomic_write_text(out / "tables.md", "\n".join(md))
     panels = _panels(out, config, episodes, trajectories) if figures else []
     summary = CompareSummary(seeds=seeds, model=model, episodes=len(episodes), learning=learned,
                              tables=tables, figures=sorted(p.name for p in out.glob("*.png")),
-                             panels=panels, baselines=baselines)
+                             panels=panels, baselines=baselines, shares=shares,
+                             notes=list(notes))
     atomic_write_json(out / "summary.json", summary.to_json())
     return summary
 

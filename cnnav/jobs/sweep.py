@@ -45,7 +45,7 @@ from cnnav.jobs.learn import LearnSummary, learn
 from cnnav.jobs.report import LearnedSeed, number, write_report
 from cnnav.jobs.test import EpisodeResult, run_episode
 from cnnav.model.policies import POLICIES
-from cnnav.modelfile import ModelFile
+from cnnav.modelfile import ModelFile, load_ceiling
 from cnnav.robot.placement import load_placed_arena
 from cnnav.runs import Run, atomic_write_json, atomic_write_text
 
@@ -76,6 +76,15 @@ METRICS: dict[str, Metric] = {
                                              "over sequences)", True),
     "table5_learned_steps": Metric("Table 5 (third arena): steps of learned (mean over "
                                    "headings; none without test.third_arena)", True),
+    "table2_fixed_actions": Metric("Table 2: actions of fixed (sum over sequences)", True),
+    "table4_fixed_steps": Metric("Table 4: steps of fixed (mean over headings)", True),
+    "table2_ceiling_share": Metric("Table 2: learned's share of the ceiling's gain over "
+                                   "fixed, (F - L) / (F - C) of the seed's sums (none without "
+                                   "ceiling.table)", False),
+    "table4_ceiling_share": Metric("Table 4: the same for the steps (none without "
+                                   "ceiling.table)", False),
+    "learn_last_contact": Metric("learning: share of its last 1,000 actions in contact "
+                                 "(a run pressed against a wall: 1)", True),
 }
 DEFAULT_METRIC = "table4_learned_steps"
 
@@ -332,8 +341,11 @@ def sweep_task(cell: str, config: ExperimentConfig, seed: int) -> TaskResult:
     episodes = []
     ref = f"tasks/{cell}/seed-{seed}.json"
     arenas: dict[str, Arena] = {}  # each arena file read once
+    # the ceiling's episodes too, with ceiling.table (its share of the gain)
+    ceiling = load_ceiling(cfg.ceiling.table) if cfg.ceiling.table is not None else None
     for spec in episode_specs(cfg, seed, ref):
-        model = outcome.model if POLICIES[spec.policy].uses_model else None
+        kind = POLICIES[spec.policy]
+        model = outcome.model if kind.uses_model else ceiling if kind.uses_ceiling else None
         if spec.arena not in arenas:
             arenas[spec.arena] = load_placed_arena(spec.arena, cfg.robot.body)
         result, _ = run_episode(cfg, spec, model=model, arena=arenas[spec.arena])
@@ -365,8 +377,14 @@ def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
     t4 = lambda e: e.spec.sequence_name == "table4"  # noqa: E731
     t5 = lambda e: e.spec.sequence_name == "table5"  # noqa: E731
     learned, fixed = of("learned", in_seqs), of("fixed", in_seqs)
-    l4, l5 = of("learned", t4), of("learned", t5)
+    l4, l5, f4 = of("learned", t4), of("learned", t5), of("fixed", t4)
     l_act, f_act = sum(e.actions for e in learned), sum(e.actions for e in fixed)
+    c_act = sum(e.actions for e in of("ceiling", in_seqs))
+    l4m, f4m, c4m = (stat(e.actions for e in x).mean for x in (l4, f4, of("ceiling", t4)))
+
+    def share(f, lv, c):  # nan where there is no ceiling, or it gains nothing
+        return (f - lv) / (f - c) if math.isfinite(c) and c and f - c > 0 else math.nan
+
     return {
         "table4_learned_steps": stat(e.actions for e in l4).mean,
         "table4_learned_collisions": stat(e.collisions for e in l4).mean,
@@ -377,7 +395,21 @@ def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
         "table4_learned_contact_actions": stat(e.contact_actions for e in l4).mean,
         "table3_learned_contact_actions": float(sum(e.contact_actions for e in learned)),
         "table5_learned_steps": stat(e.actions for e in l5).mean,
+        "table2_fixed_actions": float(f_act),
+        "table4_fixed_steps": f4m,
+        "table2_ceiling_share": share(f_act, l_act, c_act if c_act else math.nan),
+        "table4_ceiling_share": share(f4m, l4m, c4m),
+        "learn_last_contact": _last_contact(t.learn),
     }
+
+
+def _last_contact(summary: LearnSummary) -> float:
+    """The share of a learning run's last 1,000 actions (its last window; nan in a summary
+    without actions in contact) spent in contact."""
+    w = summary.per_1000_actions[-1] if summary.per_1000_actions else None
+    if w is None or w.contact_actions is None or not w.actions:
+        return math.nan
+    return w.contact_actions / w.actions
 
 
 @dataclass(frozen=True)
@@ -442,7 +474,14 @@ SHORT = {"table4_learned_steps": "T4 steps (L)", "table4_learned_collisions": "T
          "learned_fixed_ratio": "L/F actions", "targets_found": "targets (learn)",
          "table4_learned_contact_actions": "T4 in contact (L)",
          "table3_learned_contact_actions": "T3 in contact (L)",
-         "table5_learned_steps": "T5 steps (L)"}
+         "table5_learned_steps": "T5 steps (L)", "table2_fixed_actions": "T2 actions (F)",
+         "table4_fixed_steps": "T4 steps (F)", "table2_ceiling_share": "T2 share of C",
+         "table4_ceiling_share": "T4 share of C", "learn_last_contact": "contact, last 1000"}
+
+
+#: the ratios among the metrics (three decimals)
+SHARES = ("learned_fixed_ratio", "table2_ceiling_share", "table4_ceiling_share",
+          "learn_last_contact")
 
 
 def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
@@ -454,7 +493,7 @@ def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for i, r in enumerate(rows, 1):
         mark = "baseline" if r.baseline else ("**better**" if r.better else "")
-        vals = [_cell_text(r.metrics[k], 3 if k == "learned_fixed_ratio" else 1) for k in order]
+        vals = [_cell_text(r.metrics[k], 3 if k in SHARES else 1) for k in order]
         lines.append("| " + " | ".join([str(i), f"`{r.cell.label}`",
                                         f"{len(r.seeds)}/{len(plan.seeds)}", *vals, mark]) + " |")
     lines += ["", f"*better*: the cell's 95 % CI of {SHORT[plan.metric]} lies wholly on the "

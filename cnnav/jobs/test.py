@@ -23,7 +23,7 @@ from cnnav.errors import CnnavError, ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import POLICIES, make_policy
-from cnnav.modelfile import ModelFile, load_model, resolve_model_path
+from cnnav.modelfile import CeilingFile, ModelFile, load_ceiling, load_model, resolve_model_path
 from cnnav.phases import Phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
@@ -191,7 +191,8 @@ def check_finished_run(model: Path) -> None:
                      f"{Path(model) / 'model.json'} to test that checkpoint")
 
 
-def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,
+def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *,
+                model: ModelFile | CeilingFile | None = None,
                 arena: Arena | None = None, log_path: Path | None = None,
                 robot: RobotSpec | Robot | None = None,
                 progress=None) -> tuple[EpisodeResult, TrajectoryRecorder]:
@@ -201,10 +202,12 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
     ``robot``: a :class:`RobotSpec` to open (default: the simulator), or an open
     :class:`~cnnav.robot.interface.Robot` to drive (left open)."""
     arena = arena or load_placed_arena(spec.arena, config.robot.body)
-    if POLICIES[spec.policy].uses_model and model is None:
+    kind = POLICIES[spec.policy]
+    if (kind.uses_model or kind.uses_ceiling) and model is None:
         if spec.model is None:
             raise CnnavError(f"the {spec.policy} policy needs a model")
-        model = load_model(spec.model, config)
+        model = (load_model(spec.model, config) if kind.uses_model
+                 else load_ceiling(spec.model))
     rng = np.random.default_rng(spec.seed)
     policy = make_policy(spec.policy, config, model)
     controller = Controller(config, rng, policy, learning=False)
@@ -274,6 +277,12 @@ def build_test_spec(config: ExperimentConfig, *, policy: str, sequence: str | No
             check_finished_run(model)
         model_path = resolve_model_path(model) if model is not None else latest_model(config)
         load_model(model_path, config)  # fail early on a bad file or another config
+    elif POLICIES[policy].uses_ceiling:
+        model_path = model if model is not None else config.ceiling.table
+        if model_path is None:
+            raise ConfigError(located("--model", None, "--policy ceiling needs a ceiling "
+                                      "table (cnnav ceiling writes one), or ceiling.table"))
+        load_ceiling(model_path)  # fail early on a bad file
     cap = config.test.moving_max_actions if scenario == "moving-target" else config.test.max_actions
     return EpisodeSpec(policy=policy, sequence_name=name, sequence=ids, arena=path,
                        seed=config.seed, heading_deg=heading,

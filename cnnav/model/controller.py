@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnnav.config import ExperimentConfig
-from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, final_action
+from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, bumper_escape, final_action
 from cnnav.model.policies import Policy
 from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions, settler_for
 from cnnav.model.reward import COMPONENT_SN, Reward, reading_reward, worst_component
@@ -30,6 +30,7 @@ from cnnav.model.selection import (
     decay_sigma,
     efferent_update,
     exploration_noise,
+    phase_update,
     update_baseline,
 )
 from cnnav.model.sensing import (
@@ -69,7 +70,13 @@ class Decision:
     sigma: float = quantity("exploration std of the pattern when used", "weight")
     rotations: tuple[float, float, float] = quantity("rotation A_{item} of behaviour {item}",
                                                      "deg", key="a_{item}", items=_WEIGHTS)
+    phase: float = quantity("action phase phi_q of the pattern added to A_F", "deg",
+                            key="action_phase")
+    phase_noise: float = quantity("exploration noise added to the action phase", "deg",
+                                  key="action_phase_noise")
     action: Action = quantity("the action to execute: A_F, then the forward move")
+    reflex: bool = quantity("the bumper reflex drove the action (the weights unused, nothing "
+                            "learned)")
     entry: PatternState = unlogged("the pattern-vector entry chosen (observe updates it)")
 
 
@@ -95,7 +102,8 @@ class Controller:
              ``prev_rotation`` A_F(t-1) [deg], ``prev_reward`` RF(t-1), ``step``; from
              ``policy.model`` if it has one, else identity SNs and an empty pattern vector.
     ``learning=True`` (only for a policy that ``learns``) adds exploration noise and applies
-    the efferent and afferent updates. ``sensing.inputs: two_obstacle`` feeds only the L and
+    the efferent and afferent updates; an action the bumper reflex drives
+    (:func:`~cnnav.model.behaviours.bumper_escape`) has neither: the pattern did not choose it. ``sensing.inputs: two_obstacle`` feeds only the L and
     R SN outputs to the lattice (the other stimulus cells start at 0) and perturbs only
     those two SNs: the worst component is chosen among L and R (paper §2.3.2, Fig. 3(b)). All randomness comes from ``rng``, the run's one
     generator.
@@ -128,14 +136,19 @@ class Controller:
             self.m = config.sensing.m0
             self.patterns = PatternVector()
         self.prev_rotation = 0.0
+        #: the last action was the bumper reflex's (the next escape turns the same way)
+        self.prev_reflex = False
         self.prev_reward: Reward | None = None
         self.step = 0
 
     # -- the loop's stages ------------------------------------------------------------------
-    def start(self, reading: Reading, prev_rotation_deg: float = 0.0) -> None:
+    def start(self, reading: Reading, prev_rotation_deg: float = 0.0,
+              prev_reflex: bool = False) -> None:
         """Begin an episode at ``reading``: no previous rotation (or, going on with a run,
-        its last one [deg]), RF(0) from the reading."""
+        its last one [deg], and whether the bumper reflex drove it), RF(0) from the
+        reading."""
         self.prev_rotation = prev_rotation_deg
+        self.prev_reflex = prev_reflex
         self.prev_reward = self._reward(prev_rotation_deg, reading)
 
     def decide(self, reading: Reading) -> Decision:
@@ -148,16 +161,33 @@ class Controller:
         x1, x2 = initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
         res = self.settle.code(x1, x2)
         code = int(res.codes)
-        entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng)
-        k = self.policy.weights(entry)
-        g = exploration_noise(entry.sigma, self.rng) if self.learning else _ZERO3
+        phase_deg = cfg.learning.phase_deg
+        entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng,
+                                                 phase_deg)
+        k = self.policy.weights(entry, reading)
         rotations = behaviour_rotations(reading, self.prev_rotation, cfg.behaviours,
                                         cfg.robot.sonar)
-        a_f = final_action((k + g).tolist(), rotations, cfg.behaviours.max_turn_deg)
-        return Decision(st, tuple(sn), code, new, bool(res.settled),
-                        float(res.time), tuple(k.tolist()), tuple(g.tolist()),
-                        float(entry.sigma), rotations,
-                        Action(a_f, cfg.behaviours.forward_m), entry)
+        escape = bumper_escape(reading.bumpers, reading.d_left, reading.d_right,
+                               cfg.behaviours.bumper, cfg.robot.bumpers.segments,
+                               self.prev_rotation if self.prev_reflex else None,
+                               reading.turned_deg, self._moved_frac(reading))
+        phase, g_phase = self.policy.phase(entry), 0.0
+        forward = cfg.behaviours.forward_m
+        if escape is not None:  # the reflex drives: back off and turn, no modulation
+            g, (a_f, back), forward = _ZERO3, escape, 0.0
+        else:
+            g = exploration_noise(entry.sigma, self.rng) if self.learning else _ZERO3
+            if self.learning and phase_deg > 0:
+                g_phase = float(self.rng.normal(0.0, entry.sigma * phase_deg))
+            a_f = final_action((k + g).tolist(), rotations, cfg.behaviours.max_turn_deg,
+                               phase + g_phase)
+            back = 0.0
+        return Decision(stimuli=st, sn=tuple(sn), code=code, new_pattern=new,
+                        settled=bool(res.settled), settle_time=float(res.time),
+                        k=tuple(k.tolist()), noise=tuple(g.tolist()), sigma=float(entry.sigma),
+                        rotations=rotations, phase=phase, phase_noise=g_phase,
+                        action=Action(a_f, forward, back),
+                        reflex=escape is not None, entry=entry)
 
     def observe(self, decision: Decision, after: Reading) -> Outcome:
         """Reward the action; while learning, update the motor map and the sensing neurons."""
@@ -166,26 +196,37 @@ class Controller:
         drf = rw.rf - self.prev_reward.rf
         entry = decision.entry
         moved, afferent = False, None
-        if self.learning:
-            entry.k, moved = efferent_update(entry.k, np.array(decision.noise), drf, entry.b,
-                                             self.config.learning)
-            entry.sigma = decay_sigma(entry.sigma, self.config.learning)
-            entry.b = update_baseline(entry.b, drf, self.config.learning)
-            if drf < 0:
+        if self.learning and not decision.reflex:
+            lc = self.config.learning
+            b = entry.b
+            entry.k, moved = efferent_update(entry.k, np.array(decision.noise), drf, b, lc)
+            if lc.phase_deg > 0:
+                entry.phase = phase_update(entry.phase, lc.eps * decision.phase_noise, drf, b,
+                                           self.config.behaviours.max_turn_deg)
+            entry.sigma = decay_sigma(entry.sigma, lc)
+            entry.b = update_baseline(entry.b, drf, lc)
+            if drf < (b if self.config.sensing.afferent == "below_baseline" else 0.0):
                 afferent = worst_component(rw, self.prev_reward, self.config.reward,
                                            self.components)
                 sn = COMPONENT_SN[afferent]
                 self.theta = afferent_update(self.theta, sn, decision.stimuli[sn], self.m,
                                              self.config.sensing, self.rng)
+        if self.learning:
             self.m *= self.config.sensing.aging
         entry.count += 1
         entry.last_step = self.step
         self.prev_rotation = a_f
+        self.prev_reflex = decision.reflex
         self.prev_reward = rw
         self.step += 1
         return Outcome(rw, drf, moved, afferent)
 
     # -- helpers ----------------------------------------------------------------------------
+    def _moved_frac(self, reading: Reading) -> float:
+        """The share of the last action's commanded forward move that it drove: a modulated
+        action commands ``behaviours.forward_m``, an escape none (0: stopped)."""
+        return 0.0 if self.prev_reflex else reading.moved_m / self.config.behaviours.forward_m
+
     def _reward(self, rotation_deg: float, reading: Reading) -> Reward:
         return reading_reward(rotation_deg, reading, self.config)
 

@@ -10,7 +10,13 @@ entry, says whether it may learn and what learned state the controller starts fr
                  architecture without the RD-CNN's modulation);
   ``random``  -- :class:`RandomPolicy`: the entry's k, fresh simplex-random per pattern,
                  identity sensing neurons, no learning (the architecture at the start of
-                 learning).
+                 learning);
+  ``ceiling`` -- :class:`CeilingPolicy`: k from a table indexed by the stimuli themselves
+                 (:mod:`cnnav.model.ceiling`), no RD-CNN, no learning: what a search over
+                 that family of modulations found (``cnnav ceiling``), to measure the
+                 motor map against;
+  ``oracle``  -- :class:`OraclePolicy`: the same, with a table searched in the test arena
+                 itself (``compare --oracle``).
 
 :data:`POLICIES` maps each name to its class; :func:`make_policy` builds one by name.
 """
@@ -23,8 +29,10 @@ from typing import ClassVar, Protocol
 import numpy as np
 
 from cnnav.config import ExperimentConfig
+from cnnav.model.ceiling import reading_context
 from cnnav.model.selection import PatternState
-from cnnav.modelfile import ModelFile
+from cnnav.modelfile import CeilingFile, ModelFile
+from cnnav.robot.interface import Reading
 
 
 class Policy(Protocol):
@@ -32,19 +40,27 @@ class Policy(Protocol):
 
     ``name``: the registry name; ``learns``: the controller may run it with ``learning=True``
     (exploration noise, motor-map and sensing-neuron updates); ``uses_model``: it is meant to
-    start from a learned model (a test of it needs one); ``model``: the learned state the
+    start from a learned model (a test of it needs one); ``uses_ceiling``: it needs a ceiling
+    table (:class:`~cnnav.modelfile.CeilingFile`); ``model``: the learned state the
     controller starts from (None: identity sensing neurons, an empty pattern vector).
     """
 
     name: ClassVar[str]
     learns: ClassVar[bool]
     uses_model: ClassVar[bool]
+    uses_ceiling: ClassVar[bool]
 
     @property
     def model(self) -> ModelFile | None: ...
 
-    def weights(self, entry: PatternState) -> np.ndarray:
-        """k = (k_o, k_a, k_p) [dimensionless] for the pattern of ``entry``."""
+    def weights(self, entry: PatternState, reading: Reading) -> np.ndarray:
+        """k = (k_o, k_a, k_p) [dimensionless] for the pattern of ``entry``, perceived in
+        ``reading`` (a policy without the RD-CNN reads its sensors instead)."""
+        ...
+
+    def phase(self, entry: PatternState) -> float:
+        """The action phase added to A_F for the pattern of ``entry`` [deg]
+        (``learning.phase_deg``; 0 for the policies without patterns' own actions)."""
         ...
 
 
@@ -56,9 +72,13 @@ class LearnedPolicy:
     name: ClassVar[str] = "learned"
     learns: ClassVar[bool] = True
     uses_model: ClassVar[bool] = True
+    uses_ceiling: ClassVar[bool] = False
 
-    def weights(self, entry: PatternState) -> np.ndarray:
+    def weights(self, entry: PatternState, reading: Reading) -> np.ndarray:
         return entry.k
+
+    def phase(self, entry: PatternState) -> float:
+        return entry.phase
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, model: ModelFile | None) -> LearnedPolicy:
@@ -73,10 +93,14 @@ class FixedPolicy:
     name: ClassVar[str] = "fixed"
     learns: ClassVar[bool] = False
     uses_model: ClassVar[bool] = False
+    uses_ceiling: ClassVar[bool] = False
     model: ClassVar[None] = None
 
-    def weights(self, entry: PatternState) -> np.ndarray:
+    def weights(self, entry: PatternState, reading: Reading) -> np.ndarray:
         return self.k
+
+    def phase(self, entry: PatternState) -> float:
+        return 0.0
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, model: ModelFile | None) -> FixedPolicy:
@@ -91,25 +115,69 @@ class RandomPolicy:
     name: ClassVar[str] = "random"
     learns: ClassVar[bool] = False
     uses_model: ClassVar[bool] = False
+    uses_ceiling: ClassVar[bool] = False
     model: ClassVar[None] = None
 
-    def weights(self, entry: PatternState) -> np.ndarray:
+    def weights(self, entry: PatternState, reading: Reading) -> np.ndarray:
         return entry.k
+
+    def phase(self, entry: PatternState) -> float:
+        return entry.phase
 
     @classmethod
     def from_config(cls, config: ExperimentConfig, model: ModelFile | None) -> RandomPolicy:
         return cls()
 
 
+@dataclass(frozen=True, eq=False)
+class CeilingPolicy:
+    """The weights of the reading's context in a ceiling table (:mod:`cnnav.model.ceiling`);
+    identity sensing neurons and no learning (the pattern vector only records the patterns,
+    as for the fixed policy)."""
+
+    table: CeilingFile
+    name: ClassVar[str] = "ceiling"
+    learns: ClassVar[bool] = False
+    uses_model: ClassVar[bool] = False
+    uses_ceiling: ClassVar[bool] = True
+    model: ClassVar[None] = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "_k", [np.array(row, dtype=np.float64) for row in self.table.k])
+
+    def weights(self, entry: PatternState, reading: Reading) -> np.ndarray:
+        return self._k[reading_context(reading, self.table.front_m, self.table.phase_deg)]
+
+    def phase(self, entry: PatternState) -> float:
+        return 0.0
+
+    @classmethod
+    def from_config(cls, config: ExperimentConfig, model: CeilingFile | None) -> CeilingPolicy:
+        if not isinstance(model, CeilingFile):
+            raise ValueError("the ceiling policy needs a ceiling table (cnnav ceiling)")
+        return cls(model)
+
+
+@dataclass(frozen=True, eq=False)
+class OraclePolicy(CeilingPolicy):
+    """A ceiling table searched in the arena it is tested in (``cnnav compare --oracle``):
+    the upper bound of the family there, beside the ceiling searched in the learning arena."""
+
+    name: ClassVar[str] = "oracle"
+
+
 #: name -> policy class
-POLICIES: dict[str, type[LearnedPolicy] | type[FixedPolicy] | type[RandomPolicy]] = {
-    p.name: p for p in (LearnedPolicy, FixedPolicy, RandomPolicy)
+POLICIES: dict[str, type[LearnedPolicy] | type[FixedPolicy] | type[RandomPolicy]
+               | type[CeilingPolicy]] = {
+    p.name: p for p in (LearnedPolicy, FixedPolicy, RandomPolicy, CeilingPolicy, OraclePolicy)
 }
 
 
-def make_policy(name: str, config: ExperimentConfig, model: ModelFile | None = None) -> Policy:
-    """The policy ``name`` of :data:`POLICIES` for ``config``. ``model``: the learned state, for
-    the policies that start from one (``uses_model``); the others start fresh and ignore it."""
+def make_policy(name: str, config: ExperimentConfig,
+                model: ModelFile | CeilingFile | None = None) -> Policy:
+    """The policy ``name`` of :data:`POLICIES` for ``config``. ``model``: the learned state,
+    for the policies that start from one (``uses_model``), or the ceiling table
+    (``uses_ceiling``); the others start fresh and ignore it."""
     try:
         cls = POLICIES[name]
     except KeyError:

@@ -54,6 +54,15 @@ def efferent_update(k: np.ndarray, g: np.ndarray, drf: float, b: float,
     return k, False
 
 
+def phase_update(phase: float, g_phase: float, drf: float, b: float, limit_deg: float) -> float:
+    """Eq. 5 for the action phase: ``phase + eps g_phase`` if DRF > b, clipped to
+    ``±limit_deg`` [deg]; ``g_phase`` the phase's exploration noise [deg]. (``eps`` is
+    applied by the caller's config: this takes ``eps g_phase``.)"""
+    if drf > b:
+        return min(max(phase + g_phase, -limit_deg), limit_deg)
+    return phase
+
+
 def decay_sigma(sigma: float, cfg: LearningConfig) -> float:
     """sigma <- lam sigma, at every use of the pattern [weight]."""
     return sigma * cfg.lam
@@ -75,16 +84,20 @@ class PatternState:
     count: int = 0
     first_step: int = 0
     last_step: int = 0
+    #: the action phase phi_q added to A_F [deg] (learning.phase_deg; 0 without)
+    phase: float = 0.0
 
     def entry(self) -> PatternEntry:
         return PatternEntry(code=self.code, k=tuple(float(v) for v in self.k),
                             sigma=float(self.sigma), b=float(self.b), count=self.count,
-                            first_step=self.first_step, last_step=self.last_step)
+                            first_step=self.first_step, last_step=self.last_step,
+                            phase=float(self.phase))
 
     @classmethod
     def from_entry(cls, e: PatternEntry) -> PatternState:
         return cls(code=e.code, k=np.array(e.k, dtype=np.float64), sigma=e.sigma, b=e.b,
-                   count=e.count, first_step=e.first_step, last_step=e.last_step)
+                   count=e.count, first_step=e.first_step, last_step=e.last_step,
+                   phase=e.phase)
 
 
 class PatternVector:
@@ -109,13 +122,18 @@ class PatternVector:
         return self._by_code.get(code)
 
     def get_or_create(self, code: int, step: int, sigma0: float,
-                      rng: np.random.Generator) -> tuple[PatternState, bool]:
-        """The entry of ``code``, created (random simplex k) at its first occurrence."""
+                      rng: np.random.Generator, phase_deg: float = 0.0
+                      ) -> tuple[PatternState, bool]:
+        """The entry of ``code``, created at its first occurrence: random simplex k and, with
+        ``phase_deg`` > 0, a phase ~ U(-phase_deg, phase_deg) [deg] (drawn after k; nothing
+        drawn without it, so the generator's stream is the same as before phases existed)."""
         e = self._by_code.get(code)
         if e is not None:
             return e, False
-        e = PatternState(code=code, k=simplex_weights(rng), sigma=sigma0, first_step=step,
-                         last_step=step)
+        k = simplex_weights(rng)
+        phase = float(rng.uniform(-phase_deg, phase_deg)) if phase_deg > 0 else 0.0
+        e = PatternState(code=code, k=k, sigma=sigma0, first_step=step, last_step=step,
+                         phase=phase)
         self._by_code[code] = e
         return e, True
 

@@ -11,9 +11,9 @@ What it implements (an :class:`ArcosController` per emulator, transport-agnostic
     SETRV (maximum speeds of the goals), STOP / E_STOP, ENABLE (motion only with motors on);
   - SIPs (type 0x32) every ``sip_s`` of simulated time: odometry (XPOS / YPOS in counts of the
     subclass' DistConvFactor, 15 bits, wrapping; THPOS in 4096ths of a turn), wheel speeds
-    measured from the motion, battery 13.0 V, STALL bits (both sides) and a bumper bit (front
-    when driving forward, rear when backwards) in every SIP of a tick in which the body touched
-    a wall while commanded to move, FLAGS (motors, sonar), and sonar readings: all eight each
+    measured from the motion, battery 13.0 V, STALL bits (both sides) in every SIP of a tick in
+    which the body touched a wall while commanded to move and, on the firmware's profile, the
+    bumper segments the body's contacts pressed in that tick (:mod:`cnnav.robot.bumpers`), FLAGS (motors, sonar), and sonar readings: all eight each
     SIP over TCP (like MobileSim), ``sonars_per_sip`` (3, in turn) over a pty (like the robot);
   - the watchdog: no command for ``watchdog_s`` (wall clock) stops the robot;
   - MobileSim's SIM_SET_POSE (teleport; odometry stays continuous), SIM_RESET (back to the
@@ -63,8 +63,6 @@ TOP_V_MM_S = 1500.0  # VEL / RVEL limits (the robot's top speeds), not set by SE
 TOP_RV_DEG_S = 360.0
 TRACK_M = 0.4  # virtual wheel track for the reported wheel speeds [m]
 BATTERY_DV = 130  # 13.0 V
-FRONT_BUMPER = 1 << 12  # centre segment of the front bumper (bits 9-15)
-REAR_BUMPER = 1 << 4  # centre segment of the rear bumper (bits 1-7)
 
 
 def _wrap_rad(a: float) -> float:
@@ -84,8 +82,9 @@ class Profile:
     at full speed; ``whole_degrees``: THPOS carries the heading rounded to whole degrees;
     ``watchdog_stops``: silence for ``watchdog_s`` stops the robot (else a warning only);
     ``hangs_up``: CLOSE closes the TCP connection, and a disconnect stops the robot and gives
-    the next client a fresh one at the start pose (MobileSim's -R); ``bumpers``: a touch sets
-    a bumper bit besides the stall bits; ``wheel_mm_s_per_deg_s``: L / R VEL per deg/s of
+    the next client a fresh one at the start pose (MobileSim's -R); ``bumpers``: the bumper
+    segments that the body's contacts press (:mod:`cnnav.robot.bumpers`) are reported besides
+    the stall bits; ``wheel_mm_s_per_deg_s``: L / R VEL per deg/s of
     rotation [mm/s per deg/s].
     """
 
@@ -441,12 +440,11 @@ class ArcosController:
         a0 = body.angle
         touched = False
         commanded = False
-        sign = 0.0
+        w.bumps = w.contact_bumpers() if w.in_contact else 0  # pressed now, or in this cycle
         for _ in range(n):
             v, omega = self._rates(h)
             if abs(v) > 1e-6 or abs(omega) > 1e-6:
                 commanded = True
-                sign = math.copysign(1.0, v) if abs(v) > 1e-6 else sign
             hx, hy = body.rotation_vector
             px, py = body.position
             touched |= w.drive(v, omega, h)
@@ -464,12 +462,8 @@ class ArcosController:
         bits = 0
         if touched and commanded:
             bits = codec.LEFT_STALL | codec.RIGHT_STALL
-            if not self.profile.bumpers:
-                pass
-            elif sign > 0:
-                bits |= FRONT_BUMPER
-            elif sign < 0:
-                bits |= REAR_BUMPER
+        if self.profile.bumpers:  # the segments the contacts of this cycle pressed
+            bits |= w.bumps
         self._bits = bits
 
     def _sip(self) -> codec.Sip:

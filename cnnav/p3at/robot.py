@@ -1,9 +1,11 @@
 """The P3-AT (or MobileSim) behind the :class:`~cnnav.robot.Robot` interface, over a
 :class:`~cnnav.p3at.link.P3atLink`.
 
-Action ``act(Action(rotation_deg, forward_m))``, driven with velocity commands closed on
-odometry (:mod:`cnnav.p3at.motion`; MobileSim's MOVE and HEAD are proportional controllers
-with tails of many seconds):
+Action ``act(Action(rotation_deg, forward_m, reverse_m))``, driven with velocity commands
+closed on odometry (:mod:`cnnav.p3at.motion`; MobileSim's MOVE and HEAD are proportional
+controllers with tails of many seconds):
+    0. back off: VEL backwards by ``reverse_m`` (the bumper reflex's; skipped when 0), as the
+       drive below;
     1. rotate: RVEL toward the odometric heading + ``rotation_deg`` (unwrapped: the robot turns
        the commanded way) at up to ``link.turn_deg_s``, slowing down on the braking curve of
        ``link.decel_deg_s2``; done within half of ``link.heading_tol_deg``;
@@ -14,7 +16,8 @@ with tails of many seconds):
     ``link.action_timeout_s`` plus twice its nominal duration; on MobileSim an action of the
     default size takes about 1.5 s;
     3. wait for every sonar to report again (``link.sonar_fresh_s``); the moving target steps.
-    Any STALL or BUMPER bit in a SIP during the action sets ``collided``; ``new_contact`` is
+    Any STALL or BUMPER bit in a SIP during the action sets ``collided``, and the bumper
+    bits of all its SIPs are the reading's ``bumpers``; ``new_contact`` is
     its rising edge (collided after an action, or a reset, without): the robot reports bumps,
     not contacts, so two touches within one action, or a contact that ends and begins again
     between two colliding actions, count as one. The active target is
@@ -51,8 +54,17 @@ from cnnav.config import ExperimentConfig
 from cnnav.p3at import codec
 from cnnav.p3at.link import LinkState, P3atLink
 from cnnav.p3at.motion import along_mm, approach_speed, predict_remaining
-from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
-from cnnav.robot.reading import assemble_reading
+from cnnav.robot.bumpers import FRONT_MASK, REAR_MASK
+from cnnav.robot.interface import (
+    Action,
+    Pose,
+    Reading,
+    Robot,
+    RobotClosedError,
+    check_action,
+    wrap_deg,
+)
+from cnnav.robot.reading import ActionOutcome, assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
 
 log = logging.getLogger(__name__)
@@ -115,7 +127,7 @@ class P3atRobot(Robot):
         self._rng: np.random.Generator | None = None
         self._truth = False
         self._t0 = time.monotonic()
-        self._last = (False, False, (), 0.0, 0.0)
+        self._last = ActionOutcome()
         self._static = None  # pymunk space of the arena, for occlusion and the moving target
 
     # ------------------------------------------------------------------ interface
@@ -148,7 +160,7 @@ class P3atRobot(Robot):
         self._targets = TargetQueue(self.arena, seq)
         self._rng = rng
         self._t0 = time.monotonic()
-        self._last = (False, False, (), 0.0, 0.0)
+        self._last = ActionOutcome()
         self.pose_log.clear()
         self._fresh_sonars(link.latest().count - 1)
         link.take_bumps()
@@ -171,28 +183,30 @@ class P3atRobot(Robot):
     def act(self, action: Action) -> None:
         rotation_deg, forward_m = action.rotation_deg, action.forward_m
         self._require_reset()
-        if not (math.isfinite(rotation_deg) and math.isfinite(forward_m)) or forward_m < 0:
-            raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")
+        check_action(action)
         tq = self._targets
         n_found = len(tq.found)
         self.link.take_bumps()
         try:
+            moved = self._drive(-action.reverse_m) if action.reverse_m > 0 else 0.0
             turned = self._rotate(rotation_deg, then_drive=forward_m > 0)
-            moved = self._drive(forward_m)
+            moved += self._drive(forward_m)
             last = self._wait_still(2.0)
             self._fresh_sonars(last.count - 1)  # ranges measured at rest
         except BaseException:
             self.link.stop_motion()
             raise
-        collided = bool(self.link.take_bumps() & COLLISION_BITS)
+        bits = self.link.take_bumps()
+        collided = bool(bits & COLLISION_BITS)
         if self.arena.moving is not None:
             tq.move(self._rng, self._is_free)
         pose = self._true_pose() if self._truth else None
         if pose is not None:
             tq.check(pose.x, pose.y)
         # no contact state on the robot: a new contact is an action with bumps after one without
-        new_contact = collided and not self._last[0]
-        self._last = (collided, new_contact, tuple(tq.found[n_found:]), turned, moved)
+        new_contact = collided and not self._last.collided
+        self._last = ActionOutcome(collided, new_contact, tuple(tq.found[n_found:]), turned,
+                                   moved, bits & (FRONT_MASK | REAR_MASK))
 
     def close(self) -> None:
         if self._closed:
@@ -238,11 +252,12 @@ class P3atRobot(Robot):
         return end.odometry.theta_deg - start.odometry.theta_deg
 
     def _drive(self, forward_m: float) -> float:
-        """Drive ``forward_m`` along the heading (VEL, closed on the odometric displacement
-        along the heading at the start); returns the odometric path length [m]."""
+        """Drive ``forward_m`` along the heading (negative: backwards; VEL, closed on the
+        odometric displacement along the heading at the start); returns the odometric path
+        length [m]."""
         cfg = self.cfg
         mm = forward_m * 1000.0
-        if mm <= cfg.distance_tol_mm / 2:
+        if abs(mm) <= cfg.distance_tol_mm / 2:
             return 0.0
         start = self.link.latest()
         path = [0.0, start.odometry]

@@ -5,7 +5,9 @@ stimuli (:func:`cnnav.model.stimuli.stimuli`) and the same reward
 (:func:`cnnav.model.reward.reading_reward`) as the controller, on the same target sequences
 (the config's P0-P3, an arena's own, or the endless learning sequence of
 :func:`cnnav.jobs.learn.learning_targets`). It replaces the controller's perception, motor map
-and behaviours by the agent: the agent's action *is* the final rotation A_F.
+and behaviours by the agent: the agent's action *is* the final rotation A_F, except after
+an action that pressed the front bumper, when the bumper reflex drives (as it does for every
+policy: :func:`cnnav.model.behaviours.bumper_escape`).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from gymnasium import spaces
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.errors import CnnavError, ConfigError
+from cnnav.model.behaviours import bumper_escape
 from cnnav.model.reward import reading_reward
 from cnnav.model.stimuli import stimuli
 from cnnav.robot.interface import Action, Pose, Reading
@@ -85,7 +88,8 @@ class NavArenaEnv(gymnasium.Env):
         ``collided`` / ``new_contact`` of this action, ``targets_found`` (numbers, in order),
         ``found_now`` (those found during this action),
         ``active_target`` (None when done), ``pose`` (x [m], y [m], heading [deg]),
-        ``actions``, ``rf``, ``drf``.
+        ``actions``, ``rotation_deg`` (the rotation of the last action [deg]: the agent's, or
+        the bumper reflex's), ``reflex`` (the bumper reflex drove it), ``rf``, ``drf``.
 
     Parameters:
         config: an :class:`ExperimentConfig`, or the path of a config file (default:
@@ -139,6 +143,7 @@ class NavArenaEnv(gymnasium.Env):
         self._counts = {"actions": 0, "collisions": 0, "contact_actions": 0}
         self._found: list[int] = []
         self._path: list[tuple[float, float]] = []
+        self._reflex = False
 
     # ------------------------------------------------------------------ Gymnasium API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -155,6 +160,7 @@ class NavArenaEnv(gymnasium.Env):
         self._counts = {"actions": 0, "collisions": 0, "contact_actions": 0}
         self._found = []
         self._path = [(reading.pose.x, reading.pose.y)]
+        self._reflex = False
         return self._observation(reading), self._info(reading, self._prev_rf, 0.0)
 
     def step(self, action):
@@ -162,12 +168,20 @@ class NavArenaEnv(gymnasium.Env):
             raise gymnasium.error.ResetNeeded("call reset() before step()")
         cfg = self.config
         a = float(np.clip(np.asarray(action, dtype=np.float64).reshape(-1)[0], -1.0, 1.0))
-        rotation = a * cfg.behaviours.max_turn_deg
-        self.robot.act(Action(rotation, cfg.behaviours.forward_m))   # rotate, then move forward
+        rotation, back, forward = a * cfg.behaviours.max_turn_deg, 0.0, cfg.behaviours.forward_m
+        r0 = self._reading
+        escape = bumper_escape(r0.bumpers, r0.d_left, r0.d_right, cfg.behaviours.bumper,
+                               cfg.robot.bumpers.segments,
+                               self._prev_rotation if self._reflex else None, r0.turned_deg,
+                               0.0 if self._reflex else r0.moved_m / cfg.behaviours.forward_m)
+        if escape is not None:  # the bumper reflex drives this action, as for the controller
+            (rotation, back), forward = escape, 0.0
+        self.robot.act(Action(rotation, forward, back))  # (back off), rotate, move forward
         reading = self.robot.sense()                                 # the world after the action
         rf = reading_reward(rotation, reading, cfg).rf               # RF(t), Eq. 3
         drf = rf - self._prev_rf
         self._prev_rotation, self._prev_rf, self._reading = rotation, rf, reading
+        self._reflex = escape is not None
         c = self._counts
         c["actions"] += 1
         c["collisions"] += int(reading.new_contact)
@@ -218,6 +232,7 @@ class NavArenaEnv(gymnasium.Env):
                 "found_now": tuple(int(t) for t in found_now),
                 "active_target": reading.active_target,
                 "pose": (float(p.x), float(p.y), float(p.theta_deg)),
+                "rotation_deg": float(self._prev_rotation), "reflex": self._reflex,
                 "rf": float(rf), "drf": float(drf)}
 
 

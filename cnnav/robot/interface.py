@@ -75,6 +75,11 @@ class Reading:
         collision, docs/collisions.md; pressed for five actions: one, on the first).
         The simulator takes it from its physics steps; the P3-AT from its bumpers (the rising
         edge of ``collided``).
+      - ``bumpers``: the bumper segments pressed at some moment of the action (or, after a
+        reset, at rest there), as the SIP's stall/bumper word lays them out: bit 1 + i rear
+        segment i, bit 9 + i front segment i, i = 0..4 from the robot's left to its right
+        (:mod:`cnnav.robot.bumpers`); 0 when none. The simulator takes them from its contacts,
+        the P3-AT from its SIPs.
       - ``targets_found``: numbers of the targets found during the action, in order.
       - ``done``: every target of the sequence has been found.
       - ``turned_deg`` [deg], ``moved_m`` [m]: rotation and path length actually executed.
@@ -103,15 +108,28 @@ class Reading:
     turned_deg: float = quantity("rotation actually executed", "deg", default=0.0)
     moved_m: float = quantity("path length actually driven", "m", default=0.0)
     time_s: float = quantity("time since the reset (simulated or wall clock)", "s", default=0.0)
+    bumpers: int = quantity("bumper segments pressed during the action (SIP layout: bits 1-5 "
+                            "rear, 9-13 front, from the left)", default=0)
 
 
 @dataclass(frozen=True, slots=True)
 class Action:
-    """One whole action: rotate on the spot by ``rotation_deg`` [deg, CCW positive], then drive
-    ``forward_m`` [m, >= 0] along the new heading (less if blocked)."""
+    """One whole action: back off ``reverse_m`` [m, >= 0] straight backwards (the bumper
+    reflex's; 0 otherwise), rotate on the spot by ``rotation_deg`` [deg, CCW positive], then
+    drive ``forward_m`` [m, >= 0] along the new heading (less if blocked)."""
 
     rotation_deg: float = quantity("final rotation A_F commanded", "deg", key="a_f")
     forward_m: float = quantity("forward move commanded", "m")
+    reverse_m: float = quantity("backward move commanded before the rotation (bumper reflex)",
+                                "m", default=0.0)
+
+
+def check_action(action: Action) -> None:
+    """Refuse an action a robot cannot drive: its values must be finite, its moves >= 0."""
+    r, f, b = action.rotation_deg, action.forward_m, action.reverse_m
+    if not all(map(math.isfinite, (r, f, b))) or f < 0 or b < 0:
+        raise ValueError(f"act({r}, {f}, reverse {b}): need finite values, forward and "
+                         "reverse >= 0")
 
 
 class RobotClosedError(RuntimeError):
@@ -127,9 +145,9 @@ class Robot(ABC):
         sequence is consumed lazily, so it may be a finite list (tests) or an infinite
         generator (learning). ``rng`` is the run's one generator (sensor noise, moving target).
       - ``sense() -> Reading``: read the sensors; does not move the robot.
-      - ``act(action)``: one whole :class:`Action`, rotate on the spot by
-        ``action.rotation_deg`` [deg, CCW positive], then drive ``action.forward_m`` [m] along
-        the new heading (less if blocked).
+      - ``act(action)``: one whole :class:`Action`: back off ``action.reverse_m`` [m], rotate
+        on the spot by ``action.rotation_deg`` [deg, CCW positive], then drive
+        ``action.forward_m`` [m] along the new heading (less if blocked).
       - ``close()``: release the robot; idempotent. ``closed`` tells whether it was called.
 
     ``defer_interrupts``: whether the phase loop may let a first Ctrl-C wait for the end of the

@@ -3,11 +3,25 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 from cnnav.config import RobotConfig
 from cnnav.robot.interface import Pose, Reading
 from cnnav.robot.sonar import pair_ranges
 from cnnav.robot.targets import Point, TargetQueue, target_percept
+
+
+class ActionOutcome(NamedTuple):
+    """What a robot's last action did (reset: nothing): collided, a new contact, the targets
+    found, the rotation [deg] and path [m] executed, the bumper bits pressed
+    (:class:`~cnnav.robot.interface.Reading` has each)."""
+
+    collided: bool = False
+    new_contact: bool = False
+    found: tuple[int, ...] = ()
+    turned_deg: float = 0.0
+    moved_m: float = 0.0
+    bumpers: int = 0
 
 
 def assemble_reading(
@@ -17,7 +31,7 @@ def assemble_reading(
     pose: Pose,
     sensor_pose: Pose,
     targets: TargetQueue,
-    last: tuple[bool, bool, tuple[int, ...], float, float],
+    last: ActionOutcome,
     time_s: float,
     line_clear: Callable[[Point, Point], bool],
 ) -> Reading:
@@ -25,9 +39,8 @@ def assemble_reading(
 
     ``pose`` is the reported (true, if known) pose, from which the reward's true target bearing
     is taken; ``sensor_pose`` the pose the target sensor works from (the same in the simulator,
-    odometry on a real robot). ``last`` = (collided, new contact, targets found, turned [deg],
-    moved [m]) of the last action; ``line_clear(a, b)`` tells whether no wall cuts the segment (used only
-    with an occluding target sensor).
+    odometry on a real robot). ``last``: what the last action did; ``line_clear(a, b)`` tells
+    whether no wall cuts the segment (used only with an occluding target sensor).
     """
     d_left, d_front, d_right = pair_ranges(ranges, robot.sonar)
     bearing = phase = distance = None
@@ -37,7 +50,7 @@ def assemble_reading(
         phase, distance, detected = target_percept(sensor_pose, targets.xy, robot.target)
         if detected and robot.target.occluded:
             detected = line_clear((sensor_pose.x, sensor_pose.y), targets.xy)
-    collided, new_contact, found, turned, moved = last
+    collided, new_contact, found, turned, moved, bumpers = last
     return Reading(
         d_front=d_front,
         d_left=d_left,
@@ -57,4 +70,5 @@ def assemble_reading(
         turned_deg=turned,
         moved_m=moved,
         time_s=time_s,
+        bumpers=bumpers,
     )

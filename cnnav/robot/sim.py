@@ -10,9 +10,17 @@ import numpy as np
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.robot import drive_loops, sonar, world
-from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
+from cnnav.robot.interface import (
+    Action,
+    Pose,
+    Reading,
+    Robot,
+    RobotClosedError,
+    check_action,
+    wrap_deg,
+)
 from cnnav.robot.placement import load_placed_arena
-from cnnav.robot.reading import assemble_reading
+from cnnav.robot.reading import ActionOutcome, assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
 
 
@@ -92,7 +100,7 @@ class SimRobot(Robot):
         self._rng: np.random.Generator | None = None
         self._closed = False
         self._time = 0.0
-        self._last = (False, False, (), 0.0, 0.0)  # collided, new contact, found, turned, moved
+        self._last = ActionOutcome()
 
     @classmethod
     def from_config(cls, config: ExperimentConfig) -> SimRobot:
@@ -110,7 +118,8 @@ class SimRobot(Robot):
         if self._closed:
             raise RobotClosedError("the robot is closed")
         pose = pose if pose is not None else self.arena.start_pose()
-        w = world.build_world(self.arena, self.config.robot.body, self.config.sim, self.fast)
+        w = world.build_world(self.arena, self.config.robot.body, self.config.sim, self.fast,
+                              self.config.robot.bumpers)
         body = self.config.robot.body
         if hits := world.body_overlaps(w.space, w.labels, body, pose, self.reset_tolerance_m):
             raise ValueError(f"reset(pose={pose}): the robot's body overlaps {', '.join(hits)}")
@@ -120,7 +129,7 @@ class SimRobot(Robot):
         seq = self.arena.default_sequence() if targets is None else targets
         self._targets = TargetQueue(self.arena, seq)
         self._time = 0.0
-        self._last = (False, False, (), 0.0, 0.0)
+        self._last = ActionOutcome()
         return self.sense()
 
     def sense(self) -> Reading:
@@ -139,24 +148,26 @@ class SimRobot(Robot):
         )
 
     def act(self, action: Action) -> None:
-        rotation_deg, forward_m = action.rotation_deg, action.forward_m
+        rotation_deg, forward_m, reverse_m = action.rotation_deg, action.forward_m, action.reverse_m
         w = self._require_world()
-        if not (math.isfinite(rotation_deg) and math.isfinite(forward_m)) or forward_m < 0:
-            raise ValueError(f"act({rotation_deg}, {forward_m}): need finite values, forward >= 0")
+        check_action(action)
         tq = self._targets
         n_found = len(tq.found)
         w.touched = w.began = False
+        w.bumps = w.contact_bumpers() if w.in_contact else 0
         w.sync_control()
         rd = w.readers
+        moved = self._drive(reverse_m, -1.0) if reverse_m > 0 else 0.0
         a0 = rd.angle(rd.handle)
         self._rotate(a0 + math.radians(rotation_deg))
         turned = math.degrees(rd.angle(rd.handle) - a0)
-        moved = self._drive(forward_m)
+        moved += self._drive(forward_m)
         self._settle()
         tq.move(self._rng, self._is_free)
         p = rd.position(rd.handle)
         tq.check(p.x, p.y)
-        self._last = (w.touched, w.began, tuple(tq.found[n_found:]), turned, moved)
+        self._last = ActionOutcome(w.touched, w.began, tuple(tq.found[n_found:]), turned, moved,
+                                   w.bumps)
 
     def close(self) -> None:
         self._world = None
@@ -282,8 +293,10 @@ class SimRobot(Robot):
             self._time += sim.substep_s
             self._targets.check(*w.body.position)
 
-    def _drive(self, distance: float) -> float:
-        """Drive along the heading for ``distance`` [m] of path; returns the path length [m]."""
+    def _drive(self, distance: float, direction: float = 1.0) -> float:
+        """Drive along the heading (``direction`` 1.0) or straight back (-1.0) for ``distance``
+        [m] of path; returns the path length [m]. Backwards only in the Python loop (the
+        bumper reflex's rare back-offs)."""
         w, sim = self._world, self.config.sim
         rd = w.readers
         h, get_pos, get_vel = rd.handle, rd.position, rd.velocity
@@ -292,10 +305,10 @@ class SimRobot(Robot):
         hypot = math.hypot
         tq = self._targets
         p = get_pos(h)
-        if w.loops_ready():
+        if direction > 0 and w.loops_ready():
             travelled, px, py, t = self._drive_compiled(distance, p.x, p.y)
         else:
-            travelled, px, py, t = self._drive_steps(distance, p.x, p.y)
+            travelled, px, py, t = self._drive_steps(distance, p.x, p.y, direction)
         v = get_vel(h)
         if math.sqrt(v.x**2 + v.y**2) * dt > tol:  # stopped early: brake so the next action starts at rest
             drive(0.0, 0.0, dt)
@@ -318,10 +331,10 @@ class SimRobot(Robot):
         self._run_compiled(drive_loops.move_loop, state, args)
         return float(state[0]), float(state[6]), float(state[7]), float(state[1])
 
-    def _drive_steps(self, distance: float, px: float, py: float
+    def _drive_steps(self, distance: float, px: float, py: float, direction: float = 1.0
                      ) -> tuple[float, float, float, float]:
-        """The steps of :meth:`_drive` from the centre (px, py) [m]: (path length [m], the
-        last centre, the clock [s])."""
+        """The steps of :meth:`_drive` from the centre (px, py) [m] (``direction`` 1.0:
+        forward, -1.0: backwards): (path length [m], the last centre, the clock [s])."""
         w, sim = self._world, self.config.sim
         rd = w.readers
         h, get_pos, get_vel = rd.handle, rd.position, rd.velocity
@@ -342,7 +355,8 @@ class SimRobot(Robot):
                 break
             cmd = (remaining - speed * dt) / dt  # rate_command, clipped below
             cmd = -speed_max if cmd < -speed_max else speed_max if cmd > speed_max else cmd
-            drive(0.0 if 0.0 > cmd else cmd, 0.0, dt)  # forward only: max(cmd, 0.0)
+            # one way only: max(cmd, 0.0) (times 1.0 forward: the same float)
+            drive(direction * (0.0 if 0.0 > cmd else cmd), 0.0, dt)
             t += dt
             p = get_pos(h)
             x, y = p.x, p.y

@@ -29,8 +29,9 @@ try:  # pymunk's own cffi binding of Chipmunk: the fast path of the per-step cal
 except ImportError:  # pragma: no cover - another pymunk layout: the public API only
     _cp = None
 
-from cnnav.config import SimConfig
+from cnnav.config import BumperGeometry, SimConfig
 from cnnav.robot import drive_loops
+from cnnav.robot.bumpers import bumper_bits
 from cnnav.robot.interface import Pose, wrap_deg
 
 if TYPE_CHECKING:
@@ -170,7 +171,9 @@ class World:
     contact after one out of contact (a rising edge, a *contact event*: a robot pressed
     against a wall over many steps gives one; separating and touching again, another); the
     simulator clears it at the start of each action too. Both only observe: the physics is
-    the same with or without them.
+    the same with or without them. ``bumps``: the bumper bits (:mod:`cnnav.robot.bumpers`)
+    of the contacts that began since the simulator last set it (it sets it, at the start of
+    each action, to :meth:`contact_bumpers`, the bits of the contacts in progress).
     """
 
     space: pymunk.Space
@@ -188,6 +191,10 @@ class World:
     #: separate callbacks, called only when a contact starts or ends, instead of a pre_solve
     #: call at every step in contact)
     contacts: int = 0
+    #: (front_x_m, rear_x_m, half_width_m, segments, press_cos) of the bumpers
+    #: (:class:`~cnnav.config.BumperGeometry`)
+    bumper_zone: tuple[float, float, float, int, float] = (0.18, -0.18, 0.2525, 5, 0.5)
+    bumps: int = 0
 
     def __post_init__(self) -> None:
         #: ``contacts`` for the compiled loops (kept equal to it by the contact callbacks)
@@ -237,6 +244,16 @@ class World:
         else:
             self.control.position = self.body.position
             self.control.angle = self.body.angle
+
+    def contact_bumpers(self) -> int:
+        """The bumper bits pressed by the robot's contacts in progress (0 if none)."""
+        bits = [0]
+
+        def each(arbiter: pymunk.Arbiter) -> None:
+            bits[0] |= _arbiter_bumpers(arbiter, self)
+
+        self.body.each_arbiter(each)
+        return bits[0]
 
     def pose(self) -> Pose:
         """The robot's true pose."""
@@ -345,14 +362,36 @@ def _space_waits(space: pymunk.Space) -> bool:
                 or space._post_step_callbacks)
 
 
+def _arbiter_bumpers(arbiter: pymunk.Arbiter, world: World) -> int:
+    """The bumper bits that the contact points of ``arbiter`` press (each point taken midway
+    between the two surfaces, in the robot's body frame)."""
+    body = world.body
+    to_local = body.world_to_local
+    cps = arbiter.contact_point_set
+    pts = []
+    for p in cps.points:
+        a, b = p.point_a, p.point_b
+        q = to_local(((a.x + b.x) * 0.5, (a.y + b.y) * 0.5))
+        pts.append((q.x, q.y))
+    front_x, rear_x, half_width, segments, press_cos = world.bumper_zone
+    n, (hx, hy) = cps.normal, body.rotation_vector
+    return bumper_bits(pts, n.x * hx + n.y * hy, front_x, rear_x, half_width, press_cos,
+                       segments)
+
+
 def _on_touch(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.touched = True
+
+
+def _on_begin_bumpers(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
+    world.bumps |= _arbiter_bumpers(arbiter, world)
 
 
 def _on_begin(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
     world.contacts += 1
     world.contact_count[0] = world.contacts
     world.touched = True
+    world.bumps |= _arbiter_bumpers(arbiter, world)
 
 
 def _on_separate(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> None:
@@ -361,14 +400,16 @@ def _on_separate(arbiter: pymunk.Arbiter, space: pymunk.Space, world: World) -> 
 
 
 def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimConfig,
-                fast: bool = True) -> World:
+                fast: bool = True, bumpers: BumperGeometry | None = None) -> World:
     """A fresh space with the arena's static shapes and the robot at the origin, at rest.
 
     The robot is a dynamic body of mass ``sim.mass_kg`` with the polygon ``body_polygon``
     [m, about the rotation centre]; the control body drives it through a PivotJoint and a
     GearJoint limited to ``sim.drive_force_n`` [N] and ``sim.drive_torque_nm`` [N m].
-    ``fast``: see :attr:`World.fast`.
+    ``fast``: see :attr:`World.fast`; ``bumpers``: where the bumpers are (default: the
+    P3-AT's).
     """
+    bumpers = bumpers or BumperGeometry()
     space = pymunk.Space()
     space.iterations = sim.iterations
     space.collision_slop = sim.collision_slop_m
@@ -392,10 +433,13 @@ def build_world(arena: Arena, body_polygon: Sequence[Sequence[float]], sim: SimC
     space.add(body, shape, control, pivot, gear)
 
     world = World(space=space, body=body, shape=shape, control=control, labels=labels,
-                  fast=fast)
+                  fast=fast, bumper_zone=(bumpers.front_x_m, bumpers.rear_x_m,
+                                          bumpers.half_width_m, bumpers.segments,
+                                          bumpers.press_cos))
     if world._cp_ok:  # a pair touches from its begin to its separate: pre_solve not needed
         space.on_collision(ROBOT_TYPE, WALL_TYPE, begin=_on_begin, separate=_on_separate,
                            data=world)
     else:
-        space.on_collision(ROBOT_TYPE, WALL_TYPE, pre_solve=_on_touch, data=world)
+        space.on_collision(ROBOT_TYPE, WALL_TYPE, begin=_on_begin_bumpers,
+                           pre_solve=_on_touch, data=world)
     return world

@@ -47,8 +47,9 @@ def compared(tmp_path_factory, repo):
 
 def test_compare_writes_every_table_and_figure(compared):
     c, path, summary = compared
-    # per seed: 3 policies x 4 sequences, 2 policies x 2 headings in each of two arenas
-    assert summary.episodes == 2 * (3 * 4 + 2 * 2 * 2) and not summary.interrupted
+    # per seed: 3 policies and the ceiling x 4 sequences, fixed, learned and the ceiling x 2
+    # headings in each of two arenas
+    assert summary.episodes == 2 * (4 * 4 + 3 * 2 * 2) and not summary.interrupted
     for name in TABLES:
         for ext in ("md", "csv", "json"):
             assert (path / f"{name}.{ext}").stat().st_size > 0
@@ -62,8 +63,12 @@ def test_compare_writes_every_table_and_figure(compared):
     md = (path / "table2.md").read_text()
     assert "| P0 |" in md and "587 / 256 / 146" in md
     assert (path / "tables.md").read_text() == "\n".join(
-        (path / f"{t}.md").read_text() for t in TABLES
+        (path / f"{t}.md").read_text() for t in (*TABLES, "shares")
     )
+    assert "| Ceiling |" in md.splitlines()[2] or " Ceiling " in md
+    shares = json.loads((path / "shares.json").read_text())
+    assert set(shares) == set(TABLES) and set(shares["table2"]) == {"P0", "P1", "P2", "P3",
+                                                                    "P0-P3"}
     t5 = (path / "table5.md").read_text()
     assert t5.startswith("### Table 5: generalisation, the third arena")
     assert "| number of actions in contact |" in t5 and "| – | – |" in t5
@@ -143,7 +148,8 @@ def test_compare_cli_with_a_model_and_bad_arguments(compared, tmp_path, default_
     ]
     res = runner.invoke(app, args)
     assert res.exit_code == 0, res.output
-    assert "Table 2" in res.stdout and "compare done: 16 episodes" in res.stdout
+    # 4 policies x 4 sequences, fixed, learned, ceiling x 1 heading x 2 arenas
+    assert "Table 2" in res.stdout and "compare done: 22 episodes" in res.stdout
     assert "Table 5: generalisation" in res.stdout and "in contact" in res.stdout
     assert not (tmp_path / "m" / "learn").exists() and not list((tmp_path / "m").glob("*.png"))
     res = runner.invoke(app, [*args[:-1], str(tmp_path / "d"), "--set", "behaviours.forward_m=0.3"])
@@ -184,13 +190,14 @@ def test_episode_specs_run_table4s_protocol_in_the_third_arena(default_config_pa
     t5 = [s for s in specs if s.sequence_name == "table5"]
     t4 = [s for s in specs if s.sequence_name == "table4"]
     assert [(s.policy, s.heading_deg) for s in t5] == [
-        (p, h) for p in ("fixed", "learned") for h in (0.0, 90.0, 270.0)]
+        (p, h) for p in ("fixed", "learned", "ceiling") for h in (0.0, 90.0, 270.0)]
     assert {(s.arena, s.sequence, s.seed, s.max_actions) for s in t5} == {
         ("third_arena", (1, 2, 3), 7, c.test.max_actions)}
     assert {s.model for s in t5 if s.policy == "learned"} == {"m"}
     assert {s.model for s in t5 if s.policy == "fixed"} == {None}
+    assert {s.model for s in specs if s.policy == "ceiling"} == {c.ceiling.table}
     assert len(t4) == len(t5) and {s.arena for s in t4} == {"second_arena"}
-    off = load_config(default_config_path, ["test.third_arena=null"])
+    off = load_config(default_config_path, ["test.third_arena=null", "ceiling.table=null"])
     specs_off = episode_specs(off, 7, "m")
     assert not any(s.sequence_name == "table5" for s in specs_off)
     assert len(specs_off) == 3 * 4 + 2 * 10
@@ -221,3 +228,26 @@ def test_compare_writes_the_learning_diagnostics_per_seed(compared):
     learn_summary = json.loads((path / "learn" / "seed-0" / "summary.json").read_text())
     assert "diagnostics.png" in learn_summary["figures"]
     assert learn_summary["diagnostics"]["patterns"] == rows["0"]["patterns"]
+
+
+def test_the_oracle_is_searched_in_each_heading_tables_arena(tmp_path, repo):
+    from cnnav.modelfile import load_ceiling
+
+    c = load_config(repo / "configs" / "default.yaml", [
+        f"output_dir={tmp_path}", "learning.max_actions=200", "test.max_actions=40",
+        "test.headings_deg=[0]", "ceiling.generations=1", "ceiling.popsize=4",
+        "ceiling.search_seeds=1", "ceiling.select_seeds=1", "ceiling.max_actions=40"])
+    path, summary = run_compare(c, seeds=1, jobs=1, out=tmp_path / "o", figures=False,
+                                oracle=True)
+    for table, arena in (("table4", "second_arena"), ("table5", "third_arena")):
+        t = load_ceiling(path / "oracle" / table / "ceiling.json")
+        assert t.search["protocol"] == "headings" and t.search["arena"] == arena
+        assert t.search["search_seeds"] == [100]  # validation seeds, not the compare's 0
+        assert "oracle" in getattr(summary.tables, table)["steps"].ours
+        assert "oracle" in summary.shares[table]["steps"]
+    assert not any("oracle" in r.ours for r in summary.tables.table2.values())
+    oracle_eps = [e for e in json.loads((path / "episodes.json").read_text())
+                  if e["policy"] == "oracle"]
+    assert {(e["sequence_name"], e["model"]) for e in oracle_eps} == {
+        (t, str(path / "oracle" / t / "ceiling.json")) for t in ("table4", "table5")}
+    assert "vs oracle" in (path / "shares.md").read_text()

@@ -21,7 +21,8 @@ from cnnav.jobs.report import compare_tables  # noqa: E402
 from cnnav.rl.baseline import ppo_episode  # noqa: E402
 
 TINY = ["learning.max_actions=100", "test.max_actions=40", "test.headings_deg=[0]",
-        "baseline.n_steps=64", "baseline.batch_size=32", "baseline.n_epochs=2"]
+        "baseline.n_steps=64", "baseline.batch_size=32", "baseline.n_epochs=2",
+        "ceiling.table=null"]  # the PPO column beside the paper's three (the ceiling: test_compare)
 
 
 @pytest.fixture(scope="module")

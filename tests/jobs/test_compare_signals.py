@@ -49,7 +49,7 @@ def test_a_signal_to_the_parent_stops_the_workers_and_keeps_what_finished(
     assert sum(p.count for p in load_model(learn / "model.json").patterns) == summary["actions"]
     # the episodes that finished are kept and tabulated; none is the learned policy's
     episodes = json.loads((out / "episodes.json").read_text())
-    assert episodes and {e["policy"] for e in episodes} <= {"random", "fixed"}
+    assert episodes and {e["policy"] for e in episodes} <= {"random", "fixed", "ceiling"}
     assert all(e["stop_reason"] != "interrupted" for e in episodes)
     t2 = json.loads((out / "table2.json").read_text())
     assert sum(c["n"] for row in t2.values() for c in row["ours"].values()) == sum(

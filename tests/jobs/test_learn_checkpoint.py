@@ -38,7 +38,7 @@ def runs(default_config_path, tmp_path_factory):
 
 
 def test_checkpoints_every_n_actions_are_what_a_run_stopped_there_writes(runs):
-    c, ck, at200, full, states, _ = runs
+    c, ck, at200, full, states, decisions = runs
     # written after actions 100 and 200, none after 250 (in a thread: the checkpoint of
     # action 100 is there some time after it, by action 200 at the latest)
     assert states[:100] == [None] * 100 and set(states[100:]) <= {None, 100, 200}
@@ -48,7 +48,11 @@ def test_checkpoints_every_n_actions_are_what_a_run_stopped_there_writes(runs):
         assert (ck / name).read_bytes() == (at200 / name).read_bytes()
     assert not list(ck.glob(".*.tmp"))
     state = json.loads((ck / "state.json").read_text())
-    assert state["step"] == 200 and len(state["sigma_window"]) == 200
+    # the stop rule's window: the sigma of every action a pattern drove (not the bumper
+    # reflex's)
+    driven = [d.sigma * c.learning.lam for d in decisions[:200] if not d.reflex]
+    assert state["step"] == 200 and state["sigma_window"] == driven and len(driven) < 200
+    assert state["prev_reflex"] == decisions[199].reflex
     assert sum(p.count for p in load_model(ck / "model.json").patterns) == 200
     assert full.state.step == 250  # the run itself went on
 

@@ -1,4 +1,4 @@
-"""What learning is for: after 3,000 actions the learned policy beats the random one (the
+"""What learning is for: after 6,000 actions the learned policy beats the random one (the
 comparison of ``cnnav compare``, computed with learn(), run_episode() and sequence_table())."""
 
 import pytest
@@ -12,17 +12,17 @@ from cnnav.jobs.test import run_episode
 
 pytestmark = pytest.mark.slow  # started first (see tests/conftest.py)
 
-#: enough learning for the learned policy to beat the random one: with SPEC's exploration
-#: sigma0 = 1, 3,000 actions do it on both seeds. With the default sigma0 = 0.3 the learned
-#: policy passes random later (after 3,000-8,000 actions it still needs more actions than
-#: random here; at 15,000 it beats random on every sequence: docs/reproduction.md), too slow
-#: for this suite
-SHORT = ["learning.max_actions=3000", "test.max_actions=600", "learning.sigma0=1.0"]
+#: enough learning for the learned policy to beat the random one on both seeds, in actions and
+#: contact events: 6,000 actions with the defaults (the bumper reflex made the random policy
+#: better: after 3,000 actions with sigma0 = 1, which used to do it, the learned one needs
+#: more actions than random here, 3,497 against 3,051; 4,000 with the defaults beat it by
+#: 2 contact events of 486)
+SHORT = ["learning.max_actions=6000", "test.max_actions=600"]
 
 
 @pytest.fixture(scope="module")
 def learned_and_random(repo):
-    """Two seeds: learn 3,000 actions, then the learned and the random policy on P0-P3."""
+    """Two seeds: learn 6,000 actions, then the learned and the random policy on P0-P3."""
     episodes = []
     for seed in (0, 1):
         c = load_config(repo / "configs" / "default.yaml", [*SHORT, f"seed={seed}"])

@@ -30,6 +30,7 @@ SETS = [
     "test.headings_deg=[0]",
     "test.sequences={P0: [1, 2, 3], P1: [4, 5, 6]}",
     "test.third_arena=null",  # the executors, not the tables, are tested here
+    "ceiling.table=null",
 ]
 
 

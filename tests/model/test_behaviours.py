@@ -1,7 +1,13 @@
 import pytest
 
-from cnnav.config import BehaviourConfig, SonarConfig
-from cnnav.model.behaviours import avoidance, final_action, optomotor, phonotaxis
+from cnnav.config import BehaviourConfig, BumperReflexConfig, SonarConfig
+from cnnav.model.behaviours import (
+    avoidance,
+    bumper_escape,
+    final_action,
+    optomotor,
+    phonotaxis,
+)
 from cnnav.model.stimuli import scale_distance, scale_phase, scale_rotation, scale_target_distance
 
 B, S = BehaviourConfig(), SonarConfig()
@@ -35,3 +41,27 @@ def test_stimulus_scaling():
     assert scale_target_distance(None) == 1.0 and scale_target_distance(1.5) == pytest.approx(0.0)
     assert scale_phase(None) == 0.0 and scale_phase(45.0) == 0.5 and scale_phase(-200.0) == -1.0
     assert scale_rotation(-45.0) == -0.5 and scale_rotation(180.0) == 1.0
+
+
+def test_bumper_escape_backs_off_and_turns_away_from_the_pressed_side():
+    cfg = BumperReflexConfig(reverse_m=0.15, turn_deg=45.0)  # not the defaults
+    seg = lambda *i: sum(1 << (9 + k) for k in i)  # noqa: E731 - front segments
+    assert bumper_escape(0, 1.0, 1.0, cfg, 5) is None  # nothing pressed
+    assert bumper_escape(1 << 3, 1.0, 1.0, cfg, 5) is None  # the rear bumper alone
+    assert bumper_escape(seg(0, 1), 5.0, 0.2, cfg, 5) == (-45.0, 0.15)  # left: turn right
+    assert bumper_escape(seg(4), 0.2, 5.0, cfg, 5) == (45.0, 0.15)  # right: turn left
+    # the middle, or both sides: towards the freer sonar side
+    assert bumper_escape(seg(2), 2.0, 1.0, cfg, 5) == (45.0, 0.15)
+    assert bumper_escape(seg(0, 1, 2, 3, 4), 1.0, 2.0, cfg, 5) == (-45.0, 0.15)
+    # wedged, front and rear: no room behind, it only turns
+    assert bumper_escape(seg(0) | 1 << 3, 1.0, 1.0, cfg, 5) == (-45.0, 0.0)
+    # right after an escape: the same way on (a corner), the other way if it was wedged
+    assert bumper_escape(seg(4), 0.2, 5.0, cfg, 5, -45.0, -44.0) == (-45.0, 0.15)
+    assert bumper_escape(seg(4), 0.2, 5.0, cfg, 5, -45.0, -3.0) == (45.0, 0.15)
+    # only when the bump stopped the robot: it drove under blocked_frac of its move
+    assert bumper_escape(seg(2), 2.0, 1.0, cfg, 5, moved_frac=0.19) == (45.0, 0.15)
+    assert bumper_escape(seg(2), 2.0, 1.0, cfg, 5, moved_frac=0.6) is None
+    every = cfg.model_copy(update={"blocked_frac": 1.0})
+    assert bumper_escape(seg(2), 2.0, 1.0, every, 5, moved_frac=0.99) == (45.0, 0.15)
+    off = BumperReflexConfig(enabled=False)
+    assert bumper_escape(seg(2), 1.0, 1.0, off, 5) is None

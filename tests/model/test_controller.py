@@ -11,7 +11,8 @@ from cnnav.robot.interface import Action, Pose, Reading
 CFG = ExperimentConfig()
 
 
-def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, theta=0.0):
+def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, theta=0.0,
+            bumpers=0):
     return Reading(
         d_front=d_front,
         d_left=d_left,
@@ -28,6 +29,7 @@ def reading(d_front=5.0, d_left=5.0, d_right=5.0, phase=None, bearing=30.0, thet
         new_contact=False,
         targets_found=(),
         done=False,
+        bumpers=bumpers,
     )
 
 
@@ -144,3 +146,96 @@ def test_controllers_share_the_settler_of_their_parameters():
     assert a.settle is b.settle
     other = CFG.model_copy(update={"rdcnn": CFG.rdcnn.model_copy(update={"dt": 0.1})})
     assert Controller(other, np.random.default_rng(0), LearnedPolicy()).settle is not a.settle
+
+
+def test_a_front_bump_drives_the_escape_and_nothing_is_learned_from_it():
+    c = learning_controller()
+    for _ in range(3):
+        c.observe(c.decide(reading()), reading())
+    # pressed against a wall, the forward move blocked (moved_m 0): the escape
+    bumped = reading(d_front=0.15, d_left=0.15, d_right=1.3, phase=36.0, bumpers=1 << 9)
+    from dataclasses import replace
+
+    sliding = replace(bumped, moved_m=0.25)  # the same bump, the move done: no escape
+    assert not c.decide(sliding).reflex
+    d = c.decide(bumped)
+    esc = CFG.behaviours.bumper
+    assert d.reflex and d.action == Action(-esc.turn_deg, 0.0, esc.reverse_m)
+    assert d.noise == (0.0, 0.0, 0.0)
+    e = d.entry
+    k, sigma, b, theta, m = e.k.copy(), e.sigma, e.b, c.theta.copy(), c.m
+    out = c.observe(d, reading(d_front=0.15, d_left=0.5, bearing=80.0))  # DRF < 0
+    assert out.drf < 0 and not out.efferent and out.afferent is None
+    np.testing.assert_array_equal(e.k, k)
+    assert (e.sigma, e.b) == (sigma, b)
+    np.testing.assert_array_equal(c.theta, theta)
+    assert c.m == pytest.approx(m * CFG.sensing.aging)  # m ages with every action
+    assert c.prev_rotation == -esc.turn_deg  # the optomotor term sees the escape's turn
+    # the same reading without the reflex: the pattern's modulation drives, and learns
+    cfg = CFG.model_copy(update={"behaviours": CFG.behaviours.model_copy(update={
+        "bumper": esc.model_copy(update={"enabled": False})})})
+    off = Controller(cfg, np.random.default_rng(0), LearnedPolicy(), learning=True)
+    off.start(reading())
+    d = off.decide(bumped)
+    assert not d.reflex and d.action.reverse_m == 0.0 and d.noise != (0.0, 0.0, 0.0)
+
+
+def test_the_sigma_stop_rule_leaves_the_reflexs_actions_out():
+    from cnnav.phases import LearningStop, PhaseResult
+
+    c = learning_controller()
+    cfg = CFG.learning.model_copy(update={"stop_window": 3, "stop_sigma": 10.0})
+    stop = LearningStop(cfg)
+    res = PhaseResult()
+    for bumpers, want in ((1 << 11, None), (0, None), (1 << 11, None), (0, None),
+                          (0, "sigma")):
+        d = c.decide(reading(bumpers=bumpers))
+        rec = type("Rec", (), {"decision": d})()
+        assert stop(rec, res) == want
+        c.observe(d, reading())
+    assert len(stop.window[0]) == 3
+
+
+def _with(section: str, **values) -> ExperimentConfig:
+    part = getattr(CFG, section)
+    return CFG.model_copy(update={section: part.model_copy(update=values)})
+
+
+def test_the_action_phase_is_drawn_at_first_occurrence_added_and_learned():
+    cfg = _with("learning", phase_deg=20.0)
+    c = Controller(cfg, np.random.default_rng(0), LearnedPolicy(), learning=True)
+    c.start(reading())
+    phases = []
+    for d_left in np.linspace(0.3, 5.0, 40):  # many readings, many patterns
+        d = c.decide(reading(d_left=float(d_left), phase=10.0))
+        if d.new_pattern:
+            phases.append(d.entry.phase)
+        a_o, a_a, a_p = d.rotations
+        w = np.add(d.k, d.noise)
+        want = w[0] * a_o + w[1] * a_a + w[2] * a_p + d.phase + d.phase_noise
+        assert d.action.rotation_deg == pytest.approx(min(max(want, -90.0), 90.0))
+        assert d.phase == d.entry.phase and d.phase_noise != 0.0
+        before = d.entry.phase
+        out = c.observe(d, reading(d_left=float(d_left), phase=5.0))
+        moved = before + cfg.learning.eps * d.phase_noise if out.efferent else before
+        assert d.entry.phase == pytest.approx(moved)
+    assert len(phases) > 3 and all(-20.0 <= p <= 20.0 for p in phases)
+    assert len(set(phases)) == len(phases)  # drawn per pattern
+    # without it: no phase, and the generator's stream is the one of before
+    plain = learning_controller()
+    assert plain.decide(reading()).phase == 0.0
+    a, b = learning_controller(), learning_controller()
+    b.config = _with("learning", phase_deg=0.0)
+    assert a.decide(reading()).action == b.decide(reading()).action
+
+
+def test_below_baseline_perturbs_the_sns_when_drf_falls_under_the_patterns_average():
+    cfg = _with("sensing", afferent="below_baseline")
+    for trigger, rule in (("negative", CFG), ("below_baseline", cfg)):
+        c = Controller(rule, np.random.default_rng(0), LearnedPolicy(), learning=True)
+        c.start(reading())
+        d = c.decide(reading(d_left=3.0))
+        d.entry.b = 5.0  # this pattern usually gains 5
+        out = c.observe(d, reading(d_left=3.0, bearing=29.0))  # a small gain, below 5
+        assert out.drf > 0
+        assert (out.afferent is not None) == (trigger == "below_baseline")

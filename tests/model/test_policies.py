@@ -5,8 +5,10 @@ from cnnav.config import ExperimentConfig
 from cnnav.model.controller import Controller
 from cnnav.model.policies import (
     POLICIES,
+    CeilingPolicy,
     FixedPolicy,
     LearnedPolicy,
+    OraclePolicy,
     RandomPolicy,
     make_policy,
 )
@@ -41,9 +43,12 @@ def reading(d_left=5.0):
 
 
 def test_registry_names_the_classes():
-    assert POLICIES == {"learned": LearnedPolicy, "fixed": FixedPolicy, "random": RandomPolicy}
+    assert POLICIES == {"learned": LearnedPolicy, "fixed": FixedPolicy, "random": RandomPolicy,
+                        "ceiling": CeilingPolicy, "oracle": OraclePolicy}
     for name, cls in POLICIES.items():
-        assert cls.name == name and isinstance(make_policy(name, CFG), cls)
+        assert cls.name == name
+        if not cls.uses_ceiling:
+            assert isinstance(make_policy(name, CFG), cls)
     with pytest.raises(ValueError, match="greedy"):
         make_policy("greedy", CFG)
 
@@ -51,7 +56,7 @@ def test_registry_names_the_classes():
 def test_learned_policy_uses_the_entrys_weights_learns_and_keeps_its_model():
     p = make_policy("learned", CFG)
     e = entry()
-    assert p.weights(e) is e.k  # the motor map's own k, which learning moves
+    assert p.weights(e, reading()) is e.k  # the motor map's own k, which learning moves
     assert p.learns and p.uses_model and p.model is None
     model = Controller(CFG, np.random.default_rng(0), p).model()
     assert make_policy("learned", CFG, model).model is model
@@ -61,14 +66,14 @@ def test_fixed_policy_gives_the_configs_weights_for_every_pattern():
     p = make_policy("fixed", CFG)
     f = CFG.behaviours.fixed
     for k in ((0.2, 0.5, 0.3), (1.0, 0.0, 0.0)):
-        np.testing.assert_array_equal(p.weights(entry(k)), [f.k_o, f.k_a, f.k_p])
+        np.testing.assert_array_equal(p.weights(entry(k), reading()), [f.k_o, f.k_a, f.k_p])
     assert not p.learns and not p.uses_model and p.model is None
 
 
 def test_random_policy_uses_each_patterns_fresh_weights_and_no_model():
     p = make_policy("random", CFG, model=object())  # a model is not used
     e = entry((0.1, 0.1, 0.8))
-    np.testing.assert_array_equal(p.weights(e), [0.1, 0.1, 0.8])
+    np.testing.assert_array_equal(p.weights(e, reading()), [0.1, 0.1, 0.8])
     assert not p.learns and not p.uses_model and p.model is None
 
 

@@ -341,7 +341,7 @@ METRIC_KEYS = {
     "targets_found", "n_found",
     "found_total", "done", "x", "y", "theta_deg", "turned_deg", "moved_m", "d_front", "d_left",
     "d_right", "target_detected", "target_phase_deg", "target_distance_m", "target_bearing_deg",
-    "active_target",
+    "active_target", "bumpers", "reflex", "reverse_m", "action_phase", "action_phase_noise",
 }  # fmt: skip
 OPTIONAL_KEYS = {
     "afferent",

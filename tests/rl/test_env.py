@@ -138,7 +138,9 @@ def test_rewards_are_rf_and_its_increase():
     for a in np.linspace(-1, 1, 15, dtype=np.float32):
         _, r_d, *_, info = drf.step(np.array([a]))
         _, r_f, *_, info_f = rf.step(np.array([a]))
-        assert r_f == info_f["rf"] == reading_reward(float(a) * 90.0, rf._reading, cfg).rf
+        # the agent's rotation, or the bumper reflex's after a bump
+        assert info_f["reflex"] or info_f["rotation_deg"] == float(a) * 90.0
+        assert r_f == info_f["rf"] == reading_reward(info_f["rotation_deg"], rf._reading, cfg).rf
         assert r_d == pytest.approx(info["rf"] - prev)
         prev, total = info["rf"], total + r_d
     assert total == pytest.approx(prev - info0["rf"])  # DRF telescopes to RF(T) - RF(0)
