@@ -28,7 +28,7 @@ import json
 import math
 import re
 import signal
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig, _read_yaml, load_config, yaml_load
 from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
-from cnnav.evaluation import Stat, stat
+from cnnav.evaluation import GainShare, Stat, gain_share, stat
 from cnnav.jobs.compare import episode_specs
 from cnnav.jobs.executor import check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnSummary, learn
@@ -78,11 +78,10 @@ METRICS: dict[str, Metric] = {
                                    "headings; none without test.third_arena)", True),
     "table2_fixed_actions": Metric("Table 2: actions of fixed (sum over sequences)", True),
     "table4_fixed_steps": Metric("Table 4: steps of fixed (mean over headings)", True),
-    "table2_ceiling_share": Metric("Table 2: learned's share of the ceiling's gain over "
-                                   "fixed, (F - L) / (F - C) of the seed's sums (none without "
-                                   "ceiling.table)", False),
-    "table4_ceiling_share": Metric("Table 4: the same for the steps (none without "
-                                   "ceiling.table)", False),
+    "table2_ceiling_actions": Metric("Table 2: actions of the ceiling (sum over sequences; "
+                                     "none without ceiling.table)", True),
+    "table4_ceiling_steps": Metric("Table 4: steps of the ceiling (mean over headings; none "
+                                   "without ceiling.table)", True),
     "learn_last_contact": Metric("learning: share of its last 1,000 actions in contact "
                                  "(a run pressed against a wall: 1)", True),
 }
@@ -379,12 +378,7 @@ def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
     learned, fixed = of("learned", in_seqs), of("fixed", in_seqs)
     l4, l5, f4 = of("learned", t4), of("learned", t5), of("fixed", t4)
     l_act, f_act = sum(e.actions for e in learned), sum(e.actions for e in fixed)
-    c_act = sum(e.actions for e in of("ceiling", in_seqs))
-    l4m, f4m, c4m = (stat(e.actions for e in x).mean for x in (l4, f4, of("ceiling", t4)))
-
-    def share(f, lv, c):  # nan where there is no ceiling, or it gains nothing
-        return (f - lv) / (f - c) if math.isfinite(c) and c and f - c > 0 else math.nan
-
+    ceiling = of("ceiling", in_seqs)
     return {
         "table4_learned_steps": stat(e.actions for e in l4).mean,
         "table4_learned_collisions": stat(e.collisions for e in l4).mean,
@@ -396,9 +390,9 @@ def task_metrics(t: TaskResult, sequences) -> dict[str, float]:
         "table3_learned_contact_actions": float(sum(e.contact_actions for e in learned)),
         "table5_learned_steps": stat(e.actions for e in l5).mean,
         "table2_fixed_actions": float(f_act),
-        "table4_fixed_steps": f4m,
-        "table2_ceiling_share": share(f_act, l_act, c_act if c_act else math.nan),
-        "table4_ceiling_share": share(f4m, l4m, c4m),
+        "table4_fixed_steps": stat(e.actions for e in f4).mean,
+        "table2_ceiling_actions": float(sum(e.actions for e in ceiling)) if ceiling else math.nan,
+        "table4_ceiling_steps": stat(e.actions for e in of("ceiling", t4)).mean,
         "learn_last_contact": _last_contact(t.learn),
     }
 
@@ -422,11 +416,15 @@ class SweepRow:
     metrics: dict[str, Stat]
     baseline: bool
     better: bool
+    #: learned's share of the ceiling's gain (:func:`~cnnav.evaluation.gain_share`) in
+    #: Tables 2 and 4, from the tasks' sums and means (none without the ceiling's episodes)
+    shares: dict[str, GainShare] = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {"cell": self.cell.id, "label": self.cell.label, "values": dict(self.cell.values),
                 "seeds": list(self.seeds), "baseline": self.baseline, "better": self.better,
-                "metrics": {k: s.as_dict() for k, s in self.metrics.items()}}
+                "metrics": {k: s.as_dict() for k, s in self.metrics.items()},
+                "shares": {t: g.as_dict() for t, g in self.shares.items()}}
 
 
 def wholly_better(a: Stat, b: Stat, lower_is_better: bool) -> bool:
@@ -443,17 +441,26 @@ def sweep_rows(plan: SweepPlan, results: dict[tuple[str, int], TaskResult]) -> l
     """One row per cell, sorted by the plan's metric (better first; cells without a finished
     task last)."""
     m = METRICS[plan.metric]
-    stats = {}
+    stats, shares = {}, {}
     for c in plan.cells:
         seqs = list(plan.configs[c.id].test.sequences)
         per = [task_metrics(results[(c.id, s)], seqs) for s in plan.seeds
                if (c.id, s) in results]
         # a metric a task has none of (nan) is left out of its stats
         stats[c.id] = {k: stat(p[k] for p in per if math.isfinite(p[k])) for k in METRICS}
+        shares[c.id] = {}
+        for t, (f, lv, b) in (("table2", ("table2_fixed_actions", "table2_learned_actions",
+                                          "table2_ceiling_actions")),
+                              ("table4", ("table4_fixed_steps", "table4_learned_steps",
+                                          "table4_ceiling_steps"))):
+            ok = [p for p in per if all(math.isfinite(p[k]) for k in (f, lv, b))]
+            if ok:
+                shares[c.id][t] = gain_share(*([p[k] for p in ok] for k in (f, lv, b)))
     base = stats[plan.baseline][plan.metric]
     rows = [SweepRow(cell=c, seeds=tuple(s for s in plan.seeds if (c.id, s) in results),
                      metrics=stats[c.id], baseline=c.id == plan.baseline,
-                     better=wholly_better(stats[c.id][plan.metric], base, m.lower_is_better))
+                     better=wholly_better(stats[c.id][plan.metric], base, m.lower_is_better),
+                     shares=shares[c.id])
             for c in plan.cells]
 
     def key(r):
@@ -475,13 +482,12 @@ SHORT = {"table4_learned_steps": "T4 steps (L)", "table4_learned_collisions": "T
          "table4_learned_contact_actions": "T4 in contact (L)",
          "table3_learned_contact_actions": "T3 in contact (L)",
          "table5_learned_steps": "T5 steps (L)", "table2_fixed_actions": "T2 actions (F)",
-         "table4_fixed_steps": "T4 steps (F)", "table2_ceiling_share": "T2 share of C",
-         "table4_ceiling_share": "T4 share of C", "learn_last_contact": "contact, last 1000"}
+         "table4_fixed_steps": "T4 steps (F)", "table2_ceiling_actions": "T2 actions (C)",
+         "table4_ceiling_steps": "T4 steps (C)", "learn_last_contact": "contact, last 1000"}
 
 
 #: the ratios among the metrics (three decimals)
-SHARES = ("learned_fixed_ratio", "table2_ceiling_share", "table4_ceiling_share",
-          "learn_last_contact")
+SHARES = ("learned_fixed_ratio", "learn_last_contact")
 
 
 def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
@@ -496,6 +502,13 @@ def sweep_markdown(plan: SweepPlan, rows: list[SweepRow]) -> str:
         vals = [_cell_text(r.metrics[k], 3 if k in SHARES else 1) for k in order]
         lines.append("| " + " | ".join([str(i), f"`{r.cell.label}`",
                                         f"{len(r.seeds)}/{len(plan.seeds)}", *vals, mark]) + " |")
+    shares = [(r, *(r.shares.get(t) for t in ("table2", "table4"))) for r in rows]
+    if any(a or b for _, a, b in shares):
+        lines += ["", "Learned's share of the ceiling's gain over fixed, (F − L) / (F − C) of the "
+                  "means over seeds, 95 % bootstrap interval over seeds:", "",
+                  "| cell | Table 2 (actions) | Table 4 (steps) |", "|---|---|---|"]
+        lines += [f"| `{r.cell.label}` | {a.text() if a else '–'} | {b.text() if b else '–'} |"
+                  for r, a, b in shares]
     lines += ["", f"*better*: the cell's 95 % CI of {SHORT[plan.metric]} lies wholly on the "
               "better side of the baseline cell's. T2/T3: sums over the sequences of the "
               "learned policy; T4, T5: mean over the headings; coll.: contact events, in contact: "
@@ -563,7 +576,13 @@ def write_sweep_report(out: Path, plan: SweepPlan, results: dict[tuple[str, int]
     if results and figures:
         from cnnav.draw.sweep import plot_sweep
 
-        figure = plot_sweep(plan, rows, out / f"sweep_{plan.metric}.png").name
+        figure = plot_sweep(plan, rows, out / f"sweep_{plan.metric}.png",
+                            METRICS[plan.metric]).name
+        if len(plan.grid) == 1 and all(isinstance(v, int | float) and not isinstance(v, bool)
+                                       for v in plan.grid[0][1]):
+            from cnnav.draw.sweep import plot_policies
+
+            plot_policies(plan, rows, out / "sweep_policies.png")
     summary = SweepSummary(plan=plan, rows=rows, tasks_done=len(results),
                            tasks_total=len(plan.tasks()), figure=figure)
     atomic_write_json(out / "sweep.json", summary.to_json())
