@@ -2,9 +2,12 @@
 
 ``cnnav arena export-map ARENA --out arena.map``, then ``MobileSim -m arena.map -R p3at`` and
 ``cnnav test --robot mobilesim``: the map's frame is the arena's (mm), so SIM_SET_POSE and
-SIM_STAT need no transform. The map is text: a ``2D-Map`` header (bounds, line count), the
-start pose as a ``Cairn: RobotHome`` (MobileSim puts the robot there), then ``LINES``, one
-``x1 y1 x2 y2`` [mm] per line, and an empty ``DATA`` section.
+SIM_STAT need no transform. The map is text: a ``2D-Map`` header (bounds, point and line
+counts), the start pose as a ``Cairn: RobotHome`` (MobileSim puts the robot there), then
+``LINES``, one ``x1 y1 x2 y2`` [mm] per line, and ``DATA`` with one point ``x y`` [mm]: the
+start of the first line, on a wall. AMRISim refuses a map with ``NumPoints: 0`` ("ArMapScan:
+'NumPoints:' bad argument", "Could not load map", issue 25); one point on a wall adds nothing
+the lines do not have.
 
 Walls are thick (capsules of the arena's thickness): each segment becomes the outline of its
 rectangle, lengthened by the half-thickness at both ends, so the faces the sonars and the
@@ -63,11 +66,13 @@ def map_text(arena: Arena, home: Pose) -> str:
     xs = [v for x1, _, x2, _ in mm for v in (x1, x2)] or [0]
     ys = [v for _, y1, _, y2 in mm for v in (y1, y2)] or [0]
     hx, hy = round(home.x * 1000), round(home.y * 1000)
+    px, py = (mm[0][0], mm[0][1]) if mm else (hx, hy)  # the one data point: on a wall
     head = [
         "2D-Map",
         f"MinPos: {min(xs + [hx])} {min(ys + [hy])}",
         f"MaxPos: {max(xs + [hx])} {max(ys + [hy])}",
-        "NumPoints: 0",
+        "NumPoints: 1",
+        "PointsAreSorted: false",
         f"LineMinPos: {min(xs)} {min(ys)}",
         f"LineMaxPos: {max(xs)} {max(ys)}",
         f"NumLines: {len(mm)}",
@@ -76,4 +81,4 @@ def map_text(arena: Arena, home: Pose) -> str:
         "LINES",
     ]
     body = [f"{x1} {y1} {x2} {y2}" for x1, y1, x2, y2 in mm]
-    return "\n".join([*head, *body, "DATA", ""])
+    return "\n".join([*head, *body, "DATA", f"{px} {py}", ""])

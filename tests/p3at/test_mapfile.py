@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from armap import read_armap
 
 from cnnav.arena import parse_arena
 from cnnav.p3at.mapfile import CIRCLE_SIDES, capsule_outline, map_lines, map_text
@@ -42,3 +43,32 @@ def test_map_text_has_the_header_the_lines_in_mm_and_the_home():
     radius = [math.hypot(int(v[0]) / 1000 - 3, int(v[1]) / 1000 - 1)
               for v in (ln.split() for ln in body[8:])]  # fmt: skip
     assert min(radius) >= 0.1 - 1e-3  # the polygon lies around the disc
+
+
+def test_the_strict_reader_refuses_what_amrisim_refused():
+    good = "2D-Map\nMinPos: 0 0\nMaxPos: 10 10\nNumPoints: 1\nLineMinPos: 0 0\n" \
+           "LineMaxPos: 10 10\nNumLines: 1\nLINES\n0 0 10 10\nDATA\n0 0\n"  # fmt: skip
+    assert read_armap(good)["points"] == [[0, 0]]
+    for bad, why in [
+        (good.replace("NumPoints: 1", "NumPoints: 0").replace("DATA\n0 0\n", "DATA\n"),
+         "NumPoints"),  # the map cnnav wrote before issue 25
+        (good.replace("MinPos: 0 0\n", "MinPos: 0\n", 1), "MinPos"),
+        (good.replace("NumLines: 1", "NumLines: one"), "NumLines"),
+        (good.replace("DATA\n0 0", "DATA\n0 0 1"), "point"),
+        (good.replace("2D-Map", "2D-map"), "2D-Map"),
+        (good.replace("DATA\n0 0", "DATA\n50 0"), "outside"),
+    ]:  # fmt: skip
+        with pytest.raises(ValueError, match=why):
+            read_armap(bad)
+
+
+def test_the_exported_three_room_map_reads_back_strictly(three_rooms):
+    home = three_rooms.start_pose()
+    got = read_armap(map_text(three_rooms, home))
+    assert got["head"]["NumPoints:"] == [1] and len(got["points"]) == 1
+    assert got["lines"] == [[round(v * 1000) for v in (*a, *b)] for a, b in map_lines(three_rooms)]
+    x, y = got["points"][0]
+    assert [x, y] == got["lines"][0][:2]  # the point lies on a wall: no obstacle of its own
+    cairn = got["head"]["Cairn:"][0]
+    assert cairn[:4] == ["RobotHome", str(round(home.x * 1000)), str(round(home.y * 1000)),
+                         f"{home.theta_deg:.1f}"]  # fmt: skip

@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from armap import read_armap
 from typer.testing import CliRunner
 from waiting import until
 
@@ -103,7 +104,8 @@ def test_arena_export_map_writes_a_mobilesim_map(tmp_path):
     res = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
     assert res.exit_code == 0, res.output
     lines = out.read_text().splitlines()
-    assert lines[0] == "2D-Map" and "LINES" in lines and lines[-1] == "DATA"
+    read = read_armap(out.read_text())  # what AMRISim refused (NumPoints: 0) fails here
+    assert read["head"]["NumPoints:"] == [1] and lines[-2] == "DATA"
     assert 'Cairn: RobotHome 2200 1200 90.0 "" ICON "start"' in lines
     again = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
     assert again.exit_code == 2 and "exists" in again.stderr  # never overwritten
