@@ -46,6 +46,7 @@ class Cmd(IntEnum):
     OPEN = 1
     CLOSE = 2
     ENABLE = 4
+    SETA = 5  # > 0: translational acceleration, < 0: deceleration [mm/s^2]
     SETV = 6
     MOVE = 8
     SETRV = 10
@@ -54,6 +55,7 @@ class Cmd(IntEnum):
     DHEAD = 13
     CONFIG = 18
     RVEL = 21
+    SETRA = 23  # > 0: rotational acceleration, < 0: deceleration [deg/s^2]
     SONAR = 28
     STOP = 29
     E_STOP = 55
@@ -68,6 +70,8 @@ SIM_STAT_TYPE = 0x62
 
 # P3-AT conversion factors (SPEC §9)
 DIST_CONV = {"p3at": 0.465, "p3at-sh": 1.0}  # DistConvFactor [mm / count] by subclass
+#: DiffConvFactor [rad/s per mm/s]: rotation = (R VEL - L VEL) / 2 x it (ARIA's P3-AT params)
+DIFF_CONV = {"p3at": 0.0034, "p3at-sh": 0.0034}
 ANGLE_CONV = 2.0 * math.pi / 4096.0  # THPOS unit [rad / count] (AngleConvFactor 0.001534)
 XY_MASK = 0x7FFF  # XPOS / YPOS carry 15 bits
 WRAP_JUMP = 0x1000  # a jump of more than this between two SIPs means the counter wrapped
@@ -175,6 +179,16 @@ def setv_cmd(mm_s: int) -> bytes:
 def setrv_cmd(deg_s: int) -> bytes:
     """SETRV: maximum rotational speed [deg/s]."""
     return command(Cmd.SETRV, deg_s)
+
+
+def seta_cmd(mm_s2: int, decel: bool = False) -> bytes:
+    """SETA: translational acceleration (``decel``: deceleration) [mm/s^2]."""
+    return command(Cmd.SETA, -abs(mm_s2) if decel else abs(mm_s2))
+
+
+def setra_cmd(deg_s2: int, decel: bool = False) -> bytes:
+    """SETRA: rotational acceleration (``decel``: deceleration) [deg/s^2]."""
+    return command(Cmd.SETRA, -abs(deg_s2) if decel else abs(deg_s2))
 
 
 def move_cmd(mm: int) -> bytes:
@@ -540,14 +554,79 @@ def decode_sip(data: bytes) -> Sip:
 
 
 @dataclass(frozen=True, slots=True)
+class RobotMotion:
+    """The motion limits a CONFIG packet reports (the layout ARIA's config reader reads): the
+    absolute tops the firmware allows and the current values (FLASH defaults, or what SETV,
+    SETRV, SETA, SETRA set). Units: [mm/s], [deg/s], [mm/s^2], [deg/s^2]."""
+
+    trans_vel_top: int
+    rot_vel_top: int
+    trans_acc_top: int
+    rot_acc_top: int
+    trans_vel_max: int
+    rot_vel_max: int
+    trans_acc: int
+    trans_decel: int
+    rot_acc: int
+    rot_decel: int
+
+
+#: CONFIG after its three strings: the tops (after a byte for four-motor ATs) and PWMMAX, ...
+_CONFIG_TOPS = struct.Struct("<BHHHHH")  # ..., ROTVELTOP, TRANSVELTOP, ROTACCTOP, TRANSACCTOP, PWM
+#: ... the robot's name (a string), then SIPCYCLE .. TRANSKI (AROS / ARCOS order)
+_CONFIG_SETTINGS = struct.Struct("<BBBHHBHHHBHHHHHHHHHHHHHHHH")
+_SETTING_NAMES = (
+    "sip_cycle", "host_baud", "aux_baud", "gripper", "front_sonar", "rear_sonar",
+    "low_battery", "rev_count", "watchdog", "p2mpacs", "stall_val", "stall_count", "joy_vel",
+    "joy_rvel", "rot_vel_max", "trans_vel_max", "rot_acc", "rot_decel", "rot_kp", "rot_kv",
+    "rot_ki", "trans_acc", "trans_decel", "trans_kp", "trans_kv", "trans_ki",
+)  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True)
 class ConfigPacket:
-    """A CONFIG packet (0x20). SPEC §9 gives no layout, so only the three NUL-terminated
-    strings at its start (robot type, subtype, serial number) are decoded; the rest is ``raw``."""
+    """A CONFIG packet (0x20): three NUL-terminated strings (robot type, subtype, serial
+    number), then ``raw``, the rest as sent. :attr:`motion` reads the motion limits from it
+    (None if the packet is too short to hold them)."""
 
     robot_type: str | None
     subtype: str | None
     serial: str | None
     raw: bytes = b""
+
+    @property
+    def motion(self) -> RobotMotion | None:
+        raw = self.raw
+        if len(raw) < _CONFIG_TOPS.size:
+            return None
+        _, rv_top, v_top, ra_top, a_top, _ = _CONFIG_TOPS.unpack_from(raw)
+        names, rest = _cstrings(raw[_CONFIG_TOPS.size :], 1)
+        if not names or len(rest) < _CONFIG_SETTINGS.size:
+            return None
+        s = dict(zip(_SETTING_NAMES, _CONFIG_SETTINGS.unpack_from(rest), strict=True))
+        return RobotMotion(
+            trans_vel_top=v_top, rot_vel_top=rv_top, trans_acc_top=a_top, rot_acc_top=ra_top,
+            trans_vel_max=s["trans_vel_max"], rot_vel_max=s["rot_vel_max"],
+            trans_acc=s["trans_acc"], trans_decel=s["trans_decel"],
+            rot_acc=s["rot_acc"], rot_decel=s["rot_decel"],
+        )  # fmt: skip
+
+
+def config_raw(motion: RobotMotion, name: str = "", sip_cycle_ms: int = 100,
+               watchdog_ms: int = 2000, rest: bytes = b"") -> bytes:
+    """What follows the three strings of a CONFIG packet reporting ``motion`` (the robot
+    ``name``, its SIP cycle and watchdog [ms]; every other setting 0), then ``rest``."""
+    values = dict.fromkeys(_SETTING_NAMES, 0)
+    values.update(
+        sip_cycle=sip_cycle_ms, watchdog=watchdog_ms, front_sonar=1, rear_sonar=1,
+        rot_vel_max=motion.rot_vel_max, trans_vel_max=motion.trans_vel_max,
+        rot_acc=motion.rot_acc, rot_decel=motion.rot_decel, trans_acc=motion.trans_acc,
+        trans_decel=motion.trans_decel,
+    )  # fmt: skip
+    tops = _CONFIG_TOPS.pack(0, motion.rot_vel_top, motion.trans_vel_top, motion.rot_acc_top,
+                             motion.trans_acc_top, 400)  # fmt: skip
+    settings = _CONFIG_SETTINGS.pack(*(values[k] for k in _SETTING_NAMES))
+    return tops + name.encode("latin-1") + b"\0" + settings + rest
 
 
 def encode_config(cfg: ConfigPacket) -> bytes:
@@ -653,6 +732,12 @@ def decode(data: bytes) -> Packet:
 def dist_conv_factor(subclass: str) -> float:
     """DistConvFactor [mm / count] of a P3-AT subclass; KeyError if unknown."""
     return DIST_CONV[subclass.strip().lower()]
+
+
+def rot_vel_deg_s(sip: Sip, diff_conv: float) -> float:
+    """The rotational velocity [deg/s, CCW] of the SIP's wheel speeds: (R - L) / 2 x
+    DiffConvFactor [rad/s per mm/s]."""
+    return math.degrees((sip.r_vel - sip.l_vel) / 2.0 * diff_conv)
 
 
 def wrapped_delta(new: int, old: int) -> int:
