@@ -432,38 +432,63 @@ class LinkConfig(Frozen):
         500,
         gt=0,
         le=1500,
-        description="top translational speed of an action (the velocity controller's limit, "
-        "also sent as SETV) [mm/s]",
+        description="top translational speed of an action, at most the robot's TransVelTop "
+        "(CONFIG); sent as SETV [mm/s]",
     )
     turn_deg_s: int = Field(
         180,
         gt=0,
         le=360,
-        description="top rotational speed of an action (the velocity controller's limit, also "
-        "sent as SETRV) [deg/s]",
+        description="top rotational speed of an action, at most the robot's RotVelTop "
+        "(CONFIG); sent as SETRV. The robot may turn slower (AMRISim's P3-AT: 43 deg/s at "
+        "most): the control plans with the speed it measures [deg/s]",
     )
-    decel_mm_s2: float = Field(
-        1500.0,
+    accel_mm_s2: float | None = Field(
+        None,
         gt=0,
         le=10000,
-        description="the controller slows down toward the goal as if braking at this; keep it "
-        "at most the robot's own deceleration [mm/s^2]",
+        description="translational acceleration; null: the robot's (its CONFIG packet's "
+        "TransAccel, else 300); a value is sent (SETA) and overrides it [mm/s^2]",
     )
-    decel_deg_s2: float = Field(
-        720.0,
+    decel_mm_s2: float | None = Field(
+        None,
         gt=0,
         le=10000,
-        description="the same for rotations [deg/s^2]",
+        description="translational deceleration the control brakes with; null: the robot's "
+        "(CONFIG TransDecel, else 300); a value is sent (SETA -) and overrides it [mm/s^2]",
+    )
+    accel_deg_s2: float | None = Field(
+        None,
+        gt=0,
+        le=10000,
+        description="rotational acceleration; null: the robot's (CONFIG RotAccel, else 100); "
+        "a value is sent (SETRA) and overrides it [deg/s^2]",
+    )
+    decel_deg_s2: float | None = Field(
+        None,
+        gt=0,
+        le=10000,
+        description="rotational deceleration; null: the robot's (CONFIG RotDecel, else 100); "
+        "a value is sent (SETRA -) and overrides it [deg/s^2]",
+    )
+    lag_s: float | None = Field(
+        None,
+        ge=0,
+        le=2,
+        description="the robot acts on a command at most this long after it is sent; null: "
+        "0.2 over TCP (AMRISim: 0.1-0.2 s), 0.05 over a serial port (the firmware acts on a "
+        "command at once). The control plans each command for where the robot will be then, so a "
+        "shorter lag stops it short (then it creeps on), never past the goal [s]",
     )
     min_speed_mm_s: float = Field(
         20.0,
         ge=0,
         le=200,
-        description="slowest translational command short of the goal (below it the robot may "
-        "not move) [mm/s]",
+        description="creeping speed onto a goal the robot stopped short of (below it the robot "
+        "may not move) [mm/s]",
     )
     min_turn_deg_s: float = Field(
-        5.0, ge=0, le=60, description="slowest rotational command short of the goal [deg/s]"
+        5.0, ge=0, le=60, description="creeping rotational speed onto a goal [deg/s]"
     )
     cycle_s: float = Field(
         0.1,
@@ -485,7 +510,16 @@ class LinkConfig(Frozen):
         1.0,
         gt=0,
         le=30,
-        description="a rotation or move without progress for this long is blocked: STOP [s]",
+        description="a rotation or move without progress for this long ends (STOP): blocked "
+        "if the robot reported a stall and did not move, else a warning (oscillation, or "
+        "not moving) [s]",
+    )
+    blocked_s: float = Field(
+        0.5,
+        gt=0,
+        le=30,
+        description="a rotation or move the robot reports stalled (stall bits) that makes no "
+        "progress for this long is blocked (a real block: a contact): STOP [s]",
     )
     action_timeout_s: float = Field(
         10.0,

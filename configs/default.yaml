@@ -93,7 +93,10 @@ baseline:         # the deep-RL baseline: PPO (Stable-Baselines3) on cnnav/NavAr
 link:             # the P3-AT / MobileSim link (SPEC §9); an action is driven by velocity commands
   speed_mm_s: 500      # top speeds of an action [mm/s], [deg/s] (also sent as SETV / SETRV)
   turn_deg_s: 180
-  decel_mm_s2: 1500.0  # braking curve toward the goal: at most the robot's own deceleration
-  decel_deg_s2: 720.0
+  accel_mm_s2: null    # accelerations: null = the robot's own (its CONFIG packet's); a value
+  decel_mm_s2: null    # is sent to the robot (SETA / SETRA) and overrides it
+  accel_deg_s2: null
+  decel_deg_s2: null
+  lag_s: null          # the command lag [s]; null: 0.2 over TCP (MobileSim), 0.05 over serial
   heading_tol_deg: 2.0 # an action ends within these of its goal
   distance_tol_mm: 10.0

@@ -104,19 +104,35 @@ def bench_mcap(config: ExperimentConfig) -> BenchRow:
     return BenchRow("mcap_us_per_action", "MCAP log, one action's messages", us, "us", "", None)
 
 
-def bench_link(config: ExperimentConfig, n: int = 20) -> list[BenchRow]:
-    """Actions over the P3-AT link against the emulated MobileSim in real time (issue 13)."""
+def bench_link(config: ExperimentConfig, n: int = 20, episode: int = 40) -> list[BenchRow]:
+    """Actions over the P3-AT link against the emulated MobileSim (AMRISim's P3-AT) in real
+    time: ``n`` random actions on an open floor against the true pose, and issue 25's fixed
+    P0 episode of ``episode`` actions in the config's arena."""
+    from cnnav.bench.link import bench_episode
     from cnnav.bench.link import bench_link as link
 
     got = link(config, n)
     s, turn, dist = got["link_s_per_action"], got["link_heading_err_deg"], got["link_distance_err_mm"]
+    ep = bench_episode(config, episode)["link"]
+    wrong = ep["outside_tolerance"] + got["link"]["outside_tolerance"]
+    swings = ep["oscillations"] + ep["reversals"] + got["link"]["oscillations"] \
+        + got["link"]["reversals"]  # fmt: skip
     return [
-        BenchRow("link_s_per_action", f"P3-AT link vs emulated MobileSim, {n} actions (mean)", s,
-                 "s/action", "<= 2", s <= 2),
-        BenchRow("link_heading_err_deg", "... largest rotation error", turn, "deg", "<= 2",
-                 turn <= 2),
-        BenchRow("link_distance_err_mm", "... largest distance error", dist, "mm", "<= 10",
-                 dist <= 10),
+        BenchRow("link_episode_s_per_action", f"P3-AT link vs emulated AMRISim, fixed P0, "
+                 f"{episode} actions (mean)", ep["s_per_action"], "s/action", "<= 3",
+                 ep["s_per_action"] <= 3),
+        BenchRow("link_episode_blocked", "... actions blocked (a wall: stall bits, no motion)",
+                 ep["blocked"], "actions", "", None),
+        BenchRow("link_s_per_action", f"... {n} random actions on an open floor (mean)", s,
+                 "s/action", "", None),
+        BenchRow("link_heading_err_deg", "... largest rotation error (true pose)", turn, "deg",
+                 "<= 2", turn <= 2),
+        BenchRow("link_distance_err_mm", "... largest distance error (true pose)", dist, "mm",
+                 "<= 10", dist <= 10),
+        BenchRow("link_outside_tolerance", "... actions outside tolerance (both runs)", wrong,
+                 "actions", "0", wrong == 0),
+        BenchRow("link_oscillations", "... oscillations and reversals (both runs)", swings,
+                 "motions", "0", swings == 0),
     ]
 
 
@@ -196,8 +212,9 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_compare,
     bench_sweep,
 )
-#: run only when asked for by name (``--only compare``, ``--only sweep``): they take minutes
-OPT_IN = ("compare", "sweep")
+#: run only when asked for by name (``--only compare``, ``--only sweep``, ``--only link``):
+#: they take minutes (the link runs in real time)
+OPT_IN = ("compare", "sweep", "link")
 #: run after the others (their rows keep their place in the table): numba's parallel kernels
 #: leave OpenMP threads spinning on the other core for a while, and a single-threaded row
 #: measured after them ran up to 30 % slower (world 12,300 actions/s after the batch row,

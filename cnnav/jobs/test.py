@@ -79,6 +79,9 @@ class EpisodeResult:
     error: str | None = None
     caught: bool | None = None
     caught_at: int | None = None
+    #: how a robot's link drove the actions (``P3atRobot.motion_summary``; None on the
+    #: simulator): actions outside tolerance, blocked, the largest errors
+    link: dict | None = None
 
     @property
     def moving(self) -> bool:
@@ -105,6 +108,8 @@ class EpisodeResult:
         if self.moving:
             out["caught"] = self.caught
             out["caught_at"] = self.caught_at
+        if self.link is not None:
+            out["link"] = self.link
         return out
 
     @classmethod
@@ -119,7 +124,8 @@ class EpisodeResult:
                    stop_reason=d["stop_reason"], targets_found=tuple(d["targets_found"]),
                    found_at=tuple(d["found_at"]), patterns_used=d["patterns_used"],
                    unseen_patterns=d["unseen_patterns"], path_length_m=d["path_length_m"],
-                   wall_s=d["wall_s"], caught=d.get("caught"), caught_at=d.get("caught_at"))
+                   wall_s=d["wall_s"], caught=d.get("caught"), caught_at=d.get("caught_at"),
+                   link=d.get("link"))
 
     def without_timing(self) -> EpisodeResult:
         """The same episode with ``wall_s`` zeroed: what a rerun must reproduce."""
@@ -225,6 +231,10 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         try:
             result = Phase(bot, controller, "test", spec.max_actions, recorders,
                            progress=progress).run(reading)
+            link = bot.motion_summary() if hasattr(bot, "motion_summary") else None
+            for r in recorders:  # the log holds the link's account too
+                if link is not None and hasattr(r, "add_metadata"):
+                    r.add_metadata("link", link)
         finally:
             for r in recorders:
                 r.close()
@@ -247,6 +257,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile
         error=str(result.error) if result.error is not None else None,
         caught=result.done if moving else None,
         caught_at=(result.found_at[0] + 1 if result.found_at else None) if moving else None,
+        link=link,
     )
     return out, traj
 
@@ -309,6 +320,7 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
     ) as run:
         result, traj = run_episode(config, spec, arena=arena, robot=bot, progress=progress,
                                    log_path=run.path / "log.mcap" if log else None)
+        bot.close()  # a robot is stopped and its link closed before the figures are drawn
         write_test(run.path, arena, result, traj)
         if result.stop_reason == "interrupted":
             run.status = "interrupted"

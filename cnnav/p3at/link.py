@@ -6,7 +6,9 @@ Lifecycle::
     link = P3atLink.tcp("127.0.0.1:8101", config.link)   # or P3atLink.serial("/dev/ttyUSB0", 9600, ...)
     #  SYNC0 -> SYNC1 -> SYNC2 (each answered by the same number; a SIP during sync means the
     #  robot is still open from before: CLOSE and start again), then OPEN, ENABLE 1, SONAR 1,
-    #  SETV, SETRV; a reader thread integrates odometry and keeps the last range of every sonar;
+    #  CONFIG (the robot's motion limits: link.limits), SETV, SETRV (and SETA / SETRA for the
+    #  accelerations the config sets); a reader thread integrates odometry and keeps the last
+    #  range of every sonar;
     #  a keep-alive thread sends PULSE whenever nothing was sent for ``pulse_s``.
     with link:
         link.send(codec.vel_cmd(200))
@@ -40,11 +42,15 @@ from dataclasses import dataclass
 from cnnav.config import LinkConfig
 from cnnav.errors import CnnavError
 from cnnav.p3at import codec
+from cnnav.p3at.motion import MotionLimits, resolve_limits, setting_commands
 
 log = logging.getLogger(__name__)
 
 BAUD_RATES = (9600, 19200, 38400, 57600, 115200)
 HISTORY = 64  # SIP states kept for consumers that poll slower than the SIP rate
+#: what ends a session: the robot stopped, its motors off, the session closed
+FINAL = (codec.stop_cmd(), codec.enable_cmd(False), codec.close_cmd())
+CONFIG_WAIT_S = 0.5  # wait this long for the CONFIG packet at open [s]
 
 
 class LinkError(CnnavError):
@@ -200,6 +206,7 @@ class RobotInfo:
     robot_class: str
     subclass: str
     dist_conv: float  # DistConvFactor [mm / count]
+    diff_conv: float = codec.DIFF_CONV["p3at"]  # DiffConvFactor [rad/s per mm/s]
 
 
 def _frames(transport: Transport, receiver: codec.Receiver, timeout: float) -> list[bytes]:
@@ -288,7 +295,8 @@ class LinkState:
     ``count``: SIPs since OPEN (1 = the first); ``time_s``: its arrival (``time.monotonic``)
     [s]; ``sip``: the packet; ``odometry``: integrated since the first SIP (controller frame);
     ``sonar_mm``: the last range of each ring sonar [mm] (None: never reported);
-    ``sonar_seen``: the ``count`` of the SIP that last reported each one (0: never).
+    ``sonar_seen``: the ``count`` of the SIP that last reported each one (0: never);
+    ``omega_deg_s``: the rotational velocity of the wheel speeds [deg/s, CCW].
     """
 
     count: int
@@ -297,11 +305,17 @@ class LinkState:
     odometry: codec.Odometry
     sonar_mm: tuple[int | None, ...]
     sonar_seen: tuple[int, ...]
+    omega_deg_s: float = 0.0
 
     @property
     def still_mm_s(self) -> float:
         """The faster wheel's speed [mm/s]."""
         return max(abs(self.sip.l_vel), abs(self.sip.r_vel))
+
+    @property
+    def v_mm_s(self) -> float:
+        """The translational velocity: the wheels' mean [mm/s]."""
+        return (self.sip.l_vel + self.sip.r_vel) / 2.0
 
 
 _open_links: weakref.WeakSet[P3atLink] = weakref.WeakSet()
@@ -321,7 +335,9 @@ class P3atLink:
     names the robot; :meth:`latest` / :meth:`wait_new` give the reader's state;
     :meth:`send` sends a command packet; :meth:`take_bumps` returns (and clears) the STALL /
     BUMPERS bits seen in every SIP since the last call; :meth:`sim_stat` asks MobileSim for the
-    true pose.
+    true pose. ``robot_motion``: the limits the robot's CONFIG packet reported (None: no
+    CONFIG); ``limits``: what an action is planned with (:func:`~cnnav.p3at.motion.
+    resolve_limits`).
     """
 
     def __init__(self, transport: Transport, cfg: LinkConfig, *, n_sonars: int = 8):
@@ -338,6 +354,9 @@ class P3atLink:
         self._sim_stat: tuple[int, codec.SimStat] | None = None
         self._sim_stat_n = 0
         self._config: codec.ConfigPacket | None = None
+        self.robot_motion: codec.RobotMotion | None = None
+        self.sip_period_s = cfg.cycle_s  # wall time between SIPs (an emulator may run faster)
+        self.limits: MotionLimits = resolve_limits(cfg, None)
         self._lost: LinkLostError | None = None
         self._closed = False
         self._opened = False
@@ -398,7 +417,8 @@ class P3atLink:
                     f"{self.where}: robot subclass {sub!r} has no known DistConvFactor "
                     f"(cnnav knows {known}); set link.dist_conv"
                 ) from None
-        return RobotInfo(name, klass, sub, conv)
+        return RobotInfo(name, klass, sub, conv, codec.DIFF_CONV.get(sub.strip().lower(),
+                                                                     codec.DIFF_CONV["p3at"]))
 
     def _open(self) -> None:
         t = self._t
@@ -410,9 +430,13 @@ class P3atLink:
         self._spawn(self._keepalive, "p3at-pulse")
         self.send(codec.enable_cmd(True))
         self.send(codec.sonar_cmd(True))
-        self.send(codec.setv_cmd(self.cfg.speed_mm_s))
-        self.send(codec.setrv_cmd(self.cfg.turn_deg_s))
         try:
+            reported = self.config_packet(CONFIG_WAIT_S)
+            self.robot_motion = reported.motion if reported is not None else None
+            self.limits = resolve_limits(self.cfg, self.robot_motion,
+                                         serial=isinstance(self._t, SerialTransport))
+            for packet in setting_commands(self.cfg, self.limits):
+                self.send(packet)
             first = self.wait_new(0, self.cfg.sip_timeout_s + 0.5)
         except LinkLostError as exc:
             raise LinkError(
@@ -450,7 +474,11 @@ class P3atLink:
                             if 0 <= num < self._n:
                                 sonar[num] = rng
                                 seen[num] = count
-                        state = LinkState(count, now, pkt, odo, tuple(sonar), tuple(seen))
+                        omega = codec.rot_vel_deg_s(pkt, self.info.diff_conv)
+                        state = LinkState(count, now, pkt, odo, tuple(sonar), tuple(seen), omega)
+                        if count > 1:  # a running mean of the wall time between two SIPs
+                            gap = now - self._last_sip
+                            self.sip_period_s += (min(gap, 1.0) - self.sip_period_s) / 16.0
                         with self._cond:
                             self._history.append(state)
                             self._bumps |= pkt.stall_bumpers
@@ -483,7 +511,7 @@ class P3atLink:
             if time.monotonic() - self._last_send >= period:
                 try:
                     self.send(codec.pulse_cmd())
-                except LinkLostError:
+                except LinkError:  # lost, or the session ended
                     return
 
     def _lose(self, reason: str) -> None:
@@ -493,10 +521,12 @@ class P3atLink:
                 return
             self._lost = LinkLostError(f"link lost: {reason}")
             self._cond.notify_all()
+        if self._close_sent:  # the session was ended (halt): the robot hanging up is no loss
+            return
         log.warning("%s", self._lost)
         # STOP, ENABLE 0, CLOSE in case the robot still hears, then hang up: MobileSim only
         # warns when its client goes silent but stops a robot whose client disconnects
-        self._best_effort(codec.stop_cmd(), codec.enable_cmd(False), codec.close_cmd())
+        self._best_effort(*FINAL)
         self._t.close()
 
     # ------------------------------------------------------------------ use
@@ -521,6 +551,8 @@ class P3atLink:
     def send(self, packet: bytes) -> None:
         """Send one command packet (thread-safe); LinkLostError if the link is lost."""
         self.check()
+        if self._close_sent:
+            raise LinkLostError(f"{self.where}: the session was ended (STOP, ENABLE 0, CLOSE sent)")
         try:
             with self._send_lock:
                 self._t.write(packet)
@@ -597,18 +629,35 @@ class P3atLink:
         the reader's stop on a lost link and close()'s STOP, ENABLE 0, CLOSE never
         interleave), and nothing once CLOSE has been sent. Never raises."""
         with self._send_lock:
-            if self._close_sent:
+            self._write_final(packets)
+
+    def _write_final(self, packets: tuple[bytes, ...]) -> None:
+        """:meth:`_best_effort`'s writes, the send lock held."""
+        if self._close_sent:
+            return
+        for p in packets:
+            try:
+                self._t.write(p)
+                self._last_send = time.monotonic()
+            except Exception:  # noqa: BLE001 - shutting down: the robot's watchdog is the backstop
                 return
-            for p in packets:
-                try:
-                    self._t.write(p)
-                    self._last_send = time.monotonic()
-                except Exception:  # noqa: BLE001 - shutting down: the robot's watchdog is the backstop
-                    return
-                if p == self._close_packet:
-                    self._close_sent = True
-            if isinstance(self._t, SerialTransport):
-                self._t.flush()
+            if p == self._close_packet:
+                self._close_sent = True
+        if isinstance(self._t, SerialTransport):
+            self._t.flush()
+
+    def halt(self) -> None:
+        """STOP, ENABLE 0, CLOSE at once, for a signal handler in the thread that may be
+        sending: it never waits on the send lock (held by the interrupted thread, a helper
+        thread sends them as soon as that send is done). Never raises; the session is over
+        (later sends raise LinkLostError); :meth:`close` still releases the rest."""
+        if self._send_lock.acquire(blocking=False):
+            try:
+                self._write_final(FINAL)
+            finally:
+                self._send_lock.release()
+        elif self._opened:
+            threading.Thread(target=self._best_effort, args=FINAL, daemon=True).start()
 
     # ------------------------------------------------------------------ shutdown
     def close(self) -> None:
@@ -624,7 +673,7 @@ class P3atLink:
             if th.name == "p3at-pulse" and th is not threading.current_thread():
                 th.join(timeout=1.0)
         if self._opened:
-            self._best_effort(codec.stop_cmd(), codec.enable_cmd(False), codec.close_cmd())
+            self._best_effort(*FINAL)
         for th in self._threads:
             if th is not threading.current_thread():
                 th.join(timeout=1.0)

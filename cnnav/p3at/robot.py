@@ -2,24 +2,31 @@
 :class:`~cnnav.p3at.link.P3atLink`.
 
 Action ``act(Action(rotation_deg, forward_m))``, driven with velocity commands closed on
-odometry (:mod:`cnnav.p3at.motion`; MobileSim's MOVE and HEAD are proportional controllers
-with tails of many seconds):
+odometry and planned for the robot's own limits (:mod:`cnnav.p3at.motion`: its CONFIG packet's
+accelerations unless the config sets them, the command lag; MobileSim's MOVE and HEAD are
+proportional controllers with tails of many seconds):
     1. rotate: RVEL toward the odometric heading + ``rotation_deg`` (unwrapped: the robot turns
-       the commanded way) at up to ``link.turn_deg_s``, slowing down on the braking curve of
-       ``link.decel_deg_s2``; done within half of ``link.heading_tol_deg``;
-    2. drive: VEL toward ``forward_m`` along the heading at up to ``link.speed_mm_s``, braking
-       at ``link.decel_mm_s2``; done within half of ``link.distance_tol_mm`` with both wheels
-       below ``link.still_mm_s``;
-    either gives up with a STOP when it makes no progress for ``link.stall_s`` (blocked) or after
-    ``link.action_timeout_s`` plus twice its nominal duration; on MobileSim an action of the
-    default size takes about 1.5 s;
+       the commanded way) at up to ``link.turn_deg_s``, each command the fastest from which the
+       robot still stops on the goal (it never reverses, unless it went past by more than the
+       tolerance); done within ``link.heading_tol_deg`` past or half of it short;
+    2. drive: VEL toward ``forward_m`` along the heading at up to ``link.speed_mm_s``, planned
+       the same way; done within ``link.distance_tol_mm`` past or half of it short, with both
+       wheels below ``link.still_mm_s``; ``_drive`` also drives backwards (a negative
+       distance);
+    either ends with a STOP when it makes no progress for ``link.stall_s`` -- blocked if the
+    robot reported a stall (a real block: a contact), else oscillation or not moving -- or
+    after ``link.action_timeout_s`` plus twice its nominal duration. An action that ends
+    outside the tolerance without a real block logs one warning; :attr:`tally` counts them
+    (``motion_summary()``: result.json's ``link``). ``turned_deg`` is the odometric rotation,
+    ``moved_m`` the net displacement along the heading;
     3. wait for every sonar to report again (``link.sonar_fresh_s``); the moving target steps.
     Any STALL or BUMPER bit in a SIP during the action sets ``collided``; ``new_contact`` is
     its rising edge (collided after an action, or a reset, without): the robot reports bumps,
     not contacts, so two touches within one action, or a contact that ends and begins again
     between two colliding actions, count as one. The active target is
     checked against the pose after every SIP, like the simulator's sub-steps. Any exception
-    (including Ctrl-C) inside ``act`` sends STOP before it propagates.
+    inside ``act`` sends STOP before it propagates; SIGINT and SIGTERM, while the robot is
+    open, first send STOP, ENABLE 0 and CLOSE (:mod:`cnnav.p3at.exits`).
 
 Observation ``sense() -> Reading``:
     ``sonar``: the last range of every ring sonar (the robot reports only the sonars fired since
@@ -49,8 +56,18 @@ import numpy as np
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.p3at import codec
+from cnnav.p3at.exits import HaltOnSignal
 from cnnav.p3at.link import LinkState, P3atLink
-from cnnav.p3at.motion import along_mm, approach_speed, predict_remaining
+from cnnav.p3at.motion import (
+    Axis,
+    MotionTally,
+    PhaseEnd,
+    ProgressWindow,
+    along_mm,
+    nominal_s,
+    plan_speed,
+    travel_after,
+)
 from cnnav.robot.interface import Action, Pose, Reading, Robot, RobotClosedError, wrap_deg
 from cnnav.robot.reading import assemble_reading
 from cnnav.robot.targets import Point, TargetQueue
@@ -117,6 +134,10 @@ class P3atRobot(Robot):
         self._t0 = time.monotonic()
         self._last = (False, False, (), 0.0, 0.0)
         self._static = None  # pymunk space of the arena, for occlusion and the moving target
+        self.phase_ends: list[PhaseEnd] = []  # how the current action's motions ended
+        self.tally = MotionTally()
+        # SIGINT / SIGTERM: STOP, ENABLE 0, CLOSE before anything else (cnnav.p3at.exits)
+        self._signals = HaltOnSignal(link.halt).install()
 
     # ------------------------------------------------------------------ interface
     def reset(
@@ -150,6 +171,7 @@ class P3atRobot(Robot):
         self._t0 = time.monotonic()
         self._last = (False, False, (), 0.0, 0.0)
         self.pose_log.clear()
+        self.tally = MotionTally()
         self._fresh_sonars(link.latest().count - 1)
         link.take_bumps()
         return self.sense()
@@ -176,6 +198,8 @@ class P3atRobot(Robot):
         tq = self._targets
         n_found = len(tq.found)
         self.link.take_bumps()
+        self.phase_ends.clear()
+        t0, start = time.monotonic(), self.link.latest()
         try:
             turned = self._rotate(rotation_deg, then_drive=forward_m > 0)
             moved = self._drive(forward_m)
@@ -184,6 +208,7 @@ class P3atRobot(Robot):
         except BaseException:
             self.link.stop_motion()
             raise
+        self._judge(action, start.odometry, last.odometry, moved, time.monotonic() - t0)
         collided = bool(self.link.take_bumps() & COLLISION_BITS)
         if self.arena.moving is not None:
             tq.move(self._rng, self._is_free)
@@ -198,6 +223,7 @@ class P3atRobot(Robot):
         if self._closed:
             return
         self._closed = True
+        self._signals.uninstall()
         self.link.close()
 
     @property
@@ -205,6 +231,31 @@ class P3atRobot(Robot):
         return self._closed
 
     # ------------------------------------------------------------------ extras
+    def motion_summary(self) -> dict:
+        """How the actions since the reset were driven (:class:`MotionTally`), for
+        result.json and the log."""
+        return self.tally.to_json()
+
+    def _judge(self, action: Action, start: codec.Odometry, end: codec.Odometry,
+               moved_m: float, seconds: float) -> None:
+        """Count the action in :attr:`tally`; one warning if it ended outside the tolerance
+        without a real block (stall bits, no motion) to explain it."""
+        cfg = self.cfg
+        heading_err = wrap_deg(end.theta_deg - start.theta_deg - action.rotation_deg)
+        distance_err = (moved_m - action.forward_m) * 1000.0 if action.forward_m > 0 else 0.0
+        ends = tuple(self.phase_ends)
+        blocked = any(p.reason == "blocked" for p in ends)
+        outside = abs(heading_err) > cfg.heading_tol_deg or abs(distance_err) > cfg.distance_tol_mm
+        self.tally.add(ends, heading_err, distance_err, seconds, blocked, outside)
+        if outside and not blocked:
+            why = "; ".join(f"{p.what}: {p.reason}" for p in ends if p.reason != "done")
+            log.warning(
+                "action %d (rotate %.1f deg, drive %.3f m) ended outside +-%g deg / +-%g mm: "
+                "heading %+.1f deg, distance %+.0f mm off%s", self.tally.actions,
+                action.rotation_deg, action.forward_m, cfg.heading_tol_deg, cfg.distance_tol_mm,
+                heading_err, distance_err, f" ({why})" if why else "",
+            )  # fmt: skip
+
     def odometry(self) -> Pose:
         """The odometric pose in the arena frame (after :meth:`reset`)."""
         self._require_reset()
@@ -226,9 +277,9 @@ class P3atRobot(Robot):
             return 0.0
         end = self._servo(
             lambda s: goal - s.odometry.theta_deg,
+            lambda s: s.omega_deg_s,
             codec.rvel_cmd,
-            top=cfg.turn_deg_s,
-            decel=cfg.decel_deg_s2,
+            self.link.limits.rot,
             floor=cfg.min_turn_deg_s,
             tol=cfg.heading_tol_deg,
             min_progress=1.0,
@@ -237,92 +288,112 @@ class P3atRobot(Robot):
         )
         return end.odometry.theta_deg - start.odometry.theta_deg
 
-    def _drive(self, forward_m: float) -> float:
-        """Drive ``forward_m`` along the heading (VEL, closed on the odometric displacement
-        along the heading at the start); returns the odometric path length [m]."""
+    def _drive(self, distance_m: float) -> float:
+        """Drive ``distance_m`` along the heading (VEL, closed on the odometric displacement
+        along the heading at the start; negative: backwards); returns the net displacement
+        along that heading [m] (signed)."""
         cfg = self.cfg
-        mm = forward_m * 1000.0
-        if mm <= cfg.distance_tol_mm / 2:
+        mm = distance_m * 1000.0
+        if abs(mm) <= cfg.distance_tol_mm / 2:
             return 0.0
         start = self.link.latest()
-        path = [0.0, start.odometry]
-
-        def remaining(s: LinkState) -> float:
-            o, p = s.odometry, path[1]
-            if s.count > start.count and o is not p:
-                path[0] += math.hypot(o.x_mm - p.x_mm, o.y_mm - p.y_mm)
-                path[1] = o
-            return mm - along_mm(start.odometry, o)
-
-        self._servo(
-            remaining,
+        end = self._servo(
+            lambda s: mm - along_mm(start.odometry, s.odometry),
+            lambda s: s.v_mm_s,
             codec.vel_cmd,
-            top=cfg.speed_mm_s,
-            decel=cfg.decel_mm_s2,
+            self.link.limits.trans,
             floor=cfg.min_speed_mm_s,
             tol=cfg.distance_tol_mm,
             min_progress=5.0,
             rest=True,
             what=f"move by {mm:.0f} mm",
         )
-        return path[0] / 1000.0
+        return along_mm(start.odometry, end.odometry) / 1000.0
 
     def _servo(
         self,
         remaining: Callable[[LinkState], float],
+        speed: Callable[[LinkState], float],
         command: Callable[[int], bytes],
+        axis: Axis,
         *,
-        top: float,
-        decel: float,
         floor: float,
         tol: float,
         min_progress: float,
         rest: bool,
         what: str,
     ) -> LinkState:
-        """Drive ``remaining(state)`` (signed, in the command's unit) to zero: after every SIP
-        send ``command(speed)`` with :func:`~cnnav.p3at.motion.approach_speed`; within half of
-        ``tol`` send 0 and, with ``rest``, wait for the wheels to stop (a coast out of the band
-        is driven back). Checks the active target after every SIP. STOP when ``remaining``
-        shrinks by less than ``min_progress`` in ``stall_s`` (blocked) or after
-        ``action_timeout_s`` plus twice the nominal duration. Returns the last state."""
-        link, cfg = self.link, self.cfg
+        """Drive ``remaining(state)`` (signed, in the command's unit) to zero; ``speed(state)``
+        is the robot's measured speed. After every SIP send ``command(speed)`` planned by
+        :func:`~cnnav.p3at.motion.plan_speed` for the robot's ``axis`` limits and the
+        command lag, never away from the goal; creep at ``floor`` onto a goal the robot
+        stopped short of; done within ``tol`` / 2 of it (half the tolerance: MobileSim's
+        THPOS is in whole degrees), with ``rest``: at rest (else once where it will stop is
+        within it). Past it by more, at rest, it is driven back (a reversal, counted). Checks the active target after every SIP. Without
+        progress of ``min_progress`` in ``stall_s`` it ends with a STOP (:func:`no_progress`
+        tells a block from oscillation), and after ``action_timeout_s`` plus twice the nominal
+        duration. Appends its :class:`PhaseEnd` to ``phase_ends``; returns the last state."""
+        link, cfg, lag = self.link, self.cfg, self.link.limits.lag_s
         st = link.latest()
-        e = ahead = remaining(st)
-        deadline = time.monotonic() + cfg.action_timeout_s + 2.0 * abs(e) / top
-        mark_t, mark_e = time.monotonic(), abs(e)
+        e = remaining(st)
+        ahead = 1.0 if e >= 0 else -1.0  # the goal's side: a plan never commands away from it
+        band = tol / 2
+        t0 = time.monotonic()
+        deadline = t0 + cfg.action_timeout_s + 2.0 * nominal_s(abs(e), axis)
+        window = ProgressWindow(t0, abs(e), stall_s=cfg.stall_s, blocked_s=cfg.blocked_s,
+                                min_progress=min_progress, still_mm_s=cfg.still_mm_s)
         sent: int | None = None
+        zero_at = st.count  # the SIP after which the last command was sent
+        reversals = 0
+        reason = "done"
         while True:
-            arrived = abs(e) <= tol / 2 and abs(ahead) <= tol / 2
-            if arrived and (not rest or st.still_mm_s <= cfg.still_mm_s):
+            r, v = e * ahead, speed(st) * ahead  # r > 0: short of the goal
+            prev = (sent or 0) * ahead
+            if rest:  # at rest with 0 acting (the lag passed since it was sent)
+                settled = (st.still_mm_s <= cfg.still_mm_s and sent == 0
+                           and (st.count - zero_at) * cfg.cycle_s >= lag)
+            else:  # where it stops, once 0 acts, is within the tolerance
+                r_end = r - travel_after(0.0, v, prev, axis, lag, cfg.cycle_s)
+                settled = abs(r_end) <= band
+            if abs(r) <= band and settled:
                 if sent != 0:
                     link.send(command(0))
-                return st
-            speed = 0 if arrived else round(
-                approach_speed(ahead, top=top, decel=decel, floor=floor, cycle_s=cfg.cycle_s)
-            )
-            if speed != sent:
-                link.send(command(speed))
-                sent = speed
-            prev, before = st, e
+                break
+            if r < -band and abs(v) < floor:  # past it, at rest: back onto it (a reversal)
+                ahead, reversals, r, v, prev = -ahead, reversals + 1, -r, -v, -prev
+            if r <= band:
+                u = 0.0
+            else:  # planned for the lag after now: the SIP it starts from is ``late`` old
+                late = (time.monotonic() - st.time_s) / link.sip_period_s * cfg.cycle_s
+                u = plan_speed(r, v, prev, axis, lag_s=lag + min(late, cfg.cycle_s),
+                               cycle_s=cfg.cycle_s)
+                if u < floor and abs(v) < floor:  # stopped short of the goal: creep onto it
+                    u = floor
+            out = round(u * ahead)
+            if out != sent:
+                link.send(command(out))
+                sent, zero_at = out, st.count
+            prev_st = st
             for s in link.wait_new(st.count, 0.5):
                 st = s
                 e = remaining(s)
                 pose = self._odometry_pose(s)
                 self._targets.check(pose.x, pose.y)
-            if st.count > prev.count:  # where the robot's momentum takes it in the next cycle
-                ahead = predict_remaining(e, before, st.count - prev.count)
             now = time.monotonic()
-            if mark_e - abs(e) >= min_progress or arrived:
-                mark_t, mark_e = now, abs(e)
-            elif now - mark_t > cfg.stall_s:
-                log.info("%s: no progress for %.1f s: blocked, STOP", what, now - mark_t)
+            if st is prev_st:
+                continue
+            if (why := window.update(now, st.sip, abs(e), arrived=abs(e) <= band)) is not None:
+                reason = why
+                log.info("%s: no progress: %s, STOP", what, why)
                 link.send(codec.stop_cmd())
-                return st
+                break
             if now > deadline:
-                log.warning("%s: not done in time, STOP", what)
+                reason = "timeout"
+                log.info("%s: not done in time, STOP", what)
                 link.send(codec.stop_cmd())
-                return st
+                break
+        self.phase_ends.append(PhaseEnd(what, reason, e, tol, reversals))
+        return st
 
     def _wait_still(self, timeout: float) -> LinkState:
         """The first state with both wheels at rest (or the last one after ``timeout`` [s])."""

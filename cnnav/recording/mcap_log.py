@@ -459,6 +459,11 @@ class McapRecorder:
         for row in rows:
             self.record_row(row)
 
+    def add_metadata(self, name: str, data: dict) -> None:
+        """A metadata record ``name`` of key/value strings (e.g. how a robot's link drove the
+        actions, at the end of a run)."""
+        self._w.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def close(self) -> None:
         """Finish the file (summary, footer); idempotent."""
         if self._closed:

@@ -170,7 +170,7 @@ def test_an_exception_in_the_control_loop_leaves_the_robot_stopped(mobilesim, co
         with open_robot("mobilesim", config, three_rooms, host=host) as robot:
             robot.reset(rng=np.random.default_rng(0))
             robot.link.send(codec.vel_cmd(300))
-            assert until(lambda: emu.snapshot().v_mm_s > 250, 1.0)
+            assert until(lambda: emu.snapshot().v_mm_s > 250, 2.0)  # 300 mm/s^2, 0.2 s lag
             raise RuntimeError("controller bug")
     assert until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
     s = emu.snapshot()
@@ -181,27 +181,29 @@ def test_an_exception_in_the_control_loop_leaves_the_robot_stopped(mobilesim, co
     assert emu.snapshot().pose == rest  # and it stays there
 
 
-def test_ctrl_c_during_an_action_stops_the_robot(mobilesim, config, three_rooms):
+def test_ctrl_c_during_an_action_sends_stop_enable_0_and_close_at_once(mobilesim, config,
+                                                                       three_rooms):
     emu, host = mobilesim
     robot = open_robot("mobilesim", config, three_rooms, host=host)
     try:
         robot.reset(rng=np.random.default_rng(0))
-        timer = threading.Timer(0.4, _thread.interrupt_main)
+        timer = threading.Timer(0.6, _thread.interrupt_main)
         timer.start()
         with pytest.raises(KeyboardInterrupt):
-            robot.act(Action(0.0, 1.0))  # 2.5 s of driving, interrupted
+            robot.act(Action(0.0, 1.0))  # 4 s of driving, interrupted
 
-        def after_move() -> tuple[int, ...]:
+        def after_move() -> tuple[int, ...]:  # what came after the last VEL, PULSEs aside
             cmds = emu.snapshot().commands
-            return cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.VEL)) :]
+            return tuple(c for c in cmds[len(cmds) - cmds[::-1].index(int(codec.Cmd.VEL)) :]
+                         if c != int(codec.Cmd.PULSE))
 
-        assert until(lambda: STOP in after_move(), 1.0)  # act's own STOP ...
-        assert CLOSE not in after_move()  # ... before any close
-        assert until(lambda: not emu.snapshot().moving, 1.0)
-        assert emu.snapshot().open
+        # the robot's signal handler, before the interrupt reached the loop
+        assert until(lambda: after_move()[:3] == (STOP, ENABLE, CLOSE), 1.0)
+        assert until(lambda: not emu.snapshot().open, 1.0)
+        assert until(lambda: not emu.snapshot().moving, 1.5)
     finally:
         robot.close()
-    assert until(lambda: _ends_safely(emu.snapshot().commands), 1.0)
+    assert after_move()[3:] == ()  # and nothing after CLOSE
 
 
 def test_silent_robot_is_a_lost_link(mobilesim, config, three_rooms):
@@ -325,7 +327,8 @@ def test_sim_stat_wants_its_argument_and_close_hangs_up_on_mobilesim(
 
 
 def test_an_idle_client_is_timed_out_and_the_next_one_told_plainly(emulators, config, three_rooms):
-    emu = emulators(config, three_rooms, idle_s=0.6)
+    """One client at a time on a robot's line (arcos); MobileSim serves more (below)."""
+    emu = emulators(config, three_rooms, idle_s=0.6, profile="arcos")
     port = emu.serve_tcp(0)
     idle = socket.create_connection(("127.0.0.1", port))  # connects, then says nothing
     try:
@@ -335,6 +338,57 @@ def test_an_idle_client_is_timed_out_and_the_next_one_told_plainly(emulators, co
         assert emu.refused == 1
         assert until(lambda: idle.recv(10) == b"", 1.5)  # the idle client was let go ...
         with P3atLink.tcp(f"127.0.0.1:{port}", config.link) as link:  # ... and the next served
-            assert link.info.subclass == "p3at"
+            assert link.info.subclass == "p3at-sh"
     finally:
         idle.close()
+
+
+def test_a_second_client_gets_a_second_robot_at_home(emulators, config, three_rooms):
+    emu = emulators(config, three_rooms, speed=4.0)
+    host = f"127.0.0.1:{emu.serve_tcp(0)}"
+    home = three_rooms.start_pose()
+    with P3atLink.tcp(host, config.link) as first:
+        first.send(codec.vel_cmd(200))
+        assert until(lambda: emu.snapshot(0).pose.distance_to(home.x, home.y) > 0.05, 2.0)
+        with P3atLink.tcp(host, config.link) as second:  # AMRISim: a second robot at home
+            assert emu.robots == 2 and emu.refused == 0
+            assert second.wait_new(second.latest().count, 1.0)
+            assert emu.snapshot(1).pose == home and emu.snapshot(1).open
+            assert emu.snapshot(0).moving  # the first goes on
+        assert until(lambda: not emu.snapshot(1).open, 1.0)
+    assert until(lambda: not emu.snapshot(0).open, 1.0)
+
+
+def test_mobilesim_warns_after_2_s_of_silence_and_keeps_the_client_for_18_s(emulators, config,
+                                                                            three_rooms):
+    emu = emulators(config, three_rooms, speed=20.0)  # 18 s of its time: 0.9 s of ours
+    sock, rx = _raw_synced(emu.serve_tcp(0))
+    try:
+        time.sleep(1.0)  # 20 s of silence
+        s = emu.snapshot()
+        assert s.watchdog_trips == 1 and s.open  # a warning after 2 s, still served
+        assert codec.SIP_TYPES & set(_types(sock, rx, 0.2))  # SIPs still come
+        assert emu.idle_s == 60.0  # AMRISim lets a silent client go after a minute
+    finally:
+        sock.close()
+
+
+def test_the_link_reads_the_robots_limits_and_sends_the_configs_overrides(emulators, config,
+                                                                          three_rooms):
+    emu = emulators(config, three_rooms, speed=4.0)
+    host = f"127.0.0.1:{emu.serve_tcp(0)}"
+    with P3atLink.tcp(host, config.link) as link:  # the defaults: the robot's accelerations
+        reported = link.robot_motion
+        assert (reported.trans_acc, reported.trans_decel, reported.rot_acc, reported.rot_decel) \
+            == (300, 300, 100, 100)  # AMRISim's session settings, in its CONFIG packet
+        assert (reported.trans_vel_max, reported.rot_vel_max) == (3000, 150)  # before SETV, SETRV
+        lim = link.limits
+        assert (lim.trans.decel, lim.rot.decel, lim.trans.top, lim.rot.top) == (300, 100, 500, 180)
+        assert lim.source == "CONFIG" and lim.lag_s == 0.2
+    assert int(codec.Cmd.SETA) not in emu.snapshot().commands  # nothing overridden
+    over = _fast(config, decel_mm_s2=600.0, accel_deg_s2=50.0).link
+    with P3atLink.tcp(host, over) as link:
+        assert link.limits.trans.decel == 600 and link.limits.rot.accel == 50
+        assert (link.robot_motion.trans_decel, link.robot_motion.rot_acc) == (300, 100)
+        assert until(lambda: emu.controller._base.dyn.decel_mm_s2 == 600.0, 1.0)  # SETA -600
+        assert emu.controller._base.dyn.accel_deg_s2 == 50.0  # SETRA 50

@@ -152,7 +152,8 @@ def test_ctrl_c_stops_a_real_robot_at_once(emulators, corridor_free, tmp_path):
         elapsed = time.monotonic() - t0
         assert result.stop_reason == "interrupted" and result.actions == 0
         assert elapsed < 3.0  # the 2 m move alone takes 5 s at 400 mm/s
-        time.sleep(0.3)
+        assert result.error is None  # interrupted, not a lost link
+        assert until(lambda: not emu.snapshot().moving, 1.5)  # braking at 600 mm/s^2
         state = emu.snapshot()
-        assert not state.commanded and abs(state.v_mm_s) < 20
         assert state.pose.distance_to(start.x, start.y) < 1.0
+        assert not state.open and not state.motors_on  # the signal closed the session at once

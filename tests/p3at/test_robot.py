@@ -4,7 +4,7 @@ and a short run that sees the sonars change, finds a target and hits a wall."""
 from __future__ import annotations
 
 import math
-import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +14,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.errors import CnnavError
 from cnnav.p3at import open_robot
 from cnnav.p3at.codec import Odometry
+from cnnav.p3at.motion import nominal_s
 from cnnav.p3at.robot import odometry_pose
 from cnnav.robot.conformance import check_robot
 from cnnav.robot.interface import Action, Pose
@@ -75,43 +76,92 @@ def test_serial_path_over_a_pty(emulators, config, three_rooms):
 
 
 def test_a_short_run_over_tcp(emulators, config, corridor):
-    # six times real time; blocked (no progress) after 0.5 s of wall time, not 1 s
-    config = config.model_copy(update={"link": config.link.model_copy(update={"stall_s": 0.5})})
     emu = emulators(config, corridor, speed=6.0)
     port = emu.serve_tcp(0)
     with open_robot("mobilesim", config, corridor, host=f"127.0.0.1:{port}") as robot:
         r = robot.reset(rng=np.random.default_rng(0), targets=[1, 2])
         assert r.active_target == 1 and r.target_detected
         assert r.target_phase_deg == pytest.approx(0.0, abs=0.5)
-        fronts, found, times = [r.d_front], [], []
+        fronts, found, sips = [r.d_front], [], []
         for _ in range(3):
-            t = time.monotonic()
+            count = robot.link.latest().count
             robot.act(Action(0.0, 0.25))
-            times.append(time.monotonic() - t)
+            sips.append(robot.link.latest().count - count)
             r = robot.sense()
             fronts.append(r.d_front)
             found += r.targets_found
             assert not r.collided
             sip = robot.link.latest().sip  # MobileSim's SIP: 16 sonars, then 16 more bytes
             assert [n for n, _ in sip.sonars] == list(range(16)) and len(sip.extra) == 16
-        assert np.diff(fronts) == pytest.approx([-0.25] * 3, abs=0.02)  # the wall comes closer
+        assert np.diff(fronts) == pytest.approx([-0.25] * 3, abs=0.012)  # the wall comes closer
         assert found == [1] and r.active_target == 2
-        assert _near(r.pose, Pose(1.75, 1.5, 0.0), 0.005)
+        assert _near(r.pose, Pose(1.75, 1.5, 0.0), 0.015)  # three moves within 5 mm each
         assert robot.pose_log[-1].truth == r.pose  # MobileSim: the pose is SIM_STAT's
         assert r.pose.distance_to(robot.odometry().x, robot.odometry().y) < 0.005
-        assert max(times) < 0.5  # 0.25 m in ~1 s of the robot's time (0.17 s at speed 6)
+        # 0.25 m at 300 mm/s^2 up, 300 planned down, 0.2 s lag: ~1.9 s of the robot's time
+        assert max(sips) * 0.1 <= nominal_s(250.0, robot.link.limits.trans) + 0.8
+        before = r.pose
         robot.act(Action(0.0, 1.5))  # into the wall at x = 2.95
         r = robot.sense()
         assert r.collided and r.moved_m < 1.0  # MobileSim: stall bits, never a bumper
-        assert r.pose.x + 0.313 == pytest.approx(2.95, abs=0.02)  # the body's nose at the wall
+        assert r.pose.x + 0.313 == pytest.approx(2.95 - 0.010, abs=0.002)  # 10 mm short
+        assert r.moved_m == pytest.approx(r.pose.x - before.x, abs=0.003)  # net displacement
         assert r.new_contact  # bumps after an action without: a contact event
+        assert robot.tally.blocked == 1 and robot.tally.outside == 0  # a block, not a failure
         robot.act(Action(0.0, 0.25))  # pressing on: in contact again, the same contact
         r = robot.sense()
-        assert r.collided and not r.new_contact
+        assert r.collided and not r.new_contact and r.moved_m == pytest.approx(0.0, abs=0.001)
         robot.act(Action(180.0, 0.0))
         r = robot.sense()
-        assert r.d_front > 1.5  # facing back into the room (its corners brushed the wall)
+        assert r.d_front > 1.5  # facing back into the room (its corners swept through the wall)
         assert r.target_phase_deg is not None and r.target_phase_deg < 0  # target 2 to the right
+
+
+def test_the_corner_trap(emulators, config, corridor, caplog):
+    """Stage never refuses a rotation, so turning by a wall swings a corner of the body into
+    it; then every translation collides: the moves are blocked (a contact, no warning) until
+    a rotation frees the body. AMRISim traps the robot so (issue 25)."""
+    start = Pose(2.36, 1.5, 0.0)
+    emu = emulators(config, corridor, speed=6.0, start_pose=start)
+    with open_robot("mobilesim", config, corridor,
+                    host=f"127.0.0.1:{emu.serve_tcp(0)}") as robot:
+        robot.reset(rng=np.random.default_rng(0), pose=start)
+        robot.act(Action(0.0, 0.25))  # to 27 mm from the wall
+        assert robot.phase_ends[-1].reason == "done" and not robot.sense().collided
+        caplog.clear()
+        robot.act(Action(45.0, 0.25))  # the front right corner turns 36 mm out: into the wall
+        r = robot.sense()
+        assert [p.reason for p in robot.phase_ends] == ["done", "blocked"]
+        assert r.collided and abs(r.turned_deg - 45.0) <= 2.0 and r.moved_m == 0.0
+        robot.act(Action(-20.0, 0.25))  # still in the wall: stuck
+        assert robot.phase_ends[-1].reason == "blocked" and robot.sense().moved_m == 0.0
+        robot.act(Action(155.0, 0.25))  # turned away, the body is free again
+        r = robot.sense()
+        assert robot.phase_ends[-1].reason == "done" and r.moved_m == pytest.approx(0.25, abs=0.01)
+        assert robot.tally.blocked == 2 and robot.tally.outside == 0
+        assert not [rec for rec in caplog.records if rec.levelname == "WARNING"]
+
+
+def test_an_action_outside_tolerance_warns_once_and_is_counted(emulators, config, corridor_free,
+                                                               caplog):
+    """A robot that does not follow its commands (motors off behind the link's back): no stall
+    bit, no motion: "not moving", not a block. One warning for the action, counted."""
+    cfg = config.model_copy(update={"link": config.link.model_copy(update={"stall_s": 0.5})})
+    emu = emulators(cfg, corridor_free, speed=4.0)
+    with open_robot("mobilesim", cfg, corridor_free,
+                    host=f"127.0.0.1:{emu.serve_tcp(0)}") as robot:
+        robot.reset(rng=np.random.default_rng(0))
+        with emu._lock:
+            emu.controller.motors_on = False
+        caplog.clear()
+        robot.act(Action(30.0, 0.25))
+        warnings = [rec.getMessage() for rec in caplog.records if rec.levelname == "WARNING"]
+        assert len(warnings) == 1 and "ended outside" in warnings[0]
+        assert "not moving" in warnings[0] and "heading -30.0 deg" in warnings[0]
+        summary = robot.motion_summary()
+        assert (summary["outside_tolerance"], summary["not_moving"], summary["blocked"]) == (1, 2, 0)
+        assert summary["largest_heading_error_deg"] == 30.0
+        assert summary["largest_distance_error_mm"] == 250.0
 
 
 def test_odometry_pose_when_true_pose_is_off(emulators, config, corridor):
@@ -148,29 +198,36 @@ def test_open_robot_argument_errors(config, three_rooms, kind, kw, message):
 
 
 @pytest.mark.parametrize("profile", ["mobilesim", "arcos"])
-def test_actions_end_on_their_goal_at_rest_within_two_seconds(emulators, config, corridor_free,
-                                                              profile):
-    """Velocity control closed on odometry: MobileSim's proportional MOVE took ~14 s for
-    250 mm and was counted done 10 mm short, the rest creeping into the next rotation;
-    whole-degree THPOS left rotations ~1 deg short after a 1 s 'no progress' STOP."""
-    # three times real time, not six: the robot's time per action is the same at any speed
-    # while the client answers every SIP in time (-83 deg on arcos: 2.0 s, at the limit, at
-    # speeds 2 to 10), and one SIP answered late makes it 2.1 s; at speed 3 a late answer is
-    # one 33 ms after its SIP, not 17 ms (a loaded 2-core machine made the latter, rarely)
-    emu = emulators(config, corridor_free, speed=3.0, profile=profile)
+def test_actions_end_within_tolerance_without_reversing_in_the_time_the_dynamics_allow(
+        emulators, config, corridor_free, profile):
+    """Velocity control planned for the robot's limits: on AMRISim's P3-AT (43 deg/s at most,
+    ~100 deg/s^2, 300 mm/s^2 up and 600 down, 0.1-0.2 s lag) the earlier control (180 deg/s,
+    720 deg/s^2, 1,500 mm/s^2) overshot, reversed and read its oscillation as a block."""
+    # the robot's time is counted in SIPs; three times real time (the client answers in time)
+    lag = {} if profile == "mobilesim" else {"lag_s": 0.05}  # the firmware's, over TCP here
+    cfg = config.model_copy(update={"link": config.link.model_copy(update=lag)})
+    emu = emulators(cfg, corridor_free, speed=3.0, profile=profile)
     host = f"127.0.0.1:{emu.serve_tcp(0)}"
-    with open_robot("mobilesim", config, corridor_free, host=host) as robot:
+    with open_robot("mobilesim", cfg, corridor_free, host=host) as robot:
         robot.simulator = profile == "mobilesim"  # the firmware has no SIM_* commands
         robot.reset(rng=np.random.default_rng(0))
-        for rot in (-83.0, 37.0, 4.0):
+        lim = robot.link.limits
+        for rot in (-83.0, 37.0, 4.0, -12.0):
             before, count = emu.snapshot().pose, robot.link.latest().count
             robot.act(Action(rot, 0.25))
             robot_s = (robot.link.latest().count - count) * 0.1  # SIPs: the robot's time
             after = emu.snapshot().pose
             turn_err = math.remainder(after.theta_deg - before.theta_deg - rot, 360)
             move_err = after.distance_to(before.x, before.y) - 0.25
+            # the fastest motions its limits allow, at the tops it reaches (43 deg/s on AMRISim)
+            rot_axis = replace(lim.rot, top=min(lim.rot.top, 43.0 if robot.simulator else 360))
+            allowed = (nominal_s(abs(rot), rot_axis) + nominal_s(250.0, lim.trans)
+                       + 4 * lim.lag_s + 1.0)  # two lags a motion; coming to rest, the sonars
             print(f"{profile} {rot}: turn error {turn_err:+.2f} deg, move error "
-                  f"{1000 * move_err:+.1f} mm, {robot_s:.1f} s of the robot's time")
-            assert abs(turn_err) <= 2.0 and abs(move_err) <= 0.010 and robot_s <= 2.0
+                  f"{1000 * move_err:+.1f} mm, {robot_s:.1f} s of the robot's time "
+                  f"(allowed {allowed:.1f} s)")
+            assert abs(turn_err) <= 2.0 and abs(move_err) <= 0.010 and robot_s <= allowed
             robot.link.wait_new(robot.link.latest().count + 1, 1.0)  # two cycles later ...
             assert emu.snapshot().pose == after  # ... nothing creeps on
+        t = robot.tally
+        assert (t.reversals, t.oscillations, t.outside, t.blocked) == (0, 0, 0, 0)
