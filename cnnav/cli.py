@@ -263,6 +263,27 @@ def _robot(kind: RobotKind, port: str | None, baud: int, host: str | None):
     return RobotSpec(kind=str(kind), port=port, baud=baud, host=host)
 
 
+@contextlib.contextmanager
+def _robot_signals(bot):
+    """On a robot: SIGINT and SIGTERM stop the run as a Ctrl-C does, and the yielded dict's
+    ``signal`` tells which came (the robot, :mod:`cnnav.p3at.exits`, is stopped first); on
+    the simulator nothing changes."""
+    if bot.simulated:
+        yield {"signal": None}
+        return
+    from cnnav.jobs.executor import stop_signals
+
+    with stop_signals() as got:
+        yield got
+
+
+def _exit_code(got: dict) -> int:
+    """128 + the signal that stopped a run (SIGINT: 130, SIGTERM: 143)."""
+    import signal
+
+    return 128 + (got["signal"] or signal.SIGINT)
+
+
 def _config(path: Path | None, overrides: list[str] | None, seed: int | None = None):
     sets = list(overrides or [])
     if seed is not None:
@@ -370,7 +391,7 @@ def learn_cmd(
     cfg = None if resume is not None else _config(config, sets)
     total = cfg.learning.max_actions if cfg else None
     bot = _robot(robot, port, baud, host)
-    with _LearnProgress(total, quiet) as bar:
+    with _LearnProgress(total, quiet) as bar, _robot_signals(bot) as got:
         path, summary = run_learn(cfg, out, resume=resume, resume_overrides=sets, progress=bar,
                                   log=not no_log, robot=bot)
     status = "interrupted, saved" if summary.stop_reason == "interrupted" else "done"
@@ -384,7 +405,7 @@ def learn_cmd(
     if summary.diagnostics is not None:
         typer.echo(summary.diagnostics.digest())
     if summary.stop_reason == "interrupted":
-        raise typer.Exit(130)
+        raise typer.Exit(_exit_code(got))
 
 
 class _LearnProgress:
@@ -493,12 +514,21 @@ def test_cmd(
     spec = build_test_spec(cfg, policy=str(policy), sequence=sequence, model=model,
                            arena_path=arena, heading=heading, scenario=str(scenario))
     bot = _robot(robot, port, baud, host)
-    path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
+    with _robot_signals(bot) as got:
+        path, r = run_test(cfg, spec, out, log=not no_log, robot=bot)
     status = "finished" if r.finished else f"UNFINISHED ({r.stop_reason})"
     seq = ",".join(str(i) for i in r.spec.sequence)
     typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): "
                f"{counted(r.actions, 'action')}, {counted(r.collisions, 'collision')} "
                f"({counted(r.contact_actions, 'action')} in contact), {status} -> {path}")
+    if r.link is not None:
+        link = r.link
+        typer.echo(f"link: {link['s_per_action']:.2f} s per action, "
+                   f"{link['outside_tolerance']} outside tolerance, {link['blocked']} blocked; "
+                   f"largest errors {link['largest_heading_error_deg']:.1f} deg, "
+                   f"{link['largest_distance_error_mm']:.0f} mm")
+    if r.stop_reason == "interrupted":
+        raise typer.Exit(_exit_code(got))
 
 
 # compare -----------------------------------------------------------------------------------------

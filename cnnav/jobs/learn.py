@@ -461,6 +461,7 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
                         log_path=run.path / "log.mcap" if log else None,
                         log_meta={"phase": "learn", **extra}, progress=progress,
                         checkpoint_dir=run.path, sidecar=side)
+        bot.close()  # a robot is stopped and its link closed before the figures are drawn
         # the figures on two cores (0.85 -> 0.5 s): the run's last step, nothing else runs
         summary = write_learn(run.path, outcome, figure_processes=min(2, cores()),
                               sidecar=side)

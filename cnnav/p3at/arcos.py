@@ -33,6 +33,7 @@ import heapq
 import logging
 import math
 import struct
+import time
 from collections import deque
 from dataclasses import dataclass, replace
 
@@ -91,8 +92,8 @@ class EmulatorState:
     ``omega_deg_s`` [deg/s]: measured over the last tick; ``commanded``: a velocity or an
     unfinished goal is being driven; ``stalled``: the last SIP's stall bits were set;
     ``watchdog_trips``: silences of ``watchdog_s`` while open; ``sessions``: clients accepted
-    (TCP); ``closes``: CLOSE commands; ``sips``: SIPs sent; ``commands``: the last received
-    command numbers.
+    (TCP); ``closes``: CLOSE commands (``closed_at``: the last one's ``time.time()``);
+    ``sips``: SIPs sent; ``commands``: the last received command numbers.
     """
 
     open: bool
@@ -110,6 +111,7 @@ class EmulatorState:
     closes: int
     sips: int
     commands: tuple[int, ...]
+    closed_at: float | None = None
 
     @property
     def moving(self) -> bool:
@@ -200,6 +202,7 @@ class ArcosController:
         self.watchdog_trips = 0
         self.sessions = 0
         self.closes = 0
+        self.closed_at: float | None = None  # when the last CLOSE came (time.time) [s]
         self.sips = 0
         self.hangup = False  # CLOSE under a profile that hangs up: the server closes the socket
         self._sim_stat_every_sip = False
@@ -310,6 +313,7 @@ class ArcosController:
         C = codec.Cmd
         if cmd == C.CLOSE:
             self.closes += 1
+            self.closed_at = time.time()
             self._close_session()
             self.hangup = self.profile.hangs_up
         elif cmd == C.ENABLE:
@@ -593,4 +597,5 @@ class ArcosController:
             closes=self.closes,
             sips=self.sips,
             commands=tuple(self.commands),
+            closed_at=self.closed_at,
         )
