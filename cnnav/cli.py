@@ -1053,9 +1053,10 @@ def emulate_cmd(
         str | None,
         typer.Option(
             "--profile",
-            help="mobilesim (MobileSim's ways: proportional MOVE/HEAD, whole-degree THPOS, 16 "
-            "sonars, warn-only watchdog; default with --tcp) | arcos (a P3-AT's firmware: 2 s "
-            "watchdog stop, bumpers, no SIM_* commands; default with --pty)",
+            help="mobilesim (AMRISim's P3-AT as measured: 43 deg/s at most, its accelerations "
+            "and 0.1-0.2 s command lag, stops 10 mm short of walls, one ray per sonar, a robot "
+            "per client, warn-only watchdog; default with --tcp) | arcos (a P3-AT's firmware: "
+            "2 s watchdog stop, bumpers, no SIM_* commands; default with --pty)",
         ),
     ] = None,
     speed: Annotated[

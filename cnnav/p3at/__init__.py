@@ -83,7 +83,8 @@ def check_lines(
     host: str | None = None,
 ) -> list[str]:
     """``cnnav robot check``: connect, report name, class, subclass, battery, motor and sonar
-    state and every sonar range, disconnect (STOP, ENABLE 0, CLOSE)."""
+    state, the motion limits an action is planned with (the robot's CONFIG packet, the
+    config's overrides) and every sonar range, disconnect (STOP, ENABLE 0, CLOSE)."""
     import time
 
     if (port is None) == (host is None):
@@ -108,6 +109,7 @@ def check_lines(
             f"battery: {sip.battery_v:.1f} V",
             f"motors: {'enabled' if sip.motors_on else 'disabled'}   "
             f"sonar: {'on' if sip.sonar_on else 'off'}",
+            f"motion limits: {link.limits.describe()}",
             f"sonar ranges [m]: {ranges}",
         ]
     lines.append("disconnected (STOP, ENABLE 0, CLOSE sent)")

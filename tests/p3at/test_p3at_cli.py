@@ -66,6 +66,8 @@ def test_emulate_serves_until_ctrl_c(mode, repo, config):
             assert option == "--host" and where.startswith("127.0.0.1:")
             lines = check_lines(config, host=where)
             assert "subclass: p3at (DistConvFactor 0.465)" in lines[1]
+            # AMRISim's CONFIG: its session's accelerations; the config's speed caps
+            assert "500 mm/s, 300 / 300 mm/s^2; 180 deg/s, 100 / 100 deg/s^2 (CONFIG)" in lines[4]
         else:
             assert option == "--port" and where.startswith("/dev/")
             lines = check_lines(config, port=where)

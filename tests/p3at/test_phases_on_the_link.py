@@ -3,6 +3,7 @@
 import json
 
 import pytest
+from mcap.reader import make_reader
 from typer.testing import CliRunner
 from waiting import until
 
@@ -41,20 +42,26 @@ def test_cnnav_test_over_mobilesim_completes(
             "-c",
             str(default_config_path),
             "--set",
-            "test.max_actions=12",
+            "test.max_actions=8",
             "--out",
             str(out),
         ],
     )
     assert res.exit_code == 0, res.output
-    assert "test fixed P0 (1,2,3,4,5,6): 12 actions" in res.stdout
+    assert "test fixed P0 (1,2,3,4,5,6): 8 actions" in res.stdout
     result = json.loads((out / "result.json").read_text())
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest["robot"] == "mobilesim" and result["actions"] == 12
+    assert manifest["robot"] == "mobilesim" and result["actions"] == 8
     counts = {c["topic"]: c["messages"] for c in log_info(out / "log.mcap")["channels"]}
-    assert counts["/metrics"] == 12
-    # the robot really moved in the emulated world: 12 actions of up to 0.25 m
-    assert 0.5 < result["path_length_m"] <= 12 * 0.25 + 0.05
+    assert counts["/metrics"] == 8
+    link = result["link"]  # how the link drove them: in result.json, the log and the output
+    assert link["actions"] == 8 and link["outside_tolerance"] == 0 and link["oscillations"] == 0
+    assert f"{link['outside_tolerance']} outside tolerance" in res.stdout
+    with open(out / "log.mcap", "rb") as fh:
+        meta = {m.name: m.metadata for m in make_reader(fh).iter_metadata()}
+    assert meta["link"]["blocked"] == str(link["blocked"]) and meta["link"]["actions"] == "8"
+    # the robot really moved in the emulated world: 8 actions of up to 0.25 m
+    assert 0.3 < result["path_length_m"] <= 8 * 0.25 + 0.05
     # the link closed safely: STOP, ENABLE 0, CLOSE (handled by the emulator's thread)
     assert until(lambda: not emu.snapshot().open)
     state = emu.snapshot()

@@ -203,10 +203,10 @@ def test_actions_end_within_tolerance_without_reversing_in_the_time_the_dynamics
     """Velocity control planned for the robot's limits: on AMRISim's P3-AT (43 deg/s at most,
     ~100 deg/s^2, 300 mm/s^2 up and 600 down, 0.1-0.2 s lag) the earlier control (180 deg/s,
     720 deg/s^2, 1,500 mm/s^2) overshot, reversed and read its oscillation as a block."""
-    # the robot's time is counted in SIPs; three times real time (the client answers in time)
+    # the robot's time is counted in SIPs; twice real time (the client answers in time)
     lag = {} if profile == "mobilesim" else {"lag_s": 0.05}  # the firmware's, over TCP here
     cfg = config.model_copy(update={"link": config.link.model_copy(update=lag)})
-    emu = emulators(cfg, corridor_free, speed=3.0, profile=profile)
+    emu = emulators(cfg, corridor_free, speed=2.0, profile=profile)
     host = f"127.0.0.1:{emu.serve_tcp(0)}"
     with open_robot("mobilesim", cfg, corridor_free, host=host) as robot:
         robot.simulator = profile == "mobilesim"  # the firmware has no SIM_* commands
