@@ -203,13 +203,16 @@ class ProgressWindow:
 class PhaseEnd:
     """How a rotation or a move ended: ``reason`` ("done", or what :class:`ProgressWindow`
     said, or "timeout"), the signed ``error`` left (> 0: short of the goal) and the
-    tolerance ``tol`` [unit], the ``reversals`` (driven back after going past)."""
+    tolerance ``tol`` [unit], the ``reversals`` (driven back after going past), and the
+    commands planned from a SIP more than half a cycle old (``late``: this side fell behind
+    the robot, e.g. a loaded machine; the plan allows for a cycle)."""
 
     what: str
     reason: str
     error: float
     tol: float
     reversals: int = 0
+    late: int = 0
 
 
 @dataclass(slots=True)
@@ -217,8 +220,9 @@ class MotionTally:
     """How a run's actions were driven (since the reset): ``actions``; ``outside``: those that
     ended outside the tolerance without a real block (each warned about), ``blocked``: those
     a real block ended (stall bits, no motion); the ``oscillations``, ``not_moving`` and
-    ``timeouts`` among the motions; ``reversals`` (driven back after going past); the largest
-    heading [deg] and distance [mm] errors of the actions not blocked; the wall time [s]."""
+    ``timeouts`` among the motions; ``reversals`` (driven back after going past); ``late``
+    commands (planned from a SIP over half a cycle old); the largest heading [deg] and
+    distance [mm] errors of the actions not blocked; the wall time [s]."""
 
     actions: int = 0
     outside: int = 0
@@ -227,6 +231,7 @@ class MotionTally:
     not_moving: int = 0
     timeouts: int = 0
     reversals: int = 0
+    late: int = 0
     max_heading_err_deg: float = 0.0
     max_distance_err_mm: float = 0.0
     seconds: float = 0.0
@@ -242,6 +247,7 @@ class MotionTally:
         self.not_moving += reasons.count("not moving")
         self.timeouts += reasons.count("timeout")
         self.reversals += sum(p.reversals for p in ends)
+        self.late += sum(p.late for p in ends)
         if not blocked:
             self.max_heading_err_deg = max(self.max_heading_err_deg, abs(heading_err))
             self.max_distance_err_mm = max(self.max_distance_err_mm, abs(distance_err))
@@ -251,7 +257,7 @@ class MotionTally:
         return {
             "actions": self.actions, "outside_tolerance": self.outside, "blocked": self.blocked,
             "oscillations": self.oscillations, "not_moving": self.not_moving,
-            "timeouts": self.timeouts, "reversals": self.reversals,
+            "timeouts": self.timeouts, "reversals": self.reversals, "late_commands": self.late,
             "largest_heading_error_deg": round(self.max_heading_err_deg, 2),
             "largest_distance_error_mm": round(self.max_distance_err_mm, 1),
             "s_per_action": round(self.seconds / n, 3),

@@ -282,6 +282,7 @@ class P3atRobot(Robot):
             self.link.limits.rot,
             floor=cfg.min_turn_deg_s,
             tol=cfg.heading_tol_deg,
+            grain=math.degrees(codec.ANGLE_CONV),
             min_progress=1.0,
             rest=not then_drive,
             what=f"rotation by {rotation_deg:.1f} deg",
@@ -304,6 +305,7 @@ class P3atRobot(Robot):
             self.link.limits.trans,
             floor=cfg.min_speed_mm_s,
             tol=cfg.distance_tol_mm,
+            grain=self.link.info.dist_conv,
             min_progress=5.0,
             rest=True,
             what=f"move by {mm:.0f} mm",
@@ -319,6 +321,7 @@ class P3atRobot(Robot):
         *,
         floor: float,
         tol: float,
+        grain: float,
         min_progress: float,
         rest: bool,
         what: str,
@@ -328,7 +331,8 @@ class P3atRobot(Robot):
         :func:`~cnnav.p3at.motion.plan_speed` for the robot's ``axis`` limits and the
         command lag, never away from the goal; creep at ``floor`` onto a goal the robot
         stopped short of; done within ``tol`` / 2 of it (half the tolerance: MobileSim's
-        THPOS is in whole degrees), with ``rest``: at rest (else once where it will stop is
+        THPOS is in whole degrees) and ``grain`` (a count of the odometry), with ``rest``: at
+        rest (else once where it will stop is
         within it). Past it by more, at rest, it is driven back (a reversal, counted). Checks the active target after every SIP. Without
         progress of ``min_progress`` in ``stall_s`` it ends with a STOP (:func:`no_progress`
         tells a block from oscillation), and after ``action_timeout_s`` plus twice the nominal
@@ -337,17 +341,20 @@ class P3atRobot(Robot):
         st = link.latest()
         e = remaining(st)
         ahead = 1.0 if e >= 0 else -1.0  # the goal's side: a plan never commands away from it
-        band = tol / 2
+        band = tol / 2 + grain  # half the tolerance, and one count of the odometry
         t0 = time.monotonic()
         deadline = t0 + cfg.action_timeout_s + 2.0 * nominal_s(abs(e), axis)
         window = ProgressWindow(t0, abs(e), stall_s=cfg.stall_s, blocked_s=cfg.blocked_s,
                                 min_progress=min_progress, still_mm_s=cfg.still_mm_s)
         sent: int | None = None
         zero_at = st.count  # the SIP after which the last command was sent
-        reversals = 0
+        reversals = behind = 0
+        v_before = speed(st)
         reason = "done"
         while True:
-            r, v = e * ahead, speed(st) * ahead  # r > 0: short of the goal
+            # r > 0: short of the goal; v: the speed now, the SIP's (a mean over its cycle)
+            # carried on by half a cycle of its change
+            r, v = e * ahead, (1.5 * speed(st) - 0.5 * v_before) * ahead
             prev = (sent or 0) * ahead
             if rest:  # at rest with 0 acting (the lag passed since it was sent)
                 settled = (st.still_mm_s <= cfg.still_mm_s and sent == 0
@@ -365,6 +372,7 @@ class P3atRobot(Robot):
                 u = 0.0
             else:  # planned for the lag after now: the SIP it starts from is ``late`` old
                 late = (time.monotonic() - st.time_s) / link.sip_period_s * cfg.cycle_s
+                behind += late > cfg.cycle_s / 2
                 u = plan_speed(r, v, prev, axis, lag_s=lag + min(late, cfg.cycle_s),
                                cycle_s=cfg.cycle_s)
                 if u < floor and abs(v) < floor:  # stopped short of the goal: creep onto it
@@ -375,7 +383,7 @@ class P3atRobot(Robot):
                 sent, zero_at = out, st.count
             prev_st = st
             for s in link.wait_new(st.count, 0.5):
-                st = s
+                v_before, st = speed(st), s
                 e = remaining(s)
                 pose = self._odometry_pose(s)
                 self._targets.check(pose.x, pose.y)
@@ -392,7 +400,7 @@ class P3atRobot(Robot):
                 log.info("%s: not done in time, STOP", what)
                 link.send(codec.stop_cmd())
                 break
-        self.phase_ends.append(PhaseEnd(what, reason, e, tol, reversals))
+        self.phase_ends.append(PhaseEnd(what, reason, e, tol, reversals, behind))
         return st
 
     def _wait_still(self, timeout: float) -> LinkState:

@@ -14,7 +14,7 @@ def test_bench_link_measures_time_and_errors_against_the_true_pose(config):
 
 def test_motion_summaries_add_up():
     a = {"actions": 2, "outside_tolerance": 1, "blocked": 0, "oscillations": 0, "not_moving": 1,
-         "timeouts": 0, "reversals": 0, "largest_heading_error_deg": 3.0,
+         "timeouts": 0, "reversals": 0, "late_commands": 0, "largest_heading_error_deg": 3.0,
          "largest_distance_error_mm": 1.0, "s_per_action": 2.0}  # fmt: skip
     b = {**a, "actions": 1, "outside_tolerance": 0, "largest_heading_error_deg": 1.0,
          "largest_distance_error_mm": 4.0, "s_per_action": 5.0}  # fmt: skip
