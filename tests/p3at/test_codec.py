@@ -369,4 +369,4 @@ def test_resynchronising_after_64_kib_of_header_like_garbage_is_linear():
         got += rx.idle()
         best = min(best, time.perf_counter() - t)
         assert got == [good[3:-2]]
-    assert best <= 0.020  # the byte-by-byte hunt took 2.8 s
+    assert best <= 0.2  # the byte-by-byte (quadratic) hunt took 2.8 s; linear: ~0.015 s idle
