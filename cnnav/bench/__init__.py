@@ -113,14 +113,17 @@ def bench_link(config: ExperimentConfig, n: int = 20, episode: int = 40) -> list
 
     got = link(config, n)
     s, turn, dist = got["link_s_per_action"], got["link_heading_err_deg"], got["link_distance_err_mm"]
-    ep = bench_episode(config, episode)["link"]
+    run = bench_episode(config, episode)
+    ep, per_action = run["link"], run["wall_s"] / max(run["actions"], 1)
     wrong = ep["outside_tolerance"] + got["link"]["outside_tolerance"]
     swings = ep["oscillations"] + ep["reversals"] + got["link"]["oscillations"] \
         + got["link"]["reversals"]  # fmt: skip
     return [
         BenchRow("link_episode_s_per_action", f"P3-AT link vs emulated AMRISim, fixed P0, "
-                 f"{episode} actions (mean)", ep["s_per_action"], "s/action", "<= 3",
-                 ep["s_per_action"] <= 3),
+                 f"{episode} actions (the episode's wall time per action)", per_action,
+                 "s/action", "<= 3", per_action <= 3),
+        BenchRow("link_episode_act_s", "... of which driving the action (act)",
+                 ep["s_per_action"], "s/action", "", None),
         BenchRow("link_episode_blocked", "... actions blocked (a wall: stall bits, no motion)",
                  ep["blocked"], "actions", "", None),
         BenchRow("link_s_per_action", f"... {n} random actions on an open floor (mean)", s,
