@@ -204,8 +204,8 @@ class PhaseEnd:
     """How a rotation or a move ended: ``reason`` ("done", or what :class:`ProgressWindow`
     said, or "timeout"), the signed ``error`` left (> 0: short of the goal) and the
     tolerance ``tol`` [unit], the ``reversals`` (driven back after going past), and the
-    commands planned from a SIP more than half a cycle old (``late``: this side fell behind
-    the robot, e.g. a loaded machine; the plan allows for a cycle)."""
+    cycles this side fell behind the robot (``late``: a command planned from a SIP more than
+    half a cycle old, or a SIP that came with the next one unanswered; a loaded machine)."""
 
     what: str
     reason: str
@@ -221,7 +221,7 @@ class MotionTally:
     ended outside the tolerance without a real block (each warned about), ``blocked``: those
     a real block ended (stall bits, no motion); the ``oscillations``, ``not_moving`` and
     ``timeouts`` among the motions; ``reversals`` (driven back after going past); ``late``
-    commands (planned from a SIP over half a cycle old); the largest heading [deg] and
+    cycles (this side behind the robot, :class:`PhaseEnd`); the largest heading [deg] and
     distance [mm] errors of the actions not blocked; the wall time [s]."""
 
     actions: int = 0

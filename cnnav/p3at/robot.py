@@ -382,7 +382,9 @@ class P3atRobot(Robot):
                 link.send(command(out))
                 sent, zero_at = out, st.count
             prev_st = st
-            for s in link.wait_new(st.count, 0.5):
+            new = link.wait_new(st.count, 0.5)
+            behind += len(new) > 1  # a cycle went by unanswered (this side was late)
+            for s in new:
                 v_before, st = speed(st), s
                 e = remaining(s)
                 pose = self._odometry_pose(s)

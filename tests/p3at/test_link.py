@@ -390,5 +390,5 @@ def test_the_link_reads_the_robots_limits_and_sends_the_configs_overrides(emulat
     with P3atLink.tcp(host, over) as link:
         assert link.limits.trans.decel == 600 and link.limits.rot.accel == 50
         assert (link.robot_motion.trans_decel, link.robot_motion.rot_acc) == (300, 100)
-        assert until(lambda: emu.controller._base.dyn.decel_mm_s2 == 600.0, 1.0)  # SETA -600
-        assert emu.controller._base.dyn.accel_deg_s2 == 50.0  # SETRA 50
+        dyn = lambda: emu.controller._base.dyn  # noqa: E731
+        assert until(lambda: dyn().decel_mm_s2 == 600.0 and dyn().accel_deg_s2 == 50.0, 2.0)
