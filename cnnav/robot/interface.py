@@ -82,7 +82,9 @@ class Reading:
         the P3-AT from its SIPs.
       - ``targets_found``: numbers of the targets found during the action, in order.
       - ``done``: every target of the sequence has been found.
-      - ``turned_deg`` [deg], ``moved_m`` [m]: rotation and path length actually executed.
+      - ``turned_deg`` [deg], ``moved_m`` [m]: rotation and forward move actually executed
+        (the simulator: the forward path's length; the P3-AT: the net odometric displacement
+        along the heading), a back-off counting negative.
       - ``time_s`` [s]: simulated (or wall-clock) time since the reset.
     """
 
@@ -106,7 +108,8 @@ class Reading:
     targets_found: tuple[int, ...] = quantity("numbers of the targets found during the action")
     done: bool = quantity("every target of the sequence has been found")
     turned_deg: float = quantity("rotation actually executed", "deg", default=0.0)
-    moved_m: float = quantity("path length actually driven", "m", default=0.0)
+    moved_m: float = quantity("forward move actually driven (a back-off negative)", "m",
+                              default=0.0)
     time_s: float = quantity("time since the reset (simulated or wall clock)", "s", default=0.0)
     bumpers: int = quantity("bumper segments pressed during the action (SIP layout: bits 1-5 "
                             "rear, 9-13 front, from the left)", default=0)

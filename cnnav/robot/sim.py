@@ -157,11 +157,11 @@ class SimRobot(Robot):
         w.bumps = w.contact_bumpers() if w.in_contact else 0
         w.sync_control()
         rd = w.readers
-        moved = self._drive(reverse_m, -1.0) if reverse_m > 0 else 0.0
+        back = self._drive(reverse_m, -1.0) if reverse_m > 0 else 0.0
         a0 = rd.angle(rd.handle)
         self._rotate(a0 + math.radians(rotation_deg))
         turned = math.degrees(rd.angle(rd.handle) - a0)
-        moved += self._drive(forward_m)
+        moved = self._drive(forward_m) - back  # a back-off counts negative
         self._settle()
         tq.move(self._rng, self._is_free)
         p = rd.position(rd.handle)

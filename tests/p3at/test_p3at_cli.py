@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import pytest
+from armap import read_armap
 from typer.testing import CliRunner
 from waiting import until
 
@@ -65,6 +66,8 @@ def test_emulate_serves_until_ctrl_c(mode, repo, config):
             assert option == "--host" and where.startswith("127.0.0.1:")
             lines = check_lines(config, host=where)
             assert "subclass: p3at (DistConvFactor 0.465)" in lines[1]
+            # AMRISim's CONFIG: its session's accelerations; the config's speed caps
+            assert "500 mm/s, 300 / 300 mm/s^2; 180 deg/s, 100 / 100 deg/s^2 (CONFIG)" in lines[4]
         else:
             assert option == "--port" and where.startswith("/dev/")
             lines = check_lines(config, port=where)
@@ -103,7 +106,8 @@ def test_arena_export_map_writes_a_mobilesim_map(tmp_path):
     res = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
     assert res.exit_code == 0, res.output
     lines = out.read_text().splitlines()
-    assert lines[0] == "2D-Map" and "LINES" in lines and lines[-1] == "DATA"
+    read = read_armap(out.read_text())  # what AMRISim refused (NumPoints: 0) fails here
+    assert read["head"]["NumPoints:"] == [1] and lines[-2] == "DATA"
     assert 'Cairn: RobotHome 2200 1200 90.0 "" ICON "start"' in lines
     again = runner.invoke(app, ["arena", "export-map", "three_rooms", "--out", str(out)])
     assert again.exit_code == 2 and "exists" in again.stderr  # never overwritten

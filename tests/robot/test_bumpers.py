@@ -77,7 +77,8 @@ def test_reverse_backs_off_first_and_a_wall_behind_presses_the_rear_bumper(make_
     robot = make_sim(make_arena(walls=[{"points": [[4, -4], [4, 14]]}]))  # behind at x = 4
     robot.act(Action(0.0, 0.0, reverse_m=0.3))
     r = robot.sense()
-    assert r.pose.x == pytest.approx(4.7, abs=2e-3) and r.moved_m == pytest.approx(0.3, abs=2e-3)
+    assert r.pose.x == pytest.approx(4.7, abs=2e-3)
+    assert r.moved_m == pytest.approx(-0.3, abs=2e-3)  # a back-off counts negative
     assert r.bumpers == 0
     robot.act(Action(0.0, 0.0, reverse_m=1.0))  # into the wall: stopped by it
     r = robot.sense()
