@@ -14,6 +14,7 @@ from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
+from cnnav import signals
 from cnnav.config import LearningConfig
 from cnnav.errors import CnnavError
 from cnnav.model.controller import Controller
@@ -112,6 +113,9 @@ class StopRequest:
 class _DeferredInterrupt:
     """The first Ctrl-C (SIGINT) only asks the loop to stop after the current action, so the
     model, the log and the summary agree on what was done; a second one interrupts at once.
+    SIGTERM too, where it stands for a Ctrl-C (the ``cnnav`` command's
+    :func:`cnnav.signals.stop_signals`; elsewhere, in a pool or Ray worker, it keeps its
+    own meaning); the signal taken is recorded there (:func:`cnnav.signals.note`).
     Installed only in the main thread (signal handlers live there), and not for a real robot
     (``robot.defer_interrupts`` False), which Ctrl-C must stop at once. Under a
     :class:`StopRequest` (a pool worker) it takes over a request made before the loop started
@@ -120,27 +124,34 @@ class _DeferredInterrupt:
     def __init__(self, enabled: bool = True):
         self.enabled = enabled
         self.requested = False
-        self._previous = None
+        self._previous: dict[int, object] = {}
 
     def _handler(self, signum, frame):
-        if isinstance(self._previous, StopRequest):
-            self._previous.requested = self.requested = True
+        previous = self._previous.get(signum)
+        if isinstance(previous, StopRequest):
+            previous.requested = self.requested = True
             return
+        signals.note(previous, signum)
         if self.requested:
-            raise KeyboardInterrupt
+            raise signals.Interrupted(signum)
         self.requested = True
-        sys.stderr.write("\nstopping after this action (Ctrl-C again to stop at once)\n")
+        what = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        sys.stderr.write(f"\nstopping after this action ({what} again to stop at once)\n")
 
     def __enter__(self):
         if self.enabled and threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
-            if isinstance(self._previous, StopRequest):
-                self.requested = self._previous.requested
+            taken = [signal.SIGINT]
+            if signals.installed(signal.SIGTERM) is not None:
+                taken.append(signal.SIGTERM)
+            self._previous = {s: signal.signal(s, self._handler) for s in taken}
+            if isinstance(self._previous[signal.SIGINT], StopRequest):
+                self.requested = self._previous[signal.SIGINT].requested
         return self
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for s, h in self._previous.items():
+            signal.signal(s, h)
+        self._previous = {}
         return False
 
 

@@ -18,8 +18,9 @@ the parent writes every file. Use an executor as a context manager::
 :meth:`Executor.cancel` stops what is in flight (pending tasks are dropped, the worker
 processes are terminated: no orphans); on exit (also through an exception) the executor is
 cancelled. The local workers set ``PR_SET_PDEATHSIG`` on Linux, so they die with a parent
-that was SIGKILLed. :func:`stop_signals` turns SIGINT and SIGTERM into
-:class:`Interrupted` in the parent, remembering which signal it was (exit code 128 + it).
+that was SIGKILLed. :func:`~cnnav.signals.stop_signals` turns SIGINT and SIGTERM into
+:class:`~cnnav.signals.Interrupted` in the parent, remembering which signal it was (exit code
+128 + it).
 """
 
 from __future__ import annotations
@@ -31,45 +32,13 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
 from typing import Any
 
 from cnnav.errors import CnnavError
+from cnnav.signals import Interrupted, stop_signals  # noqa: F401 - the jobs' names for them
 
 EXECUTORS = ("local", "inline", "ray")
 RAY_MISSING = "--executor ray needs the ray extra: pip install 'cnnav[ray]'"
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM reached the parent (``signum``)."""
-
-    def __init__(self, signum: int = signal.SIGINT):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signal.Signals(signum)
-
-
-@contextmanager
-def stop_signals():
-    """In the main thread: SIGINT and SIGTERM raise :class:`Interrupted` (the yielded dict's
-    ``signal`` holds the first one received, also when a phase loop caught it); the previous
-    handlers come back on exit."""
-    got: dict[str, signal.Signals | None] = {"signal": None}
-
-    def handler(signum, frame):
-        got["signal"] = got["signal"] or signal.Signals(signum)
-        raise Interrupted(signum)
-
-    import threading
-
-    if threading.current_thread() is not threading.main_thread():
-        yield got
-        return
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield got
-    finally:
-        for s, h in previous.items():
-            signal.signal(s, h)
 
 
 # --------------------------------------------------------------------------- the interface
