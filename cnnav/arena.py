@@ -46,13 +46,20 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
 from cnnav.config import Frozen, _read_yaml, is_bundled_name
-from cnnav.errors import ConfigError, located, pydantic_problems
+from cnnav.errors import ConfigError, Invalid, located, validate_model
 from cnnav.robot.interface import Pose
 
-Point = tuple[float, float]
+#: the longest side of an arena's bounds [m] (the shipped ones are 8 m at most)
+MAX_ARENA_M = 200.0
+#: how far from the origin any point of an arena may be [m]: 1e308 bounds were an
+#: OverflowError in the middle of a run
+MAX_COORD_M = 10_000.0
+#: a coordinate of an arena file [m]
+Coord = Annotated[float, Field(ge=-MAX_COORD_M, le=MAX_COORD_M)]
+Point = tuple[Coord, Coord]
 
 BUNDLED_DIR = "arenas"  # the bundled arenas: cnnav/arenas/NAME.yaml, package data
 
@@ -61,15 +68,18 @@ BUNDLED_DIR = "arenas"  # the bundled arenas: cnnav/arenas/NAME.yaml, package da
 class Bounds(Frozen):
     """The rectangle every target, start and waypoint must lie in [m]."""
 
-    xmin: float = Field(description="left edge [m]")
-    ymin: float = Field(description="bottom edge [m]")
-    xmax: float = Field(description="right edge [m]")
-    ymax: float = Field(description="top edge [m]")
+    xmin: Coord = Field(description="left edge [m]")
+    ymin: Coord = Field(description="bottom edge [m]")
+    xmax: Coord = Field(description="right edge [m]")
+    ymax: Coord = Field(description="top edge [m]")
 
     @model_validator(mode="after")
     def _order(self) -> Bounds:
         if self.xmax <= self.xmin or self.ymax <= self.ymin:
             raise ValueError("xmax > xmin and ymax > ymin are required")
+        if max(self.width, self.height) > MAX_ARENA_M:
+            raise ValueError(f"the arena is {self.width:g} x {self.height:g} m; at most "
+                             f"{MAX_ARENA_M:g} m a side")
         return self
 
     def contains(self, x: float, y: float) -> bool:
@@ -111,10 +121,10 @@ class Box(Frozen):
     """A solid rectangle of size ``w`` x ``h`` centred on (x, y), turned by ``angle_deg``."""
 
     type: Literal["box"]
-    x: float = Field(description="centre [m]")
-    y: float = Field(description="centre [m]")
-    w: float = Field(gt=0, description="size along its own x axis [m]")
-    h: float = Field(gt=0, description="size along its own y axis [m]")
+    x: Coord = Field(description="centre [m]")
+    y: Coord = Field(description="centre [m]")
+    w: float = Field(gt=0, le=MAX_ARENA_M, description="size along its own x axis [m]")
+    h: float = Field(gt=0, le=MAX_ARENA_M, description="size along its own y axis [m]")
     angle_deg: float = Field(0.0, description="rotation, CCW [deg]")
 
     def corners(self) -> list[Point]:
@@ -132,9 +142,9 @@ class Circle(Frozen):
     """A solid disc (a pillar)."""
 
     type: Literal["circle"]
-    x: float = Field(description="centre [m]")
-    y: float = Field(description="centre [m]")
-    r: float = Field(gt=0, description="radius [m]")
+    x: Coord = Field(description="centre [m]")
+    y: Coord = Field(description="centre [m]")
+    r: float = Field(gt=0, le=MAX_ARENA_M, description="radius [m]")
 
 
 Obstacle = Annotated[Polygon | Box | Circle, Field(discriminator="type")]
@@ -144,16 +154,16 @@ class Target(Frozen):
     """A numbered target (a sound source); found when the robot's centre is within ``radius``."""
 
     id: int = Field(ge=0, description="target number")
-    x: float = Field(description="position [m]")
-    y: float = Field(description="position [m]")
+    x: Coord = Field(description="position [m]")
+    y: Coord = Field(description="position [m]")
     radius: float = Field(0.3, gt=0, le=5, description="found within this distance [m]")
 
 
 class Start(Frozen):
     """A named start pose of the robot's rotation centre."""
 
-    x: float = Field(description="position [m]")
-    y: float = Field(description="position [m]")
+    x: Coord = Field(description="position [m]")
+    y: Coord = Field(description="position [m]")
     theta_deg: float = Field(0.0, description="heading, CCW from +x [deg]")
 
     def pose(self) -> Pose:
@@ -188,8 +198,8 @@ class Label(Frozen):
     """A text shown in pictures of the arena (e.g. a room name); no effect on the simulation."""
 
     text: str = Field(min_length=1, description="the text")
-    x: float = Field(description="centre of the text [m]")
-    y: float = Field(description="centre of the text [m]")
+    x: Coord = Field(description="centre of the text [m]")
+    y: Coord = Field(description="centre of the text [m]")
 
 
 class Arena(Frozen):
@@ -322,9 +332,9 @@ def arena_problems(arena: Arena) -> list[tuple[str, str]]:
 def parse_arena(data: dict, source: str | Path) -> Arena:
     """Validate a raw mapping as an arena; ConfigError lines name ``source`` and the element."""
     try:
-        arena = Arena.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(*pydantic_problems(exc, source)) from None
+        arena = validate_model(Arena, data)
+    except Invalid as exc:
+        raise ConfigError(*exc.located(source)) from None
     if not arena.name:
         arena = arena.model_copy(update={"name": Path(source).stem})
     problems = arena_problems(arena)

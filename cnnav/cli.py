@@ -11,6 +11,7 @@ import enum
 import inspect
 import math
 import os
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -19,10 +20,17 @@ import typer
 from typer.core import TyperArgument, TyperGroup, TyperOption
 
 from cnnav import __version__
-from cnnav.config import check_runnable, config_schema, is_bundled_name, load_config
+from cnnav.config import (
+    check_runnable,
+    config_schema,
+    config_source,
+    is_bundled_name,
+    load_config,
+)
 from cnnav.errors import CnnavError
 from cnnav.quantities import counted
 from cnnav.runs import strict_json
+from cnnav.signals import received, signum_of, stop_signals
 
 try:  # typer >= 0.2x carries its own copy of click
     from typer._click import Context as _Context
@@ -82,9 +90,13 @@ def _conventional_param(param) -> None:
 @contextlib.contextmanager
 def _user_errors():
     """A :class:`CnnavError` as its ``error:`` lines, a click usage error (a bad choice, a
-    number out of range, an unknown option) as one such line; exit 2, no traceback."""
+    number out of range, an unknown option) as one such line; exit 2, no traceback. Ctrl-C
+    or SIGTERM that reaches here (a command that was not saving anything, or a second
+    signal): one line, exit 128 + the signal (130, 143)."""
     try:
         yield
+    except KeyboardInterrupt as exc:
+        raise _interrupted(signum_of(exc)) from None
     except CnnavError as exc:
         for line in exc.problems:
             typer.echo(f"error: {line}", err=True)
@@ -117,8 +129,23 @@ class _Group(TyperGroup):
             return super().make_context(*args, **kwargs)
 
     def invoke(self, ctx):
-        with _user_errors():
+        """The command, with SIGINT and SIGTERM as Ctrl-C (:func:`cnnav.signals.stop_signals`,
+        already there when it runs as the ``cnnav`` command: :mod:`cnnav.__main__`)."""
+        with _user_errors(), stop_signals():
             return super().invoke(ctx)
+
+
+def _interrupted(signum: int) -> typer.Exit:
+    """A command stopped by ``signum``: say so, exit 128 + it."""
+    typer.echo(f"interrupted ({signal.Signals(signum).name})", err=True)
+    return typer.Exit(128 + signum)
+
+
+def _exit_if_interrupted(interrupted: bool) -> None:
+    """A command that stopped early on a signal and saved what it had (its summary is
+    printed): exit 128 + the signal (SIGINT: 130, SIGTERM: 143)."""
+    if interrupted:
+        raise typer.Exit(128 + (received() or signal.SIGINT))
 
 
 app = typer.Typer(
@@ -191,6 +218,47 @@ def _finite(value: float | None) -> float | None:
     return value
 
 
+def _finite_in(lo: float, hi: float):
+    """Callback of a float option: a finite number in [lo, hi] (click's range check says
+    'should be <= 100' of a NaN: it is checked first here)."""
+    def check(value: float | None) -> float | None:
+        if _finite(value) is not None and not lo <= value <= hi:
+            raise typer.BadParameter(f"must be in {lo:g}..{hi:g} (got {value:g})")
+        return value
+
+    return check
+
+
+def _path(value: str) -> Path:
+    """Parser of path options: a path, not empty (``Path('')`` would be the working
+    directory: ``--out ''`` wrote a run into it)."""
+    if not value.strip():
+        raise typer.BadParameter("an empty path (it would mean the working directory)")
+    return Path(value)
+
+
+#: what a path option takes: a path, not empty (:func:`_path`), shown as typer shows a path's
+PATH = {"parser": _path, "metavar": "<path>"}
+
+
+def _address(value: str | None) -> str | None:
+    """Callback of ``--port`` and ``--host``: not empty (``--host ''`` silently meant
+    127.0.0.1:8101)."""
+    if value is not None and not value.strip():
+        raise typer.BadParameter("empty; give the device (--port) or HOST[:PORT] (--host)")
+    return value
+
+
+def _baud(value: int) -> int:
+    """Callback of ``--baud``: a rate the P3-AT speaks."""
+    from cnnav.config import BAUD_RATES
+
+    if value not in BAUD_RATES:
+        raise typer.BadParameter(f"{value} is not a P3-AT serial rate (one of "
+                                 f"{', '.join(map(str, BAUD_RATES))})")
+    return value
+
+
 def _config_keys(model, prefix: str = "") -> list[str]:
     """Every ``key.path=`` of the config, and ``key.path=CHOICE`` for choices and booleans."""
     import typing
@@ -234,7 +302,8 @@ def _complete_sequence(incomplete: str) -> list[str]:
 # Options shared by the commands ------------------------------------------------------------
 ConfigOpt = Annotated[
     Path | None,
-    typer.Option("--config", "-c", help="experiment config (YAML); default configs/default.yaml"),
+    typer.Option("--config", "-c", **PATH,
+                 help="experiment config (YAML); default configs/default.yaml"),
 ]
 SetOpt = Annotated[
     list[str] | None,
@@ -242,7 +311,8 @@ SetOpt = Annotated[
                  help="override one value, e.g. --set rdcnn.dt=0.005 (repeatable)"),
 ]
 OutOpt = Annotated[
-    Path | None, typer.Option("--out", help="run directory (must not exist or be empty)")
+    Path | None, typer.Option("--out", **PATH,
+                              help="run directory (must not exist or be empty)")
 ]
 SeedOpt = Annotated[
     int | None, typer.Option("--seed", min=0, help="seed (overrides the config's)")
@@ -250,10 +320,12 @@ SeedOpt = Annotated[
 RobotOpt = Annotated[
     RobotKind, typer.Option("--robot", help="sim (pymunk), p3at (serial) or mobilesim (TCP)")
 ]
-PortOpt = Annotated[str | None, typer.Option("--port", help="P3-AT serial port, e.g. /dev/ttyUSB0")]
-BaudOpt = Annotated[int, typer.Option("--baud", help="P3-AT serial baud rate")]
+PortOpt = Annotated[str | None, typer.Option("--port", callback=_address,
+                                             help="P3-AT serial port, e.g. /dev/ttyUSB0")]
+BaudOpt = Annotated[int, typer.Option("--baud", callback=_baud, help="P3-AT serial baud rate")]
 HostOpt = Annotated[
-    str | None, typer.Option("--host", help="MobileSim HOST[:PORT], e.g. 127.0.0.1:8101")
+    str | None, typer.Option("--host", callback=_address,
+                             help="MobileSim HOST[:PORT], e.g. 127.0.0.1:8101")
 ]
 
 
@@ -263,11 +335,19 @@ def _robot(kind: RobotKind, port: str | None, baud: int, host: str | None):
     return RobotSpec(kind=str(kind), port=port, baud=baud, host=host)
 
 
-def _config(path: Path | None, overrides: list[str] | None, seed: int | None = None):
+def _config(path: Path | None, overrides: list[str] | None, seed: int | None = None,
+            runnable: bool = False):
+    """The config of ``--config``, ``--set`` and ``--seed``; ``runnable``: also checked as
+    ``config validate`` checks it (its arenas, its sequences' targets), for a command that
+    uses all of it (compare)."""
     sets = list(overrides or [])
     if seed is not None:
         sets.append(f"seed={seed}")
-    return load_config(path, sets)
+    config = load_config(path, sets)
+    if runnable:
+        check_runnable(config, config_source(path),
+                       overridden=[item.split("=", 1)[0].strip() for item in sets])
+    return config
 
 
 # config ----------------------------------------------------------------------------------------
@@ -278,8 +358,7 @@ def config_validate(
 ) -> None:
     """Check a config file as a run does (its values, its arenas and their targets); prints
     'FILE: ok' or one line per problem (exit 2)."""
-    keys = [item.split("=", 1)[0].strip() for item in set_ or []]
-    check_runnable(load_config(file, set_), file, overridden=keys)
+    _config(file, set_, runnable=True)
     typer.echo(f"{file}: ok")
 
 
@@ -307,7 +386,8 @@ def basins_cmd(
     grid: Annotated[int, typer.Option("--grid", help="grid points per axis (N x N map)")] = 41,
     model: Annotated[
         Path | None,
-        typer.Option("--model", help="model.json (or its run directory): learned sensing neurons"),
+        typer.Option("--model", **PATH,
+                     help="model.json (or its run directory): learned sensing neurons"),
     ] = None,
     fig3b: Annotated[
         bool,
@@ -334,6 +414,7 @@ def basins_cmd(
         typer.echo(f"Fig. 3: {s['patterns_before']} patterns before learning, "
                    f"{s['patterns_after']} after (paper {s['paper_before']} -> "
                    f"{s['paper_after']}) -> {path}")
+        _exit_if_interrupted(s["learning"]["stop_reason"] == "interrupted")
         return
     with _progress("basins") as bar:
         path, summary = run_basins(cfg, grid, model, out, progress=bar)
@@ -352,7 +433,8 @@ def learn_cmd(
     out: OutOpt = None,
     resume: Annotated[
         Path | None,
-        typer.Option("--resume", help="continue a saved learn run (its config, model, state)"),
+        typer.Option("--resume", **PATH,
+                     help="continue a saved learn run (its config, model, state)"),
     ] = None,
     no_log: Annotated[bool, typer.Option("--no-log", help="do not write log.mcap")] = False,
     quiet: QuietOpt = False,
@@ -383,8 +465,7 @@ def learn_cmd(
     )
     if summary.diagnostics is not None:
         typer.echo(summary.diagnostics.digest())
-    if summary.stop_reason == "interrupted":
-        raise typer.Exit(130)
+    _exit_if_interrupted(summary.stop_reason == "interrupted")
 
 
 class _LearnProgress:
@@ -463,7 +544,8 @@ def test_cmd(
     policy: Annotated[Policy, typer.Option("--policy", help="the policy")] = Policy.learned,
     model: Annotated[
         Path | None,
-        typer.Option("--model", help="learn run or its model.json (default: the newest complete learn run)"),
+        typer.Option("--model", **PATH,
+                     help="learn run or its model.json (default: the newest complete learn run)"),
     ] = None,
     arena: Annotated[
         str | None,
@@ -499,6 +581,7 @@ def test_cmd(
     typer.echo(f"test {r.spec.policy} {r.spec.sequence_name} ({seq}): "
                f"{counted(r.actions, 'action')}, {counted(r.collisions, 'collision')} "
                f"({counted(r.contact_actions, 'action')} in contact), {status} -> {path}")
+    _exit_if_interrupted(r.stop_reason == "interrupted")
 
 
 # compare -----------------------------------------------------------------------------------------
@@ -518,7 +601,8 @@ AddressOpt = Annotated[
 @app.command("compare")
 def compare_cmd(
     model: Annotated[
-        Path | None, typer.Option("--model", help="use this model for every seed (no learning)")
+        Path | None, typer.Option("--model", **PATH,
+                                  help="use this model for every seed (no learning)")
     ] = None,
     seeds: Annotated[
         int, typer.Option("--seeds", help="independent seeds (learning runs)")
@@ -566,7 +650,7 @@ def compare_cmd(
     from cnnav.jobs.compare import run_compare
 
     names = tuple(n.strip() for v in baselines or [] for n in v.split(",") if n.strip())
-    cfg = _config(config, set_, seed)
+    cfg = _config(config, set_, seed, runnable=True)
     bot = _robot(robot, port, baud, host)
     with _progress("compare", quiet=quiet or as_json) as bar:
         path, summary = run_compare(cfg, model=model, seeds=seeds, jobs=jobs, out=out, log=logs,
@@ -708,8 +792,9 @@ def sweep_cmd(
                                  "table4_learned_steps)")
     ] = None,
     resume: Annotated[
-        Path | None, typer.Option("--resume", help="continue this sweep run (its own plan; "
-                                  "other arguments must give the same plan)")
+        Path | None, typer.Option("--resume", **PATH,
+                                  help="continue this sweep run (its own plan; other "
+                                  "arguments must give the same plan)")
     ] = None,
     jobs: JobsOpt = None,
     executor: ExecutorOpt = Executor.local,
@@ -873,8 +958,9 @@ def arena_validate(file: ArenaArg) -> None:
 def arena_show(
     file: ArenaArg,
     out: Annotated[
-        Path | None, typer.Option("--out", help="PNG to write (a new file, unless --force); "
-                                  "default: a fresh run directory")
+        Path | None, typer.Option("--out", **PATH,
+                                  help="PNG to write (a new file, unless --force); default: a "
+                                  "fresh run directory")
     ] = None,
     force: Annotated[
         bool, typer.Option("--force", help="with --out: replace the file if it exists")
@@ -916,13 +1002,15 @@ def _check_new_file(out: Path, force: bool) -> None:
     if not parent.is_dir():
         raise CnnavError(f"--out {out}: {parent} is a file, not a directory")
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise CnnavError(f"--out {out}: cannot write in {parent} (permission denied)")
+        why = ("a read-only filesystem" if os.statvfs(parent).f_flag & os.ST_RDONLY
+               else "permission denied")
+        raise CnnavError(f"--out {out}: cannot write in {parent} ({why})")
 
 
 @arena_app.command("export-map")
 def arena_export_map(
     file: ArenaArg,
-    out: Annotated[Path, typer.Option("--out", help="the .map file to write")],
+    out: Annotated[Path, typer.Option("--out", **PATH, help="the .map file to write")],
     start: Annotated[str | None, typer.Option("--start", help="start pose name (home)")] = None,
     force: Annotated[bool, typer.Option("--force", help="replace an existing --out file")] = False,
 ) -> None:
@@ -990,11 +1078,13 @@ app.add_typer(robot_app, name="robot")
 @robot_app.command("check")
 def robot_check_cmd(
     port: Annotated[
-        str | None, typer.Option("--port", help="the P3-AT's serial port, e.g. /dev/ttyUSB0")
+        str | None, typer.Option("--port", callback=_address,
+                                 help="the P3-AT's serial port, e.g. /dev/ttyUSB0")
     ] = None,
-    baud: Annotated[int, typer.Option("--baud", help="serial baud rate")] = 9600,
+    baud: Annotated[int, typer.Option("--baud", callback=_baud, help="serial baud rate")] = 9600,
     host: Annotated[
-        str | None, typer.Option("--host", help="MobileSim at HOST[:PORT], e.g. 127.0.0.1:8101")
+        str | None, typer.Option("--host", callback=_address,
+                                 help="MobileSim at HOST[:PORT], e.g. 127.0.0.1:8101")
     ] = None,
     config: ConfigOpt = None,
     set_: SetOpt = None,
@@ -1029,8 +1119,8 @@ def emulate_cmd(
         ),
     ] = None,
     speed: Annotated[
-        float, typer.Option("--speed", min=0.05, max=100, callback=_finite,
-                            help="simulated time per wall time")
+        float, typer.Option("--speed", callback=_finite_in(0.05, 100),
+                            help="simulated time per wall time (0.05..100)")
     ] = 1.0,
     start: Annotated[str | None, typer.Option("--start", help="arena start pose name")] = None,
     config: ConfigOpt = None,
@@ -1048,7 +1138,8 @@ def emulate_cmd(
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """The command line (the ``cnnav`` command is :func:`cnnav.__main__.main`, which calls
+    this with the stop signals taken first)."""
     app(prog_name="cnnav")
 
 

@@ -15,9 +15,10 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from cnnav.errors import ConfigError, located, validation_problems
+from cnnav.errors import ConfigError, Invalid, located, validate_model
+from cnnav.userfiles import read_text
 
 DEFAULT_CONFIG = Path("configs/default.yaml")
 
@@ -29,16 +30,121 @@ _LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 
+#: what a YAML document may hold once its aliases are expanded: a config has ~300 values, an
+#: arena with hundreds of walls a few thousand. A "billion laughs" document (aliases of
+#: aliases) is a few hundred bytes that expand to 10^9 values: refused before it expands
+MAX_YAML_VALUES = 100_000
+#: how deep a YAML document may nest (a config nests 4 levels; JSON's encoder and Python's
+#: YAML constructor recurse, and fail near 1,000)
+MAX_YAML_DEPTH = 32
+
+
+class YamlRefused(ValueError):
+    """A document YAML can read but cnnav refuses (an alias bomb, a key given twice, too
+    deep): ``key`` (dotted path, or ``line N``) and ``message`` for the error line."""
+
+    def __init__(self, key: str | None, message: str):
+        super().__init__(f"{key}: {message}" if key else message)
+        self.key, self.message = key, message
+
+    def within(self, parent: str) -> str:
+        """The key path of a value given at ``parent`` (``--set rdcnn={...}``)."""
+        if not self.key:
+            return parent
+        return parent + self.key if self.key.startswith("[") else f"{parent}.{self.key}"
+
+
 def yaml_load(text: str) -> Any:
-    """``yaml.safe_load``, on libyaml where present. A document libyaml refuses is parsed
-    again in Python, whose error is raised (the same line and column; its message names the
-    offending character or token, which libyaml's often does not)."""
+    """``yaml.safe_load``, on libyaml where present, refusing (:class:`YamlRefused`) what
+    :func:`check_yaml_nodes` refuses before anything is built. A document libyaml refuses is
+    parsed again in Python, whose error is raised (the same line and column; its message
+    names the offending character or token, which libyaml's often does not)."""
     try:
-        return yaml.load(text, Loader=_LOADER)
-    except yaml.YAMLError:
+        return _load(text, _LOADER)
+    except yaml.YAMLError as exc:
         if _LOADER is yaml.SafeLoader:
             raise
-        return yaml.safe_load(text)
+        try:
+            return _load(text, yaml.SafeLoader)
+        except RecursionError:  # Python's parser recurses where libyaml stopped in time
+            raise exc from None
+
+
+def _load(text: str, loader_cls) -> Any:
+    loader = loader_cls(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        check_yaml_nodes(node)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def check_yaml_nodes(root) -> None:
+    """Refuse a composed YAML document (its node graph, aliases not yet expanded) that
+    expands to more than :data:`MAX_YAML_VALUES` values, nests deeper than
+    :data:`MAX_YAML_DEPTH`, holds an alias of a node inside itself, or gives a key twice in
+    one mapping (YAML would keep the last one silently). Each node is visited once, so
+    this costs what the document's text does, not what it expands to (~0.1 ms a config)."""
+    _NodeCheck().size(root, 1)
+
+
+class _NodeCheck:
+    """:func:`check_yaml_nodes`' walk: each collection's expanded size, once (an alias is
+    the node it names: the same object), and the key path down to the node at hand."""
+
+    def __init__(self):
+        self.sizes: dict[int, int] = {}
+        self.open: set[int] = set()  # the collections being walked: an alias to one is a loop
+        self.path: list[str | int] = []  # keys and list indices
+
+    def where(self) -> str | None:
+        out = ""
+        for part in self.path:
+            out += f"[{part}]" if isinstance(part, int) else f".{part}" if out else part
+        return out or None
+
+    def size(self, node, depth: int) -> int:
+        if type(node) is yaml.ScalarNode:  # most nodes: no alias of a scalar expands
+            return 1
+        key = id(node)
+        if key in self.sizes:
+            return self.sizes[key]
+        if key in self.open:
+            raise YamlRefused(self.where(), "an alias refers to the node that holds it")
+        if depth > MAX_YAML_DEPTH:
+            raise YamlRefused(self.where(), f"nested deeper than {MAX_YAML_DEPTH} levels")
+        self.open.add(key)
+        total, path = 1, self.path
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[tuple[str, str], int] = {}  # (tag, text) of a key -> its line
+            for k, v in node.value:
+                scalar = type(k) is yaml.ScalarNode
+                name = str(k.value) if scalar else "?"
+                if scalar and k.tag != "tag:yaml.org,2002:merge":  # a merge key may repeat
+                    line, first = k.start_mark.line + 1, seen.get((k.tag, k.value))
+                    if first is not None:
+                        path.append(name)
+                        lines = f"line {line}" if first == line else f"lines {first} and {line}"
+                        raise YamlRefused(self.where(), f"the key is given twice ({lines}); "
+                                          "YAML would keep only the last")
+                    seen[(k.tag, k.value)] = line
+                path.append(name)
+                total += self.size(k, depth + 1) + self.size(v, depth + 1)
+                path.pop()
+        else:
+            for i, v in enumerate(node.value):
+                path.append(i)
+                total += self.size(v, depth + 1)
+                path.pop()
+        self.open.discard(key)
+        if total > MAX_YAML_VALUES:
+            raise YamlRefused(None, f"its aliases expand to more than {MAX_YAML_VALUES:,} "
+                              "values (an alias bomb?); write the values out")
+        self.sizes[key] = total
+        return total
 
 
 def yaml_dump(data: Any) -> str:
@@ -53,6 +159,14 @@ class Frozen(BaseModel):
 
     model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True,
                               allow_inf_nan=False)
+
+
+#: bounds on the work a config may ask for: a settle that never settles runs t_max / dt
+#: steps (the defaults: 2,000), every action of a run settles once
+MAX_SETTLE_STEPS = 1_000_000
+#: actions of a learning run (default 15,000) and of a test episode (default 2,000)
+MAX_LEARN_ACTIONS = 10_000_000
+MAX_TEST_ACTIONS = 1_000_000
 
 
 # --------------------------------------------------------------------------- RD-CNN (SPEC §4)
@@ -88,6 +202,9 @@ class RDCNNConfig(Frozen):
     def _stable_step(self) -> RDCNNConfig:
         if self.integrator == "euler" and self.dt > 0.01:
             raise ValueError("dt: forward Euler diverges for dt > 0.01 (stiffest eigenvalue ~ -104)")
+        if self.t_max / self.dt > MAX_SETTLE_STEPS:
+            raise ValueError(f"t_max / dt: {self.t_max / self.dt:.3g} integration steps a "
+                             f"settle; at most {MAX_SETTLE_STEPS:,} (raise dt or lower t_max)")
         return self
 
 
@@ -134,9 +251,11 @@ class LearningConfig(Frozen):
     eps: float = Field(0.1, gt=0, description="motor-map learning rate epsilon (Eq. 5) [dimensionless]")
     beta: float = Field(0.1, gt=0, le=1, description="rate of the DRF baseline b_q [dimensionless]")
     stop_sigma: float = Field(1e-4, ge=0, description="stop when mean sigma over the window drops below [weight]")
-    stop_window: int = Field(1000, ge=1, description="window of the sigma stop rule [actions]")
+    stop_window: int = Field(1000, ge=1, le=MAX_TEST_ACTIONS,
+                             description="window of the sigma stop rule [actions]")
     stop_targets: int = Field(5000, ge=1, description="stop after this many targets found [count]")
-    max_actions: int = Field(15000, ge=1, description="stop after this many actions [count]")
+    max_actions: int = Field(15000, ge=1, le=MAX_LEARN_ACTIONS,
+                             description="stop after this many actions [count]")
     weights: Literal["clip", "simplex"] = Field(
         "clip",
         description="after Eq. 5: clip each k to [0, 1] (SPEC §5), or project k onto the simplex "
@@ -284,7 +403,8 @@ class SimConfig(Frozen):
     speed_m_s: float = Field(0.5, gt=0, description="forward speed while driving [m/s]")
     turn_deg_s: float = Field(180.0, gt=0, description="rotation speed while turning [deg/s]")
     max_substeps: int = Field(
-        400, ge=1, description="a rotation or a forward move gives up after this many steps [count]"
+        400, ge=1, le=100_000,
+        description="a rotation or a forward move gives up after this many steps [count]"
     )
     mass_kg: float = Field(12.0, gt=0, description="robot mass (P3-AT ~12 kg) [kg]")
     drive_force_n: float = Field(
@@ -328,7 +448,7 @@ class SimConfig(Frozen):
         description="after an action, steps at rest until the body overlaps walls by less [m]",
     )
     settle_substeps: int = Field(
-        10, ge=0, description="at most this many settling steps per action [count]"
+        10, ge=0, le=100_000, description="at most this many settling steps per action [count]"
     )
 
 
@@ -346,11 +466,13 @@ class TestPhaseConfig(Frozen):
 
     __test__ = False  # not a pytest class
 
-    sequences: dict[str, tuple[int, ...]] = Field(
-        PAPER_SEQUENCES, description="named target sequences (Table 2)"
+    sequences: dict[str, Annotated[tuple[int, ...], Field(min_length=1, max_length=1000)]] = Field(
+        PAPER_SEQUENCES, min_length=1, max_length=100,
+        description="named target sequences (Table 2): at least one, each of one target or more"
     )
     max_actions: int = Field(
-        2000, ge=1, description="a run that has not found every target by then is unfinished [count]"
+        2000, ge=1, le=MAX_TEST_ACTIONS,
+        description="a run that has not found every target by then is unfinished [count]"
     )
     second_arena: str = Field(
         "second_arena",
@@ -366,6 +488,7 @@ class TestPhaseConfig(Frozen):
     headings_deg: tuple[float, ...] = Field(
         tuple(float(h) for h in range(0, 360, 36)),
         min_length=1,
+        max_length=360,
         description="initial headings of the Table 4 (and Table 5) runs [deg]",
     )
     moving_arena: str = Field(
@@ -374,7 +497,8 @@ class TestPhaseConfig(Frozen):
         "a file (relative to the config file)",
     )
     moving_max_actions: int = Field(
-        400, ge=1, description="the moving-target run gives up after this many actions [count]"
+        400, ge=1, le=MAX_TEST_ACTIONS,
+        description="the moving-target run gives up after this many actions [count]"
     )
 
 
@@ -399,6 +523,10 @@ class BaselineConfig(Frozen):
     n_epochs: int = Field(10, ge=1, description="PPO: epochs per rollout [count]")
     learning_rate: float = Field(3e-4, gt=0, description="PPO: Adam step size [dimensionless]")
     gamma: float = Field(0.99, gt=0, le=1, description="PPO: discount per action [dimensionless]")
+
+
+#: the serial rates a P3-AT speaks (``--baud``; ``link.baud_search`` tries them all)
+BAUD_RATES = (9600, 19200, 38400, 57600, 115200)
 
 
 class LinkConfig(Frozen):
@@ -605,24 +733,40 @@ Override = Annotated[str, "key.path=value"]
 
 
 def _read_yaml(path: Path) -> dict[str, Any]:
-    if not path.exists():
-        raise ConfigError(located(path, None, "file not found"))
-    if not path.is_file():
-        raise ConfigError(located(path, None, "not a file"))
+    """A YAML file's top-level mapping: a regular file of at most 4 MB
+    (:func:`cnnav.userfiles.read_text`), valid YAML that :func:`yaml_load` accepts."""
+    text = read_text(path)
     try:
-        data = yaml_load(path.read_text())
+        data = yaml_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(located(path, where, f"YAML syntax error: {problem}")) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(located(path, None, f"cannot read: {exc}")) from None
+    except YamlRefused as exc:
+        raise ConfigError(located(path, exc.key, exc.message)) from None
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(located(path, None, "the top level must be a mapping of keys"))
     return data
+
+
+def plain_data(data: Any) -> Any:
+    """A copy of YAML data as JSON's types: keys as strings (a YAML key may be a number, a
+    date, ...; ``1`` becomes ``"1"``, as JSON writes it), a value JSON has no type for (a
+    date) as its text."""
+    if isinstance(data, dict):
+        return {k if isinstance(k, str) else _key_text(k): plain_data(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [plain_data(v) for v in data]
+    if data is None or isinstance(data, str | int | float | bool):
+        return data
+    return str(data)
+
+
+def _key_text(key: Any) -> str:
+    return json.dumps(key) if key is None or isinstance(key, int | float | bool) else str(key)
 
 
 def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[str, Any], list[str]]:
@@ -632,7 +776,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[st
     override created (``--set nosuch.key=1``: ``nosuch`` too), so that a problem found there
     is reported as one of ``--set``, not of the config file.
     """
-    out = json.loads(json.dumps(data, default=str))
+    out = plain_data(data)
     paths = []
     for item in overrides:
         if "=" not in item:
@@ -646,6 +790,8 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[st
             value = yaml_load(raw) if raw.strip() else ""
         except yaml.YAMLError:
             value = raw
+        except YamlRefused as exc:
+            raise ConfigError(located("--set", exc.within(key), exc.message)) from None
         node = out
         for i, part in enumerate(parts[:-1]):
             nxt = node.get(part)
@@ -665,10 +811,10 @@ def apply_overrides(data: dict[str, Any], overrides: list[str]) -> tuple[dict[st
 def validate_config(data: dict[str, Any], source: str | Path, overridden=()) -> ExperimentConfig:
     """Validate a raw mapping; errors name ``source`` (or ``--set`` for overridden keys)."""
     try:
-        return ExperimentConfig.model_validate(data)
-    except ValidationError as exc:
+        return validate_model(ExperimentConfig, data)
+    except Invalid as exc:
         lines = []
-        for key, msg in validation_problems(exc):
+        for key, msg in exc.problems:
             by_set = key is not None and any(
                 key == p or key.startswith((p + ".", p + "[")) for p in overridden
             )
@@ -693,6 +839,14 @@ def load_config(path: str | Path | None = None, overrides: list[str] | None = No
     data, overridden = apply_overrides(data, list(overrides or []))
     _resolve_paths(data, p.parent)
     return validate_config(data, p, overridden)
+
+
+def config_source(path: str | Path | None) -> str | Path:
+    """What errors call the config ``path`` (None: configs/default.yaml of the working
+    directory, or the built-in default config where there is none, as :func:`load_config`)."""
+    if path is not None:
+        return Path(path)
+    return DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else "the built-in default config"
 
 
 def check_runnable(config: ExperimentConfig, source: str | Path, overridden=()) -> None:

@@ -17,15 +17,15 @@ and ``patterns`` may be empty (a model holding only sensing-neuron step amplitud
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from cnnav.errors import ConfigError, located, pydantic_problems
+from cnnav.errors import CnnavError, ConfigError, Invalid, located, validate_model
 from cnnav.model.rdcnn import STIMULUS_NAMES
-from cnnav.runs import atomic_write_text
+from cnnav.runs import DIED, atomic_write_text, read_manifest, still_running
+from cnnav.userfiles import read_json
 
 if TYPE_CHECKING:
     from cnnav.config import ExperimentConfig
@@ -103,9 +103,37 @@ class ModelFile(_Strict):
 
 
 def resolve_model_path(path: str | Path) -> Path:
-    """A run directory means its ``model.json``."""
+    """A run directory means its ``model.json`` (a directory named ``*.json`` is the file
+    it was meant to be, refused as not a file, not read as ``.../model.json/model.json``)."""
     p = Path(path)
-    return p / "model.json" if p.is_dir() else p
+    return p / "model.json" if p.is_dir() and p.suffix != ".json" else p
+
+
+def check_finished_run(model: str | Path) -> None:
+    """Refuse ``--model RUN`` when RUN has no readable ``manifest.json`` (missing, cut
+    short, damaged: nothing says what made that model), or when the learn run in it is
+    still running or died (its model.json is then a checkpoint); ``--model RUN/model.json``
+    takes the file as it is."""
+    p = Path(model)
+    if not p.is_dir() or p.suffix == ".json":
+        return
+    m = read_manifest(p)
+    if m is None:
+        why = ("has a manifest.json that cannot be read (cut short or damaged)"
+               if (p / "manifest.json").exists() else "has no manifest.json")
+        raise CnnavError(f"--model {model}: {why}, so nothing says it is a finished learn "
+                         f"run; pass {p / 'model.json'} to use that file as it is")
+    if m.get("command") != "learn":
+        return
+    if who := still_running(m):
+        why = f"is still running ({who})"
+    elif m.get("status") == DIED:
+        why = "died (its process is gone)"
+    else:
+        return
+    raise CnnavError(f"--model {model}: the learn run {why}, so its model.json is only its "
+                     f"last checkpoint; `cnnav learn --resume {model}` finishes it, or pass "
+                     f"{p / 'model.json'} to test that checkpoint")
 
 
 def load_model(path: str | Path, config: ExperimentConfig | None = None) -> ModelFile:
@@ -147,20 +175,13 @@ def check_model(model: ModelFile, config: ExperimentConfig, path: str | Path,
 
 
 def _read_model(p: Path) -> ModelFile:
-    if not p.exists():
-        raise ConfigError(located(p, None, "model file not found"))
-    try:
-        data = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise ConfigError(located(p, f"line {exc.lineno}", f"not valid JSON: {exc.msg}")) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(located(p, None, f"cannot read: {exc}")) from None
+    data = read_json(p, missing="model file not found")
     if not isinstance(data, dict):
         raise ConfigError(located(p, None, "the top level must be a JSON object"))
     try:
-        return ModelFile.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(*pydantic_problems(exc, p)) from None
+        return validate_model(ModelFile, data)
+    except Invalid as exc:
+        raise ConfigError(*exc.located(p)) from None
 
 
 def model_text(model: ModelFile) -> str:

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import errno
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -25,6 +27,7 @@ from typing import Any
 
 from cnnav import __version__
 from cnnav.errors import CnnavError
+from cnnav.userfiles import kind_of
 
 
 def file_mode() -> int:
@@ -63,11 +66,47 @@ def atomic_write_files(items: list[tuple[Path, bytes]], fsync: bool = True) -> l
                     os.fsync(fh.fileno())
         for tmp, path in temps:
             os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         for tmp, _ in temps:
             Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError) and exc.filename is None and exc.errno is not None:
+            # a write into the open file: name the file (a full disk's message says where)
+            raise OSError(exc.errno, exc.strerror, str(path)) from exc
         raise
     return [path for _, path in temps]
+
+
+def rewrite_in_place(path: Path, data: bytes) -> bool:
+    """Overwrite the file ``path`` with ``data`` in the blocks it has (no new space is
+    needed), synced; False (nothing written) if it has not enough of them. Not atomic: for
+    a disk too full for :func:`atomic_write_bytes`'s temporary file."""
+    try:
+        fd = os.open(path, os.O_WRONLY)
+    except OSError:
+        return False
+    try:
+        if os.fstat(fd).st_blocks * 512 < len(data):
+            return False
+        os.pwrite(fd, data, 0)
+        os.ftruncate(fd, len(data))
+        os.fsync(fd)
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def signals_held():
+    """SIGINT and SIGTERM held back (delivered on exit) for a few system calls that must
+    not be cut, such as the clean-up of a run directory that could not be made whole."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 class BackgroundWriter:
@@ -226,44 +265,90 @@ def still_running(manifest: dict[str, Any] | None) -> str | None:
     return f"pid {p['pid']} on {p['host']}" if process_alive(p) else None
 
 
+#: the errors of writing that are the place's, not cnnav's (a full disk, a read-only
+#: filesystem, no permission, a quota, an I/O error): reported as one line, not a traceback
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM,
+                          errno.EFBIG, errno.EIO})
+
+
+def write_problem(exc: OSError, where: Path | str | None = None) -> str:
+    """One line for a failed write: ``PATH: cannot write: REASON``, the path the error names
+    (else ``where``); a full disk says so."""
+    path = exc.filename or where
+    reason = exc.strerror or str(exc)
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        reason += " (the disk is full)" if exc.errno == errno.ENOSPC else " (over the quota)"
+    return f"{path}: cannot write: {reason}" if path else f"cannot write: {reason}"
+
+
+def check_run_dir(path: Path | str, flag: str) -> Path:
+    """``flag PATH`` names an existing directory (a run's), or CnnavError says what it is."""
+    p = Path(path)
+    if not p.exists():
+        raise CnnavError(f"{flag} {p}: not found")
+    if not p.is_dir():
+        raise CnnavError(f"{flag} {p}: not a directory (give a run's directory)")
+    return p
+
+
 def fresh_run_dir(base: Path | str, command: str, out: Path | str | None = None) -> Path:
     """Create and return a new run directory.
 
     With ``out``: that directory, which must not exist or be empty. Without: ``base/<UTC
     timestamp>-<command>``, with ``-2``, ``-3``... appended if that name is taken.
     """
+    return _fresh_run_dir(base, command, out)[0]
+
+
+def _fresh_run_dir(base: Path | str, command: str, out: Path | str | None
+                   ) -> tuple[Path, list[Path]]:
+    """:func:`fresh_run_dir`, and the directories it made, deepest first."""
     if out is not None:
         path = Path(out)
-        if path.exists() and (not path.is_dir() or any(path.iterdir())):
+        if path.exists() and not path.is_dir():
+            what = kind_of(path.stat().st_mode)
+            raise CnnavError(f"--out {path}: exists and is {what}, not a directory; cnnav "
+                             "writes a run into a new or an empty directory")
+        if path.exists() and any(path.iterdir()):
             raise CnnavError(
                 f"--out {path}: exists and is not empty; cnnav never overwrites a run "
                 "(choose another directory or remove it)"
             )
-        made = [p for p in (path, *path.parents) if not p.exists()]
-        try:
-            path.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            for p in made:  # the parents it made before it failed, deepest first
-                with contextlib.suppress(OSError):
-                    p.rmdir()
-            raise CnnavError(f"--out {path}: cannot create the directory: "
-                             f"{exc.strerror or exc}") from None
-        return path
+        return path, _make_dirs(path, "--out")
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%d-%H%M%S")
     base = Path(base)
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise CnnavError(f"output_dir {base}: cannot create the directory: "
-                         f"{exc.strerror or exc}") from None
+    made = _make_dirs(base, "output_dir")
     for i in range(1, 10_000):
         path = base / (f"{stamp}-{command}" + (f"-{i}" if i > 1 else ""))
         try:
             path.mkdir()
-            return path
+            return path, [path, *made]
         except FileExistsError:
             continue
+        except OSError as exc:
+            _remove_dirs(made)
+            raise CnnavError(f"output_dir {base}: cannot create a run directory in it: "
+                             f"{exc.strerror or exc}") from None
     raise CnnavError(f"{base}: cannot create a fresh run directory")
+
+
+def _make_dirs(path: Path, flag: str) -> list[Path]:
+    """``path`` and its missing parents made; those made, deepest first (none made if it
+    fails: CnnavError naming ``flag``)."""
+    made = [p for p in (path, *path.parents) if not p.exists()]
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _remove_dirs(made)
+        raise CnnavError(f"{flag} {path}: cannot create the directory: "
+                         f"{exc.strerror or exc}") from None
+    return made
+
+
+def _remove_dirs(dirs: list[Path]) -> None:
+    for p in dirs:  # deepest first; only if empty
+        with contextlib.suppress(OSError):
+            p.rmdir()
 
 
 @dataclass
@@ -285,11 +370,28 @@ class Run:
 
     @classmethod
     def create(cls, config, command: str, out: Path | str | None = None, **extra) -> Run:
-        """A fresh run directory for ``command`` with ``config.yaml`` and a first manifest."""
-        path = fresh_run_dir(config.output_dir, command, out)
-        run = cls(path=path, seed=config.seed, command=command, extra=dict(extra))
-        atomic_write_text(path / "config.yaml", config.to_yaml())
-        run.write_manifest(status="running")
+        """A fresh run directory for ``command`` with ``config.yaml`` and a first manifest.
+        Whole or not at all: if writing them fails (a full disk, a read-only filesystem) or
+        is interrupted (Ctrl-C, SIGTERM), what it made is removed (a directory that was
+        there, empty, is left empty) before the error is raised, a CnnavError naming the
+        place for a failed write."""
+        path, made = _fresh_run_dir(config.output_dir, command, out)
+        try:
+            run = cls(path=path, seed=config.seed, command=command, extra=dict(extra))
+            atomic_write_text(path / "config.yaml", config.to_yaml())
+            run.write_manifest(status="running")
+        except BaseException as exc:
+            with signals_held():
+                for name in ("config.yaml", "manifest.json"):
+                    for f in (path / name, *path.glob(f".{name}.*.tmp")):
+                        with contextlib.suppress(OSError):
+                            f.unlink()
+                _remove_dirs(made)
+            if isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS:
+                flag = "--out" if out is not None else "output_dir"
+                raise CnnavError(f"{flag} {path}: cannot write the run: "
+                                 f"{exc.strerror or exc}") from None
+            raise
         return run
 
     @classmethod
@@ -328,16 +430,37 @@ class Run:
         }
 
     def write_manifest(self, status: str, ended: str | None = None) -> None:
-        atomic_write_json(self.path / "manifest.json", self.manifest(status, ended))
+        """The manifest, written atomically; on a full disk, where a new file cannot be
+        made, rewritten in the space the last one holds (:func:`rewrite_in_place`), so that
+        a run that failed for want of space still says ``failed``."""
+        path = self.path / "manifest.json"
+        data = (strict_json(self.manifest(status, ended), indent=2) + "\n").encode()
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not rewrite_in_place(path, data):
+                raise
 
     def __enter__(self) -> Run:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
+        """The manifest's end; a write that failed for the place's reasons
+        (:data:`WRITE_ERRNOS`: a full disk, ...) is raised as one CnnavError line, the run
+        marked failed (every file written before it is whole: each was written
+        atomically; a log is cut where the disk filled up)."""
         if exc_type is None:
             status = self.status or "complete"
         elif issubclass(exc_type, KeyboardInterrupt):
             status = "interrupted"
         else:
             status = "failed"
-        self.write_manifest(status=status, ended=now())
+        place = isinstance(exc, OSError) and exc.errno in WRITE_ERRNOS
+        try:
+            self.write_manifest(status=status, ended=now())
+        except OSError as again:
+            if not place or again.errno not in WRITE_ERRNOS:
+                raise
+        if place:
+            raise CnnavError(f"{write_problem(exc, self.path)}; the run {self.path} is marked "
+                             "failed") from None

@@ -9,15 +9,21 @@ fails before any work: none learns, drives or draws.
 
 from __future__ import annotations
 
+import json
 import os
+import shlex
 from pathlib import Path
 
+import numpy as np
 import pytest
+from runner import tree
 from typer.testing import CliRunner
 
 from cnnav.cli import app
 from cnnav.config import ExperimentConfig
+from cnnav.jobs.learn import LearnState
 from cnnav.modelfile import ModelFile, SensingState, save_model
+from cnnav.robot.interface import Pose
 
 ARENA = """\
 name: tiny
@@ -60,6 +66,17 @@ FILES = {
     "empty.mcap": "",
     "keep.png": "an existing file that must stay as it is\n",
     "full/result.json": "{}\n",
+    # YAML that expands, repeats a key, nests without end (issue 26)
+    "bomb.yaml": "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{n}: &{n} [{', '.join([f'*{p}'] * 9)}]\n" for p, n in zip("abcdefgh", "bcdefghi", strict=True)),
+    "dup.yaml": "seed: 1\nrdcnn:\n  dt: 0.1\n  dt: 0.2\n",
+    "deep.yaml": "a: " + "[" * 40 + "]" * 40 + "\n",
+    "bool_int.yaml": "learning:\n  max_actions: true\n",
+    "no_sequences.yaml": "test:\n  sequences: {}\n",
+    "missing_target.yaml": "test:\n  sequences: {P9: [1, 99]}\n",
+    "big_arena.yaml": ARENA.replace("xmax: 4.0, ymax: 4.0", "xmax: 600.0, ymax: 600.0"),
+    "far_arena.yaml": ARENA.replace("xmax: 4.0", "xmax: 1.0e+308"),
+    "cutmanifest/manifest.json": '{"command": "le',
 }
 
 #: (id, argv, culprit that the one error line must name)
@@ -142,7 +159,12 @@ CASES = [
     ("model-no-run", ["test", "--out", "new"], "--policy learned needs --model"),
     # --out
     ("out-not-empty", ["basins", "--out", "full"], "--out full: exists and is not empty"),
-    ("out-file", ["test", "--policy", "fixed", "--out", "keep.png"], "--out keep.png: exists"),
+    ("out-file", ["test", "--policy", "fixed", "--out", "keep.png"],
+     "--out keep.png: exists and is a file, not a directory"),
+    ("out-dev-null", ["learn", "--out", "/dev/null"],
+     "--out /dev/null: exists and is a device, not a directory"),
+    ("out-empty", ["learn", "--out", ""], "'--out': an empty path"),
+    ("config-empty-path", ["learn", "-c", "", "--out", "new"], "'--config' / '-c': an empty path"),
     ("out-under-file", ["test", "--policy", "fixed", "--out", "keep.png/sub"],
      "--out keep.png/sub:"),
     ("out-proc", ["learn", "--out", "/proc/cnnav/x"], "--out /proc/cnnav/x:"),
@@ -173,11 +195,95 @@ CASES = [
     ("output-dir", ["test", "--policy", "fixed", "--set", "output_dir=keep.png/runs"],
      "output_dir keep.png/runs: cannot create"),
     ("bench-only", ["bench", "--only", "nosuch"], "--only nosuch"),
-    ("resume-missing", ["learn", "--resume", "none"], "none"),
+    ("resume-missing", ["learn", "--resume", "none"], "--resume none: not found"),
+    ("resume-file", ["learn", "--resume", "keep.png"], "--resume keep.png: not a directory"),
+    ("sweep-resume-missing", ["sweep", "--resume", "none"], "--resume none: not found"),
     ("resume-config", ["learn", "--resume", "full", "-c", "configs/default.yaml"], "--resume"),
-    ("emulate-speed", ["emulate", "--tcp", "0", "--speed", "nan"], "--speed"),
+    ("emulate-speed", ["emulate", "--tcp", "0", "--speed", "nan"],
+     "'--speed': nan is not a finite number"),
+    ("emulate-speed-range", ["emulate", "--tcp", "0", "--speed", "1000"],
+     "'--speed': must be in 0.05..100 (got 1000)"),
     ("emulate-tcp-negative", ["emulate", "--tcp", "-1"], "--tcp"),
     ("emulate-tcp-large", ["emulate", "--tcp", "70000"], "--tcp"),
+    # issue 26: bounded work, strict values, checks before anything is made
+    ("config-bomb", ["config", "validate", "bomb.yaml"],
+     "bomb.yaml: its aliases expand to more than 100,000 values"),
+    ("learn-bomb", ["learn", "-c", "bomb.yaml", "--out", "new"], "bomb.yaml: its aliases"),
+    ("config-duplicate-key", ["config", "validate", "dup.yaml"],
+     "dup.yaml: rdcnn.dt: the key is given twice (lines 3 and 4)"),
+    ("set-duplicate-key", ["config", "show", "--set", "rdcnn={dt: 0.1, dt: 0.2}"],
+     "--set: rdcnn.dt: the key is given twice"),
+    ("config-deep", ["config", "validate", "deep.yaml"], "deep.yaml: a[0]"),
+    ("config-bool-int", ["config", "validate", "bool_int.yaml"],
+     "bool_int.yaml: learning.max_actions: Input should be an integer, not a boolean"),
+    ("set-int-bool", ["config", "show", "--set", "sensing.monotone=1"],
+     "--set: sensing.monotone: Input should be true or false (got 1)"),
+    ("config-no-sequences", ["test", "-c", "no_sequences.yaml", "--policy", "fixed",
+                             "--out", "new"], "no_sequences.yaml: test.sequences:"),
+    ("set-empty-sequence", ["config", "show", "--set", "test.sequences.P0=[]"],
+     "--set: test.sequences.P0:"),
+    ("compare-missing-target", ["compare", "-c", "missing_target.yaml", "--seeds", "1",
+                                "--out", "new"],
+     "missing_target.yaml: test.sequences.P9: targets [99] are not in the arena"),
+    ("sweep-missing-target", ["sweep", "--grid", "learning.lam=0.99", "-c",
+                              "missing_target.yaml", "--out", "new"],
+     "missing_target.yaml: test.sequences.P9: targets [99] are not in the arena"),
+    ("compare-seeds-huge", ["compare", "--seeds", "1000000000000", "--out", "new"],
+     "--seeds: must be in 1..1,000 (got 1,000,000,000,000)"),
+    ("sweep-seeds-huge", ["sweep", "--grid", "learning.lam=0.99", "--seeds", "5000",
+                          "--out", "new"], "--seeds: must be in 1..1,000 (got 5,000)"),
+    ("sweep-cells", ["sweep", "--grid", "learning.lam=" + ",".join(map(str, range(101))),
+                     "--grid", "learning.eps=" + ",".join(map(str, range(11))), "--out", "new"],
+     "--grid: 1,111 cells (101 x 11); at most 1,000"),
+    ("sweep-tasks", ["sweep", "--grid", "learning.lam=" + ",".join(map(str, range(100))),
+                     "--seeds", "101", "--out", "new"],
+     "--grid: 10,100 tasks (100 cells x 101 seeds); at most 10,000"),
+    ("compare-episodes", ["compare", "--seeds", "1000", "--set",
+                          "test.headings_deg=[" + ",".join(map(str, range(360))) + "]",
+                          "--out", "new"], "compare: 1,452,000 episodes"),
+    ("arena-huge", ["arena", "show", "big_arena.yaml", "--out", "a.png"],
+     "big_arena.yaml: bounds: the arena is 600 x 600 m; at most 200 m a side"),
+    ("arena-far", ["test", "--policy", "fixed", "--arena", "far_arena.yaml", "--out", "new"],
+     "far_arena.yaml: bounds.xmax: Input should be less than or equal to 10000"),
+    ("baseline-steps-zero", ["baseline", "train", "ppo", "--steps", "0", "--out", "new"],
+     "--steps: must be at least 1 (got 0)"),
+    ("compare-baseline-steps-zero", ["compare", "--baselines", "ppo", "--baseline-steps", "0",
+                                     "--out", "new"], "--baseline-steps: must be at least 1"),
+    ("sequence-empty", ["test", "--policy", "fixed", "--sequence", "", "--out", "new"],
+     "--sequence: empty"),
+    ("model-device", ["test", "--model", "/dev/zero", "--out", "new"],
+     "/dev/zero: not a file (a device)"),
+    ("model-fifo", ["test", "--model", "fifo.json", "--out", "new"],
+     "fifo.json: not a file (a FIFO)"),
+    ("model-json-dir", ["test", "--model", "dirrun/model.json", "--out", "new"],
+     "dirrun/model.json: not a file (a directory)"),
+    ("model-run-json-dir", ["basins", "--model", "dirrun", "--out", "new"],
+     "dirrun/model.json: not a file (a directory)"),
+    ("model-no-manifest", ["test", "--model", "nomanifest", "--out", "new"],
+     "--model nomanifest: has no manifest.json"),
+    ("model-cut-manifest", ["compare", "--model", "cutmanifest", "--out", "new"],
+     "--model cutmanifest: has a manifest.json that cannot be read"),
+    ("resume-step", ["learn", "--resume", "bad_step"], "bad_step/state.json: step: Input "
+     "should be greater than or equal to 0"),
+    ("resume-rng", ["learn", "--resume", "bad_rng"],
+     "bad_rng/state.json: rng: not a numpy PCG64 generator state"),
+    ("resume-pose-text", ["learn", "--resume", "bad_pose", "--out", "new"],
+     "bad_pose/state.json: pose: Input should be a valid dictionary"),
+    ("resume-window", ["learn", "--resume", "bad_window"],
+     "bad_window/state.json: sigma_window: Input should be a valid tuple"),
+    ("resume-window-sum", ["learn", "--resume", "no_sum"],
+     "no_sum/state.json: sigma_window and sigma_sum go together"),
+    ("resume-pose-in-wall", ["learn", "--resume", "in_wall"],
+     "in_wall/state.json: pose: the robot's body overlaps walls[0]"),
+    ("resume-target", ["learn", "--resume", "bad_target"],
+     "bad_target/state.json: active_target: 9 is not a target of the arena 'tiny'"),
+    ("resume-state-fifo", ["learn", "--resume", "fifo_state"],
+     "fifo_state/state.json: not a file (a FIFO)"),
+    ("host-empty", ["test", "--policy", "fixed", "--robot", "mobilesim", "--host", "",
+                    "--out", "new"], "'--host': empty"),
+    ("port-empty", ["robot", "check", "--port", ""], "'--port': empty"),
+    ("baud-zero", ["learn", "--robot", "p3at", "--port", "/dev/null", "--baud", "0",
+                   "--out", "new"], "'--baud': 0 is not a P3-AT serial rate"),
     # MCAP files
     ("mcap-missing", ["log", "info", "none.mcap"], "none.mcap"),
     ("mcap-text", ["log", "info", "notes.txt"], "notes.txt"),
@@ -199,15 +305,23 @@ CASES = [
 ]
 
 
-def tree(root: Path) -> dict[str, tuple]:
-    """Every file and directory under ``root``: (size, mode, mtime) by relative path."""
-    out = {}
-    for dirpath, dirs, files in os.walk(root):
-        for name in dirs + files:
-            p = Path(dirpath) / name
-            st = p.lstat()
-            out[str(p.relative_to(root))] = (st.st_size, st.st_mode, st.st_mtime_ns)
-    return out
+#: the manifest of a finished learn run
+LEARNED = '{"command": "learn", "status": "complete", "seed": 0}\n'
+
+
+def resumable(root: Path, name: str, **state) -> None:
+    """A learn run to ``--resume`` in ``root / name`` (the tiny arena, a model of its config,
+    a state of 10 actions) with ``state``'s keys set in its state.json."""
+    cfg = ExperimentConfig(arena=str(root / "arena.yaml"))
+    run = root / name
+    run.mkdir()
+    (run / "config.yaml").write_text(cfg.to_yaml())
+    (run / "manifest.json").write_text(LEARNED)
+    save_model(ModelFile(config_digest=cfg.model_digest(),
+                         sensing=SensingState(theta=[[0.0] * 10] * 6)), run / "model.json")
+    good = LearnState(step=10, targets_found=0, collisions=0, pose=Pose(1.0, 1.0, 0.0),
+                      active_target=1, rng=np.random.default_rng(0).bit_generator.state)
+    (run / "state.json").write_text(json.dumps({**good.to_json(), **state}))
 
 
 @pytest.fixture(scope="module")
@@ -224,6 +338,23 @@ def world(tmp_path_factory):
     learned_with = ExperimentConfig(sensing={"bins": 6})
     (root / "sixrun").mkdir()
     (root / "sixrun" / "config.yaml").write_text(learned_with.to_yaml())
+    (root / "sixrun" / "manifest.json").write_text(LEARNED)
+    (root / "nomanifest").mkdir()
+    save_model(six, root / "nomanifest" / "model.json")
+    save_model(six, root / "cutmanifest" / "model.json")
+    (root / "dirrun" / "model.json").mkdir(parents=True)
+    (root / "dirrun" / "manifest.json").write_text(LEARNED)
+    os.mkfifo(root / "fifo.json")
+    resumable(root, "bad_step", step=-1)
+    resumable(root, "bad_rng", rng={"bit_generator": "MT19937", "state": {}})
+    resumable(root, "bad_pose", pose="here")
+    resumable(root, "bad_window", sigma_window="abc", sigma_sum=0.0)
+    resumable(root, "no_sum", sigma_window=[0.1, 0.2])
+    resumable(root, "in_wall", pose={"x": 0.0, "y": 0.0, "theta_deg": 0.0})
+    resumable(root, "bad_target", active_target=9)
+    resumable(root, "fifo_state")
+    (root / "fifo_state" / "state.json").unlink()
+    os.mkfifo(root / "fifo_state" / "state.json")
     save_model(six.model_copy(update={"config_digest": learned_with.model_digest()}),
                root / "sixrun" / "model.json")
     other = ExperimentConfig(rdcnn={"mu": -0.6}).model_digest()
@@ -273,5 +404,38 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(world, argv, culprit):
     assert tree(world) == before
 
 
+DOCS = Path(__file__).resolve().parents[1] / "docs" / "bad-inputs.md"
+#: where docs/bad-inputs.md's list of these cases begins (the rest of the page is it)
+DOCS_MARK = "<!-- written from tests/test_bad_inputs.py"
+
+
+def _arg(a: str) -> str:
+    a = shlex.quote(a)
+    return a if len(a) <= 40 else a[:30] + "…"
+
+
+def docs_table() -> str:
+    """The list of :data:`CASES` in docs/bad-inputs.md: id, command line, the line's culprit."""
+    rows = ["| id | command | the error line holds |", "|---|---|---|"]
+    for name, argv, culprit in CASES:
+        cmd = ("cnnav " + " ".join(_arg(a) for a in argv)).replace("|", "\\|")
+        rows.append(f"| {name} | `{cmd}` | `{culprit}` |".replace("``", "` `"))
+    return "\n".join(rows) + "\n"
+
+
+def test_the_docs_list_every_case():
+    text = DOCS.read_text()
+    assert DOCS_MARK in text
+    listed = text[text.index(DOCS_MARK):].split("\n", 1)[1]
+    assert listed == docs_table(), "run `python tests/test_bad_inputs.py` to write it again"
+
+
 def test_the_table_covers_every_kind_of_input():
-    assert len(CASES) >= 40 and len({c[0] for c in CASES}) == len(CASES)
+    assert len(CASES) >= 125 and len({c[0] for c in CASES}) == len(CASES)
+
+
+if __name__ == "__main__":  # write docs/bad-inputs.md's list of the cases again
+    page = DOCS.read_text()
+    head = page[:page.index(DOCS_MARK)]
+    mark = page[page.index(DOCS_MARK):].split("\n", 1)[0]
+    DOCS.write_text(f"{head}{mark}\n{docs_table()}")

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from cnnav.config import ExperimentConfig
-from cnnav.rl.baseline import PPOOutcome, check_baselines, train_ppo
+from cnnav.rl.baseline import PPOOutcome, budget, check_baselines, train_ppo
 from cnnav.runs import Run, atomic_write_bytes, atomic_write_json
 
 
@@ -34,6 +34,7 @@ def run_baseline_train(config: ExperimentConfig, name: str, steps: int | None = 
                        out: Path | None = None, progress=None) -> tuple[Path, dict]:
     """Train the baseline ``name`` (ppo) with ``config.seed`` into a fresh run directory."""
     check_baselines([name])
+    budget(config, steps)  # a bad --steps before anything is made
     with Run.create(config, "baseline", out, baseline=name, steps=steps) as run:
         outcome = train_ppo(config, steps, progress=progress)
         summary = write_baseline(run.path, config, outcome)

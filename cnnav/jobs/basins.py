@@ -11,7 +11,13 @@ import numpy as np
 from cnnav.config import ExperimentConfig
 from cnnav.errors import ConfigError, located
 from cnnav.model.basins import BasinsMap, basins_map
-from cnnav.modelfile import ModelFile, check_model, load_model, resolve_model_path
+from cnnav.modelfile import (
+    ModelFile,
+    check_finished_run,
+    check_model,
+    load_model,
+    resolve_model_path,
+)
 from cnnav.runs import Run, atomic_write_bytes, atomic_write_json, atomic_write_text
 
 
@@ -38,6 +44,7 @@ def run_basins(
     _check_grid(grid)
     theta = None
     if model is not None:
+        check_finished_run(model)
         m = load_model(model)
         config = _fitting_config(m, config, resolve_model_path(model))
         theta = np.asarray(m.sensing.theta, dtype=np.float64)

@@ -88,7 +88,7 @@ def episode_task(config: ExperimentConfig, spec: EpisodeSpec, model: ModelFile |
     ``keep_traj`` (for the figures)."""
     result, traj = run_episode(config, spec, model=model, robot=robot)
     if result.error is not None:
-        raise CnnavError(f"{spec.policy} {spec.sequence_name}: the robot's link was lost")
+        raise CnnavError(f"{spec.policy} {spec.sequence_name}: {result.error}")
     return result, traj if keep_traj else None
 
 
@@ -120,6 +120,10 @@ def episode_specs(config: ExperimentConfig, seed: int, model: str | None,
 #: seconds an interrupted compare waits for the running tasks to stop after their current
 #: action (a learning run then saves its model so far)
 GRACE_S = 20.0
+#: the most seeds of a compare (or a sweep's cell), and episodes of a compare: each seed is
+#: a learning run of seconds; 10^12 seeds grew to 4.5 GB before the first was run
+MAX_SEEDS = 1000
+MAX_EPISODES = 100_000
 
 
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
@@ -137,8 +141,8 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     (simulator only). ``figures``: False writes the
     tables and no PNG (nor the learning runs' figures). SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
-    if seeds < 1:
-        raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise CnnavError(f"--seeds: must be in 1..{MAX_SEEDS:,} (got {seeds:,})")
     if jobs is not None and jobs < 1:
         raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
     # a real robot is one: run everything in this process, one task after the other
@@ -155,7 +159,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         baselines = check_baselines(baselines)
         if robot is not None and not robot.simulated:
             raise CnnavError(f"--baselines: the simulator only (not --robot {robot.kind})")
-        b_units = budget(config, baseline_steps)
+        b_units = budget(config, baseline_steps, "--baseline-steps")
     if executor == "ray" and log:
         raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
                          "on their own disks)")
@@ -171,9 +175,13 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     kind = (robot or RobotSpec()).kind
     n_eps = len(episode_specs(config, seed_list[0], model_path))
     total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
+    n_b = len(episode_specs(config, seed_list[0], None, baselines)) if baselines else 0
     if baselines:
-        n_b = len(episode_specs(config, seed_list[0], None, baselines))
         total += len(seed_list) * (n_b * ep_units + b_units)
+    if len(seed_list) * (n_eps + n_b) > MAX_EPISODES:
+        raise CnnavError(f"compare: {len(seed_list) * (n_eps + n_b):,} episodes ({seeds:,} "
+                         f"seeds x {n_eps + n_b:,}); at most {MAX_EPISODES:,} (fewer --seeds, "
+                         "test.headings_deg or test.sequences)")
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
                     robot=kind, executor=executor, baselines=list(baselines),
                     baseline_steps=baseline_steps) as run, stop_signals() as got:
@@ -215,16 +223,17 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 name = key[3]
                 brun = baseline_runs.pop((name, seed))
                 cfg = config.model_copy(update={"seed": seed})
-                trained[name][seed] = write_baseline(brun.path, cfg, res, figures)
-                brun.write_manifest("complete", ended=now())
+                with brun:  # its manifest's end, also when its files cannot be written
+                    trained[name][seed] = write_baseline(brun.path, cfg, res, figures)
                 if not late:
                     submit_baseline_episodes(seed, name, res.model_zip)
                 return True
             if what == "learn":
                 lrun = learn_runs.pop(seed)
-                summary = write_learn(lrun.path, res, figures)
-                lrun.write_manifest("interrupted" if res.result.interrupted else "complete",
-                                    ended=now())
+                with lrun:  # its manifest's end, also when its files cannot be written
+                    if res.result.interrupted:
+                        lrun.status = "interrupted"
+                    summary = write_learn(lrun.path, res, figures)
                 learned[seed] = LearnedSeed(model=str(lrun.path / "model.json"), summary=summary)
                 if res.result.interrupted:
                     return False

@@ -21,7 +21,6 @@ byte, about 0.9 s sooner.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 from collections.abc import Iterator
 from contextlib import nullcontext
@@ -36,6 +35,7 @@ from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
 from cnnav.jobs.common import cores, open_log
 from cnnav.jobs.sidecar import Sidecar, start_sidecar
+from cnnav.jobs.statefile import STATE_FORMAT, check_state, read_state
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy
 from cnnav.modelfile import ModelFile, check_model, load_model, model_text
@@ -53,12 +53,13 @@ from cnnav.runs import (
     atomic_write_files,
     atomic_write_json,
     atomic_write_text,
+    check_run_dir,
     read_manifest,
     still_running,
     strict_json,
 )
+from cnnav.userfiles import read_bytes
 
-STATE_FORMAT = "cnnav-learn-state"
 #: the learning figures, by name: a sidecar imports it, this process need not
 PLOT_LEARNING = "cnnav.draw.learning:plot_learning"
 #: what a sidecar imports while the loop runs (matplotlib: ~0.4 s in a fresh process;
@@ -237,29 +238,19 @@ def write_checkpoint(run_dir: Path, model: ModelFile, state: LearnState,
     atomic_write_files(checkpoint_files(run_dir, model, state), fsync=fsync)
 
 
-def _read_state(path: Path) -> dict:
-    try:
-        state = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ConfigError(located(path, None, f"not valid JSON: {exc.msg}")) from None
-    if not isinstance(state, dict) or state.get("format") != STATE_FORMAT:
-        raise ConfigError(located(path, "format", "not a cnnav learn state"))
-    return state
-
-
 def _state_for_model(run_dir: Path) -> dict:
     """The state that goes with the run's model.json: state.json, or, if the run was killed
     between writing the two, the state it was about to write (left pending beside it)."""
-    state = _read_state(run_dir / "state.json")
+    state = read_state(run_dir / "state.json")
     want = state.get("model_sha256")
     if want is None:  # written before states named their model
         return state
-    have = hashlib.sha256((run_dir / "model.json").read_bytes()).hexdigest()
+    have = hashlib.sha256(read_bytes(run_dir / "model.json")).hexdigest()
     if want == have:
         return state
     for pending in sorted(run_dir.glob(".state.json.*.tmp")):
         try:
-            other = _read_state(pending)
+            other = read_state(pending)
         except ConfigError:
             continue
         if other.get("model_sha256") == have:
@@ -273,6 +264,7 @@ def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, 
     """Config, model and state of a learn run to continue: one that ended, or one whose
     process died (from its last checkpoint); not one still running."""
     run_dir = Path(run_dir)
+    check_run_dir(run_dir, "--resume")
     manifest = read_manifest(run_dir)
     if who := still_running(manifest):
         raise ConfigError(located(run_dir, None, f"still running ({who}): its model.json is "
@@ -287,7 +279,10 @@ def load_resume(run_dir: Path, overrides: list[str]) -> tuple[ExperimentConfig, 
     check_model(model, config, run_dir / "model.json",
                 hint="--resume continues with the run's own config.yaml: --set must leave "
                 "these sections as they are")
-    return config, model, LearnState.from_json(_state_for_model(run_dir))
+    state = LearnState.from_json(_state_for_model(run_dir))
+    arena = load_placed_arena(config.arena, config.robot.body)
+    check_state(state, config, arena, run_dir / "state.json")
+    return config, model, state
 
 
 def learn(config: ExperimentConfig, *, model: ModelFile | None = None,

@@ -19,7 +19,7 @@ closes what it opened (a log gets its summary and footer) and leaves by ``os._ex
 job that dies, SIGKILL included, still leaves a complete log of every row it had sent: at
 most the last batch (100 actions or ``interval_s``, 0.5 s) is lost. A request that fails
 there raises :class:`SidecarError` here, with the sidecar's traceback, or the CnnavError it
-raised (e.g. a log file that already exists).
+raised (e.g. a log file that already exists), or the OSError of a full disk (one line).
 
 Only where it helps and is safe: :func:`start_sidecar` gives None without ``os.fork`` or
 with one core. Use it for the simulator only: a forked process holds copies of every open
@@ -44,6 +44,7 @@ from typing import Any
 from cnnav.errors import CnnavError
 from cnnav.jobs import common
 from cnnav.records import StepRecord
+from cnnav.runs import WRITE_ERRNOS
 
 _PIPE_BYTES = 1 << 20  # pipe buffer asked for (Linux; pipe-max-size is 1 MiB by default)
 
@@ -219,10 +220,19 @@ class Sidecar:
 
 
 def _error(value) -> BaseException:
-    """The exception to raise here for a failure there: a CnnavError as it was, else a
-    SidecarError with the sidecar's traceback."""
-    return value if isinstance(value, CnnavError) else SidecarError(
+    """The exception to raise here for a failure there: a CnnavError or a failed write of
+    the place's (:func:`_as_is`) as it was, else a SidecarError with the sidecar's
+    traceback."""
+    return value if isinstance(value, BaseException) else SidecarError(
         f"in the sidecar process:\n{value}")
+
+
+def _as_is(exc: BaseException) -> bool:
+    """An error the sidecar sends back as it is, not as a traceback: a CnnavError, or a
+    write that failed for the place's reasons (a full disk: :data:`cnnav.runs.WRITE_ERRNOS`),
+    which the job reports as one line."""
+    return isinstance(exc, CnnavError) or (isinstance(exc, OSError)
+                                           and exc.errno in WRITE_ERRNOS)
 
 
 def _function(fn: Callable | str) -> Callable:
@@ -251,7 +261,7 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
     if warm:  # beside the log's requests; a call waits for it (it may use what it warms)
         warming = threading.Thread(target=_warm, args=(warm,), daemon=True)
         warming.start()
-    failed: str | CnnavError | None = None  # a request that did not wait failed
+    failed: str | BaseException | None = None  # a request that did not wait failed
     try:
         while True:
             try:
@@ -277,7 +287,7 @@ def _serve(requests: Connection, replies: Connection, warm: tuple[str, ...]) -> 
                     handle, name, args = body
                     value = getattr(kept[handle], name)(*args)
             except BaseException as exc:
-                why = exc if isinstance(exc, CnnavError) else traceback.format_exc()[-8000:]
+                why = exc if _as_is(exc) else traceback.format_exc()[-8000:]
                 if ticket is None:  # reported at once: the next send() raises it
                     failed = why
                     replies.send((None, None, why))

@@ -36,10 +36,18 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from cnnav.arena import Arena
-from cnnav.config import ExperimentConfig, _read_yaml, load_config, yaml_load
-from cnnav.errors import CnnavError, ConfigError, located, pydantic_problems
+from cnnav.config import (
+    ExperimentConfig,
+    YamlRefused,
+    _read_yaml,
+    check_runnable,
+    config_source,
+    load_config,
+    yaml_load,
+)
+from cnnav.errors import CnnavError, ConfigError, Invalid, located, validate_model
 from cnnav.evaluation import Stat, stat
-from cnnav.jobs.compare import episode_specs
+from cnnav.jobs.compare import MAX_SEEDS, episode_specs
 from cnnav.jobs.executor import check_executor, make_executor, stop_signals
 from cnnav.jobs.learn import LearnSummary, learn
 from cnnav.jobs.report import LearnedSeed, number, write_report
@@ -47,10 +55,14 @@ from cnnav.jobs.test import EpisodeResult, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile
 from cnnav.robot.placement import load_placed_arena
-from cnnav.runs import Run, atomic_write_json, atomic_write_text
+from cnnav.runs import Run, atomic_write_json, atomic_write_text, check_run_dir
 
 TASK_FORMAT = "cnnav-sweep-task"
 PLAN_FORMAT = "cnnav-sweep-plan"
+#: the most cells of a sweep's grid, and tasks (cells x seeds): a 10,000-cell grid wrote a
+#: 60 MB plan.json, a 2000 x 500 one computed its cells' configs for minutes
+MAX_CELLS = 1000
+MAX_TASKS = 10_000
 
 
 @dataclass(frozen=True)
@@ -92,7 +104,8 @@ class SweepFile(BaseModel):
     set: tuple[str, ...] = Field((), description="KEY.PATH=VALUE overrides of the base config")
     grid: dict[str, tuple[Any, ...]] = Field(description="config key path -> values to try")
     baseline: dict[str, Any] | None = Field(None, description="the baseline cell's values")
-    seeds: int = Field(5, ge=1, description="seeds per cell (base config's seed, +1, ...)")
+    seeds: int = Field(5, ge=1, le=MAX_SEEDS,
+                       description="seeds per cell (base config's seed, +1, ...)")
     metric: str = Field(DEFAULT_METRIC, description="cross-cell metric to sort by")
 
     @field_validator("grid")
@@ -121,9 +134,9 @@ def read_sweep_file(path: Path) -> SweepFile:
     path = Path(path)
     data = _read_yaml(path)  # a config's checks: found, a file, readable, YAML, a mapping
     try:
-        return SweepFile.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(*pydantic_problems(exc, path)) from None
+        return validate_model(SweepFile, data)
+    except Invalid as exc:
+        raise ConfigError(*exc.located(path)) from None
 
 
 def parse_grid_option(text: str) -> tuple[str, tuple[Any, ...]]:
@@ -147,6 +160,8 @@ def parse_grid_option(text: str) -> tuple[str, tuple[Any, ...]]:
             values.append(yaml_load(p) if p.strip() else None)
         except yaml.YAMLError:
             values.append(p)
+        except YamlRefused as exc:
+            raise ConfigError(located("--grid", exc.within(key.strip()), exc.message)) from None
     if not key.strip() or any(v is None for v in values):
         raise ConfigError(located("--grid", text, "expected KEY.PATH=V1,V2,... (no empty value)"))
     return key.strip(), tuple(values)
@@ -219,8 +234,8 @@ def build_plan(grid: list[tuple[str, tuple[Any, ...]]], *, config: Path | None =
     """The cells of ``grid`` (the product of its values, first key slowest), each one's
     config (``config`` with ``sets`` and the cell's overrides; ``source`` names the grid in
     errors), the seeds (the base config's seed and the next ones)."""
-    if seeds < 1:
-        raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise CnnavError(f"--seeds: must be in 1..{MAX_SEEDS:,} (got {seeds:,})")
     if metric not in METRICS:
         raise CnnavError(f"--metric: {metric!r}: choose {', '.join(METRICS)}")
     if not grid:
@@ -228,6 +243,14 @@ def build_plan(grid: list[tuple[str, tuple[Any, ...]]], *, config: Path | None =
     keys = [k for k, _ in grid]
     if len(set(keys)) != len(keys):
         raise ConfigError(located(source, None, "a key appears twice in the grid"))
+    n_cells = math.prod(len(values) for _, values in grid)
+    sizes = " x ".join(str(len(values)) for _, values in grid)
+    if n_cells > MAX_CELLS:
+        raise ConfigError(located(source, None, f"{n_cells:,} cells ({sizes}); at most "
+                                  f"{MAX_CELLS:,}"))
+    if n_cells * seeds > MAX_TASKS:
+        raise ConfigError(located(source, None, f"{n_cells * seeds:,} tasks ({n_cells:,} "
+                                  f"cells x {seeds:,} seeds); at most {MAX_TASKS:,}"))
     combos: list[tuple[tuple[str, Any], ...]] = [()]
     for key, values in grid:
         combos = [c + ((key, v),) for c in combos for v in values]
@@ -237,7 +260,11 @@ def build_plan(grid: list[tuple[str, tuple[Any, ...]]], *, config: Path | None =
         label = ",".join(f"{k}={_value_text(v)}" for k, v in combo)
         cell = Cell(id=cell_id(label), label=label, values=combo)
         try:
-            configs[cell.id] = load_config(config, [*sets, *cell.overrides()])
+            overrides = [*sets, *cell.overrides()]
+            configs[cell.id] = load_config(config, overrides)
+            # what a run of it needs (as `cnnav config validate`): before anything is made
+            check_runnable(configs[cell.id], config_source(config),
+                           overridden=[o.split("=", 1)[0].strip() for o in overrides])
         except ConfigError as exc:
             raise ConfigError(*[p.replace("--set: ", f"{source}: ", 1) for p in exc.problems]
                               ) from None
@@ -542,7 +569,7 @@ def run_sweep(plan: SweepPlan | None, *, out: Path | None = None, resume: Path |
     write its tables."""
     check_executor(executor, jobs, address)
     if resume is not None:
-        stored = load_plan(resume)
+        stored = load_plan(check_run_dir(resume, "--resume"))
         if plan is not None:
             check_same_plan(stored, plan, resume)
         plan = stored
@@ -553,14 +580,15 @@ def run_sweep(plan: SweepPlan | None, *, out: Path | None = None, resume: Path |
         base = plan.configs[plan.cells[0].id]
         run = Run.create(base, "sweep", out, cells=len(plan.cells), seeds=list(plan.seeds),
                          executor=executor)
-        atomic_write_json(run.path / "plan.json", plan.to_json())
-    results: dict[tuple[str, int], TaskResult] = {}
-    for cell, seed in plan.tasks():
-        t = read_task(task_path(run.path, cell, seed))
-        if t is not None and t.cell == cell and t.seed == seed:
-            results[(cell, seed)] = t
-    total = len(plan.tasks())
-    with run, stop_signals() as got:
+    with run, stop_signals() as got:  # from here on a signal marks the run interrupted
+        if resume is None:
+            atomic_write_json(run.path / "plan.json", plan.to_json())
+        results: dict[tuple[str, int], TaskResult] = {}
+        for cell, seed in plan.tasks():
+            t = read_task(task_path(run.path, cell, seed))
+            if t is not None and t.cell == cell and t.seed == seed:
+                results[(cell, seed)] = t
+        total = len(plan.tasks())
         if progress:
             progress(len(results), total, "resumed" if results else "starting")
         try:

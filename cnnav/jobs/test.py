@@ -23,12 +23,17 @@ from cnnav.errors import CnnavError, ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import POLICIES, make_policy
-from cnnav.modelfile import ModelFile, load_model, resolve_model_path
+from cnnav.modelfile import (  # noqa: F401 - check_finished_run: compare's name for it
+    ModelFile,
+    check_finished_run,
+    load_model,
+    resolve_model_path,
+)
 from cnnav.phases import Phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
 from cnnav.robot.placement import load_placed_arena
-from cnnav.runs import DIED, Run, atomic_write_json, read_manifest, still_running
+from cnnav.runs import Run, atomic_write_json, read_manifest
 
 SCENARIOS = ("sequence", "moving-target")
 
@@ -133,6 +138,10 @@ def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
     arena's own sequence."""
     if text is None:
         text = "P0" if default_arena and "P0" in config.test.sequences else "arena"
+    if not text.strip():
+        raise ConfigError(located("--sequence", None, "empty: give a sequence name "
+                                  f"({', '.join(config.test.sequences)}), arena, or target "
+                                  "numbers like 1,3,5"))
     if text == "arena":
         name, ids = "arena", arena.default_sequence()
     elif text in config.test.sequences:
@@ -171,24 +180,6 @@ def latest_model(config: ExperimentConfig) -> Path:
     others = f"; passed over: {', '.join(f'{n} {s}' for s, n in passed.items())}" if passed else ""
     raise CnnavError(f"--policy learned needs --model RUN (no complete learn run under "
                      f"{base}/{others}; run `cnnav learn` first, or use --policy fixed|random)")
-
-
-def check_finished_run(model: Path) -> None:
-    """Refuse ``--model RUN`` when the learn run in that directory is still running or died
-    (its model.json is then a checkpoint); ``--model RUN/model.json`` takes the file as it
-    is."""
-    m = read_manifest(model) if Path(model).is_dir() else None
-    if m is None or m.get("command") != "learn":
-        return
-    if who := still_running(m):
-        why = f"is still running ({who})"
-    elif m.get("status") == DIED:
-        why = "died (its process is gone)"
-    else:
-        return
-    raise CnnavError(f"--model {model}: the learn run {why}, so its model.json is only its "
-                     f"last checkpoint; `cnnav learn --resume {model}` finishes it, or pass "
-                     f"{Path(model) / 'model.json'} to test that checkpoint")
 
 
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *, model: ModelFile | None = None,

@@ -37,13 +37,12 @@ from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
 
-from cnnav.config import LinkConfig
+from cnnav.config import BAUD_RATES, LinkConfig
 from cnnav.errors import CnnavError
 from cnnav.p3at import codec
 
 log = logging.getLogger(__name__)
 
-BAUD_RATES = (9600, 19200, 38400, 57600, 115200)
 HISTORY = 64  # SIP states kept for consumers that poll slower than the SIP rate
 
 

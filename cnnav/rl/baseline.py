@@ -48,12 +48,12 @@ def check_baselines(names) -> tuple[str, ...]:
     return names
 
 
-def budget(config: ExperimentConfig, steps: int | None = None) -> int:
-    """The training budget [actions]: ``steps``, else ``baseline.steps``, else the motor map's
-    ``learning.max_actions``."""
+def budget(config: ExperimentConfig, steps: int | None = None, flag: str = "--steps") -> int:
+    """The training budget [actions]: ``steps`` (the option ``flag``), else ``baseline.steps``,
+    else the motor map's ``learning.max_actions``."""
     if steps is not None:
         if steps < 1:
-            raise CnnavError(f"--steps: must be at least 1 (got {steps})")
+            raise CnnavError(f"{flag}: must be at least 1 (got {steps})")
         return steps
     return config.baseline.steps or config.learning.max_actions
 

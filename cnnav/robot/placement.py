@@ -103,3 +103,16 @@ def random_free_targets(arena: Arena, clearance_m: float, rng: np.random.Generat
                               f"wall in {tries} draws (learning.target_clearance_m)")
         yield Target(id=n, x=x, y=y, radius=radius)
         n += 1
+
+
+def pose_problem(arena: Arena, body: Sequence[Sequence[float]], pose, tolerance_m: float
+                 ) -> str | None:
+    """Why the robot cannot be placed at ``pose`` in ``arena`` (None if it can): its position
+    outside the bounds, or the body polygon ``body`` [m] overlapping a wall or an obstacle
+    by ``tolerance_m`` [m] or more (the simulator's reset refuses that)."""
+    if not arena.bounds.contains(pose.x, pose.y):
+        return f"({pose.x:g}, {pose.y:g}) is outside the arena's bounds"
+    space, labels = world.static_space(arena)
+    if hits := world.body_overlaps(space, labels, body, pose, tolerance_m):
+        return f"the robot's body overlaps {', '.join(hits)}"
+    return None

@@ -300,7 +300,7 @@ def test_resume_refuses_another_plan(swept, repo, tmp_path):
         (["--executor", "slurm"], "error: Invalid value for '--executor': 'slurm' is not one "
          "of 'local', 'inline', 'ray'. (see root sweep -h)"),
         (["--address", "auto"], "error: --address: only with --executor ray"),
-        (["--seeds", "0"], "error: --seeds: must be at least 1 (got 0)"),
+        (["--seeds", "0"], "error: --seeds: must be in 1..1,000 (got 0)"),
     ],
 )
 def test_bad_arguments_exit_2_and_leave_no_run(tmp_path, repo, args, message):
