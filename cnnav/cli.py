@@ -1049,7 +1049,9 @@ def log_info_cmd(
         return
     from rich.table import Table
 
-    state = "complete" if info["complete"] else f"TRUNCATED, read up to: {info['stopped_at']}"
+    state = ("complete, every chunk read" if info["complete"]
+             else f"DAMAGED: {info['stopped_at']}" if info["damaged"]
+             else f"TRUNCATED, read up to: {info['stopped_at']}")
     span = "no messages"
     if info["start_s"] is not None:
         span = f"simulated time {info['start_s']:.3f} .. {info['end_s']:.3f} s"

@@ -15,7 +15,8 @@ def test_log_info_prints_channels_and_counts(write_log):
     assert set(lines) == {"/arena", "/robot", "/targets", "/tf", "/sonar", "/metrics"}
     assert "cnnav.Metrics" in lines["/metrics"] and " 40 " in lines["/metrics"]
     assert "foxglove.FrameTransform" in lines["/tf"] and " 41 " in lines["/tf"]
-    assert "complete" in res.stdout and "config.yaml" in res.stdout and "seed=7" in res.stdout
+    assert "(complete, every chunk read)" in res.stdout
+    assert "config.yaml" in res.stdout and "seed=7" in res.stdout
 
 
 def test_log_info_json_and_truncated(write_log, tmp_path):
@@ -29,6 +30,12 @@ def test_log_info_json_and_truncated(write_log, tmp_path):
     assert info["truncated"] and 0 < info["messages"]
     res = runner.invoke(app, ["log", "info", str(cut)])
     assert res.exit_code == 0 and "TRUNCATED" in res.stdout
+    damaged = tmp_path / "damaged.mcap"  # its middle chunk's bytes flipped: not "complete"
+    middle = len(data) // 2
+    damaged.write_bytes(data[:middle] + bytes(b ^ 0xFF for b in data[middle:middle + 40])
+                        + data[middle + 40:])
+    res = runner.invoke(app, ["log", "info", str(damaged)])
+    assert res.exit_code == 0 and "(DAMAGED: " in res.stdout and "complete" not in res.stdout
 
 
 def test_log_info_bad_files_exit_2(tmp_path):

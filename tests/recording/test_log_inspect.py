@@ -72,3 +72,20 @@ def test_missing_and_non_mcap_files(tmp_path):
         log_info(empty)
     with pytest.raises(CnnavError, match="not a file"):
         log_info(tmp_path)
+
+
+def test_a_damaged_chunk_is_found_not_counted_from_the_summary(write_log, tmp_path):
+    """The summary of a log whose middle chunk is corrupted still claims every message (it
+    said "complete"): every chunk is read, and the log is damaged, with what could be read."""
+    path, _ = write_log(300, flush_records=50)
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle:middle + 40] = bytes(b ^ 0xFF for b in data[middle:middle + 40])
+    bad = tmp_path / "damaged.mcap"
+    bad.write_bytes(bytes(data))
+    info = log_info(bad)
+    assert info["damaged"] and not info["complete"] and not info["truncated"]
+    n = counts(info).get("/metrics", 0)
+    assert 0 < n < 300 and n % 50 == 0  # the whole chunks before the damaged one
+    assert info["stopped_at"].endswith(f"the summary counts {log_info(path)['messages']} "
+                                       f"messages, {info['messages']} could be read")
