@@ -25,6 +25,16 @@ ROBOT = "#1e88e5"
 PAIR_COLOURS = {"L": "#2e7d32", "F": "#c62828", "R": "#6a1b9a"}
 UNUSED = "#9e9e9e"
 ARENA_DPI = 110  # the arena picture's own resolution (constrained layout, not cropped)
+#: the longest side of the arena in a figure drawn to its scale [in]: a 600 m arena at 1.25
+#: in/m was a 75,000-pixel figure (MemoryError); the shipped arenas stay at their scale
+MAX_ARENA_INCHES = 24.0
+
+
+def arena_scale(arena: Arena, per_m: float) -> float:
+    """Inches per metre of a figure of ``arena``: ``per_m``, less for an arena whose longer
+    side would be more than :data:`MAX_ARENA_INCHES`."""
+    b = arena.bounds
+    return min(per_m, MAX_ARENA_INCHES / max(b.width, b.height))
 
 
 def _capsule_outline(a, b, r: float, n: int = 10) -> np.ndarray:
@@ -194,8 +204,9 @@ def arena_figure(config: ExperimentConfig, arena: Arena, start: str | None = Non
         reading = robot.reset(rng=np.random.default_rng(config.seed), pose=pose, targets=[])
         starts, hits, fractions = robot.sonar_rays()
     b = arena.bounds
-    width = 2.2 + 1.25 * b.width
-    fig = Figure(figsize=(width, 0.9 + 1.25 * b.height), dpi=ARENA_DPI, layout="constrained")
+    k = arena_scale(arena, 1.25)
+    fig = Figure(figsize=(2.2 + k * b.width, 0.9 + k * b.height), dpi=ARENA_DPI,
+                 layout="constrained")
     ax = fig.add_subplot()
     draw_arena(ax, arena)
     draw_sonars(ax, config, starts, hits, fractions, reading)

@@ -12,7 +12,7 @@ from matplotlib.patches import Circle
 
 from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
-from cnnav.draw.arena import ROBOT, TARGET, draw_arena, draw_robot
+from cnnav.draw.arena import ROBOT, TARGET, arena_scale, draw_arena, draw_robot
 from cnnav.robot.interface import Reading
 
 
@@ -21,7 +21,8 @@ def render_rgb(arena: Arena, config: ExperimentConfig, reading: Reading | None,
     """An (H, W, 3) uint8 frame of the arena with the robot at ``reading.pose`` (none before
     a reset), its ``path`` [m] and the active target ringed."""
     b = arena.bounds
-    fig = Figure(figsize=(1.0 + 1.0 * b.width, 1.0 + 1.0 * b.height), dpi=dpi,
+    k = arena_scale(arena, 1.0)
+    fig = Figure(figsize=(1.0 + k * b.width, 1.0 + k * b.height), dpi=dpi,
                  layout="constrained")
     ax = fig.add_subplot()
     draw_arena(ax, arena)

@@ -11,7 +11,7 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from cnnav.draw.arena import TARGET, draw_arena
+from cnnav.draw.arena import TARGET, arena_scale, draw_arena
 from cnnav.draw.common import draw_pattern, save_png
 
 POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue",
@@ -56,7 +56,8 @@ def key_handles(colour: str = "dimgrey") -> list[Line2D]:
 
 def plot_trajectory(arena, traj, result, path: Path) -> Path:
     b = arena.bounds
-    fig = Figure(figsize=(1.0 + 1.2 * b.width, 0.8 + 1.2 * b.height))
+    k = arena_scale(arena, 1.2)
+    fig = Figure(figsize=(1.0 + k * b.width, 0.8 + k * b.height))
     ax = fig.subplots()
     draw_path(ax, arena, traj, result)
     handles = key_handles(POLICY_COLOURS.get(result.spec.policy, "tab:blue"))
@@ -73,7 +74,8 @@ def panel_figure(arena, episodes, title: str) -> Figure:
     """One trajectory per policy side by side (Fig. 8 / Fig. 9), one key below them."""
     b = arena.bounds
     n = len(episodes)
-    fig = Figure(figsize=(n * (0.6 + 0.95 * b.width), 1.3 + 0.95 * b.height))
+    k = arena_scale(arena, 0.95)
+    fig = Figure(figsize=(n * (0.6 + k * b.width), 1.3 + k * b.height))
     axes = fig.subplots(1, n, squeeze=False)
     for ax, (result, traj) in zip(axes[0], episodes, strict=True):
         draw_path(ax, arena, traj, result)
