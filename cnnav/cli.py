@@ -21,7 +21,6 @@ from typer.core import TyperArgument, TyperGroup, TyperOption
 
 from cnnav import __version__
 from cnnav.config import (
-    check_runnable,
     config_schema,
     config_source,
     is_bundled_name,
@@ -362,8 +361,11 @@ def _config(path: Path | None, overrides: list[str] | None, seed: int | None = N
         sets.append(f"seed={seed}")
     config = load_config(path, sets)
     if runnable:
-        check_runnable(config, config_source(path),
-                       overridden=[item.split("=", 1)[0].strip() for item in sets])
+        from cnnav.robot import placement  # pymunk: only for a run
+
+        placement.check_runnable(config, config_source(path),
+                                 overridden=[item.split("=", 1)[0].strip()
+                                             for item in sets])
     return config
 
 

@@ -979,47 +979,6 @@ def config_source(path: str | Path | None) -> str | Path:
     return DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else "the built-in default config"
 
 
-def check_runnable(config: ExperimentConfig, source: str | Path, overridden=()) -> None:
-    """What a run checks beyond the config's own values, for ``cnnav config validate``: every
-    arena of :data:`PATH_KEYS` loads and fits the robot's body, the named sequences' targets
-    are in the learning arena, the moving-target arena has its ``moving`` section. Raises
-    ConfigError, one ``SOURCE: key: problem`` line per problem (``--set: key: ...`` for the
-    keys in ``overridden``)."""
-    from cnnav.robot.placement import load_placed_arena
-
-    def located_at(key: str, problem: str) -> str:
-        by_set = any(key == p or key.startswith(p + ".") for p in overridden)
-        return located("--set" if by_set else source, key, problem)
-
-    problems, arenas = [], {}
-    for key in PATH_KEYS:
-        value = config
-        for part in key:
-            value = getattr(value, part)
-        if value is None:
-            continue
-        name = ".".join(key)
-        try:
-            arenas[name] = load_placed_arena(value, config.robot.body)
-        except ConfigError as exc:
-            problems += [located_at(name, p) for p in exc.problems]
-    learning = arenas.get("arena")
-    if learning is not None:
-        known = {t.id for t in learning.targets}
-        for seq, ids in config.test.sequences.items():
-            if missing := [i for i in ids if i not in known]:
-                problems.append(located_at(f"test.sequences.{seq}", f"targets {missing} "
-                                        f"are not in the arena {learning.name!r} (it has "
-                                        f"{sorted(known)})"))
-    moving = arenas.get("test.moving_arena")
-    if moving is not None and moving.moving is None:
-        problems.append(located_at("test.moving_arena", f"{config.test.moving_arena}: "
-                                "the moving-target scenario needs an arena with a `moving` "
-                                "section"))
-    if problems:
-        raise ConfigError(*problems)
-
-
 def is_bundled_name(value: str | Path) -> bool:
     """True for the name of an arena (or a ceiling table) bundled in the package
     (``three_rooms``, see :func:`cnnav.arena.arena_file`), False for a file path: a name has

@@ -65,12 +65,12 @@ def test_test_stops_after_the_action_and_saves(tmp_path, monkeypatch, sig):
 
 @SIGNALS
 def test_a_command_without_a_loop_stops_at_once_with_one_line(tmp_path, monkeypatch, sig):
-    import cnnav.cli
+    import cnnav.robot.placement
 
     def check(*args, **kwargs):
         os.kill(os.getpid(), sig)
 
-    monkeypatch.setattr(cnnav.cli, "check_runnable", check)
+    monkeypatch.setattr(cnnav.robot.placement, "check_runnable", check)
     before = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
     res = invoke(["config", "validate", "configs/default.yaml"])
     assert res.exit_code == 128 + sig

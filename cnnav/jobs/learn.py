@@ -33,8 +33,8 @@ from cnnav.arena import Arena, Target
 from cnnav.config import ExperimentConfig, load_config
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import ConfigError, located
-from cnnav.jobs.common import cores, open_log
-from cnnav.jobs.sidecar import Sidecar, start_sidecar
+from cnnav.jobs.common import cores
+from cnnav.jobs.sidecar import Sidecar, open_log, start_sidecar
 from cnnav.jobs.statefile import STATE_FORMAT, check_state, read_state
 from cnnav.model.controller import Controller
 from cnnav.model.policies import LearnedPolicy

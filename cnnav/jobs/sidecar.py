@@ -39,12 +39,15 @@ from collections.abc import Callable, Sequence
 from multiprocessing.connection import Connection, Pipe
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cnnav.errors import CnnavError
 from cnnav.jobs import common
 from cnnav.records import StepRecord
 from cnnav.runs import WRITE_ERRNOS
+
+if TYPE_CHECKING:
+    from cnnav.config import ExperimentConfig
 
 _PIPE_BYTES = 1 << 20  # pipe buffer asked for (Linux; pipe-max-size is 1 MiB by default)
 
@@ -358,3 +361,17 @@ class SidecarLog:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def open_log(path: Path, config: ExperimentConfig, arena, extra: dict, sidecar=None):
+    """An MCAP recorder for a run, its metadata holding seed, version and ``extra``; written
+    by ``sidecar`` (a :class:`Sidecar`) if given, else in this process."""
+    from cnnav import __version__
+    from cnnav.recording.mcap_log import McapRecorder
+
+    if sidecar is not None:
+        return SidecarLog(sidecar, open_log, path, config, arena, extra)
+
+    meta = {"seed": str(config.seed), "cnnav_version": __version__,
+            **{k: str(v) for k, v in extra.items()}}
+    return McapRecorder(path, config, arena, meta)

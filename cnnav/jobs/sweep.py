@@ -40,7 +40,6 @@ from cnnav.config import (
     ExperimentConfig,
     YamlRefused,
     _read_yaml,
-    check_runnable,
     config_source,
     load_config,
     yaml_load,
@@ -54,7 +53,7 @@ from cnnav.jobs.report import LearnedSeed, number, write_report
 from cnnav.jobs.test import EpisodeResult, run_episode
 from cnnav.model.policies import POLICIES
 from cnnav.modelfile import ModelFile, load_ceiling
-from cnnav.robot.placement import load_placed_arena
+from cnnav.robot.placement import check_runnable, load_placed_arena
 from cnnav.runs import Run, atomic_write_json, atomic_write_text, check_run_dir
 
 TASK_FORMAT = "cnnav-sweep-task"

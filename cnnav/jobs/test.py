@@ -20,7 +20,7 @@ from cnnav.arena import Arena
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec, make_robot
 from cnnav.errors import CnnavError, ConfigError, located
-from cnnav.jobs.common import open_log
+from cnnav.jobs.sidecar import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import POLICIES, make_policy
 from cnnav.modelfile import (  # noqa: F401 - check_finished_run: compare's name for it

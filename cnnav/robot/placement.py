@@ -2,7 +2,8 @@
 the simulator's own pymunk shapes, so that what is accepted is what the robot meets.
 
 :mod:`cnnav.arena` validates the data (schema, shapes, ids, bounds) without physics; this module
-adds the checks that need the world. Problems are reported as ``FILE: element: message``, e.g.
+adds the checks that need the world, and :func:`check_runnable` those of a whole config (every
+arena it names, its sequences' targets). Problems are reported as ``FILE: element: message``, e.g.
 ``arena.yaml: starts.H: the robot's body overlaps walls[0]``.
 """
 
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cnnav.arena import Arena, Target, arena_file, load_arena
-from cnnav.config import P3AT_BODY
+from cnnav.config import P3AT_BODY, PATH_KEYS, ExperimentConfig
 from cnnav.errors import ConfigError, located
 from cnnav.robot import world
 
@@ -116,3 +117,42 @@ def pose_problem(arena: Arena, body: Sequence[Sequence[float]], pose, tolerance_
     if hits := world.body_overlaps(space, labels, body, pose, tolerance_m):
         return f"the robot's body overlaps {', '.join(hits)}"
     return None
+
+
+def check_runnable(config: ExperimentConfig, source: str | Path, overridden=()) -> None:
+    """What a run checks beyond the config's own values, for ``cnnav config validate``: every
+    arena of :data:`PATH_KEYS` loads and fits the robot's body, the named sequences' targets
+    are in the learning arena, the moving-target arena has its ``moving`` section. Raises
+    ConfigError, one ``SOURCE: key: problem`` line per problem (``--set: key: ...`` for the
+    keys in ``overridden``)."""
+    def located_at(key: str, problem: str) -> str:
+        by_set = any(key == p or key.startswith(p + ".") for p in overridden)
+        return located("--set" if by_set else source, key, problem)
+
+    problems, arenas = [], {}
+    for key in PATH_KEYS:
+        value = config
+        for part in key:
+            value = getattr(value, part)
+        if value is None:
+            continue
+        name = ".".join(key)
+        try:
+            arenas[name] = load_placed_arena(value, config.robot.body)
+        except ConfigError as exc:
+            problems += [located_at(name, p) for p in exc.problems]
+    learning = arenas.get("arena")
+    if learning is not None:
+        known = {t.id for t in learning.targets}
+        for seq, ids in config.test.sequences.items():
+            if missing := [i for i in ids if i not in known]:
+                problems.append(located_at(f"test.sequences.{seq}", f"targets {missing} "
+                                        f"are not in the arena {learning.name!r} (it has "
+                                        f"{sorted(known)})"))
+    moving = arenas.get("test.moving_arena")
+    if moving is not None and moving.moving is None:
+        problems.append(located_at("test.moving_arena", f"{config.test.moving_arena}: "
+                                "the moving-target scenario needs an arena with a `moving` "
+                                "section"))
+    if problems:
+        raise ConfigError(*problems)

@@ -110,3 +110,18 @@ def test_without_ray_the_error_names_the_extra(monkeypatch):
         make_executor("ray", 2)
     assert exc.value.problems == [RAY_MISSING]
     assert RAY_MISSING == "--executor ray needs the ray extra: pip install 'cnnav[ray]'"
+
+
+def test_generalise_on_ray_equals_generalise_here(local_ray, tmp_path, default_config_path):
+    from cnnav.config import load_config
+    from cnnav.jobs.generalise import run_generalise
+
+    c = load_config(default_config_path, [f"output_dir={tmp_path}", "learning.max_actions=200",
+                                          "test.max_actions=40", "test.headings_deg=[0]",
+                                          "ceiling.table=null"])
+    runs = {ex: run_generalise(c, family="validation", seeds=1, arenas=2,
+                               out=tmp_path / ex, executor=ex, figures=False)[1]
+            for ex in ("inline", "ray")}
+    assert runs["ray"].tasks_done == runs["inline"].tasks_done == 2 * 3
+    assert runs["ray"].rows == runs["inline"].rows
+    assert json.loads((tmp_path / "ray" / "manifest.json").read_text())["executor"] == "ray"
