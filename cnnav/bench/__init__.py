@@ -203,10 +203,9 @@ def bench_sweep(config: ExperimentConfig, seeds: int = 10) -> BenchRow:
                     "s", "<= 180", wall <= 180)
 
 
-def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5) -> BenchRow:
-    """``cnnav generalise --family validation --arenas 20 --seeds 5`` (random, fixed,
-    learned and the ceiling from ten headings in each arena, the learning included); opt-in:
-    ``--only generalise``."""
+def _generalise_wall(config: ExperimentConfig, arenas: int, seeds: int) -> tuple[float, int]:
+    """Wall time [s] of ``cnnav generalise --family validation --arenas A --seeds S`` (in a
+    temporary directory, figures included) and its number of policies."""
     import tempfile
 
     from cnnav.jobs.generalise import run_generalise
@@ -216,11 +215,28 @@ def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5)
         t0 = time.perf_counter()
         _, summary = run_generalise(cfg, family="validation", arenas=arenas, seeds=seeds,
                                     out=Path(tmp) / "run")
-        wall = time.perf_counter() - t0
-    pols = len(summary.plan.policies)
-    return BenchRow("generalise_20x5_s", f"cnnav generalise, {arenas} arenas x "
-                    f"{len(config.test.headings_deg)} headings x {pols} policies x {seeds} seeds",
-                    wall, "s", "<= 900", wall <= 900)
+        return time.perf_counter() - t0, len(summary.plan.policies)
+
+
+#: the smaller runs of the growth rows of ``--only generalise``: (arenas, seeds)
+GENERALISE_GROWTH = ((5, 1), (10, 1), (5, 2))
+
+
+def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5) -> list[BenchRow]:
+    """``cnnav generalise --family validation --arenas 20 --seeds 5`` (random, fixed,
+    learned and the ceiling from ten headings in each arena, the learning included), then
+    how its time grows: the same with (arenas, seeds) of :data:`GENERALISE_GROWTH`; opt-in:
+    ``--only generalise``."""
+    wall, pols = _generalise_wall(config, arenas, seeds)
+    heads = len(config.test.headings_deg)
+    rows = [BenchRow("generalise_20x5_s", f"cnnav generalise, {arenas} arenas x {heads} "
+                     f"headings x {pols} policies x {seeds} seeds", wall, "s", "<= 900",
+                     wall <= 900)]
+    for a, n in GENERALISE_GROWTH:
+        t, _ = _generalise_wall(config, a, n)
+        rows.append(BenchRow(f"generalise_{a}x{n}_s", f"the same, {a} arenas x {n} seeds "
+                             f"(growth)", t, "s", "", None))
+    return rows
 
 
 #: the benchmarks, in table order
