@@ -157,6 +157,7 @@ class Policy(enum.StrEnum):
     """``cnnav test --policy`` (cnnav.model.policies.POLICIES)."""
 
     learned = "learned"
+    learned_task = "learned-task"
     fixed = "fixed"
     random = "random"
     ceiling = "ceiling"
@@ -553,8 +554,12 @@ def compare_cmd(
     host: HostOpt = None,
     baselines: Annotated[
         list[str] | None,
-        typer.Option("--baselines", help="add a deep-RL baseline column, trained per seed: ppo "
-                     "(needs pip install 'cnnav[rl]'; repeatable or comma-separated)"),
+        typer.Option("--baselines", help="add baseline columns, trained per seed: sac, ppo "
+                     "(the task reward), sac-drf, ppo-drf (DRF), sac-weights, ppo-weights "
+                     "(the reflex weights as the action), sac-pose (an upper bound), "
+                     "learned-task (the motor map on the task reward); the deep-RL ones need "
+                     "pip install 'cnnav[rl]'; repeatable or comma-separated "
+                     "(docs/baselines.md)"),
     ] = None,
     baseline_steps: Annotated[
         int | None,
@@ -571,7 +576,8 @@ def compare_cmd(
 
     Per seed: learn (unless --model), then random / fixed / learned on P0-P3 and fixed /
     learned from ten headings in the second arena (Table 4) and in the third (Table 5:
-    generalisation, test.third_arena); --baselines ppo adds PPO, trained per seed."""
+    generalisation, test.third_arena); --baselines sac,ppo,learned-task adds those learners,
+    trained per seed."""
     from cnnav.jobs.compare import run_compare
 
     names = tuple(n.strip() for v in baselines or [] for n in v.split(",") if n.strip())
@@ -653,7 +659,7 @@ def _print_tables(tables, n_seeds: int) -> None:
 
     titles = {"table2": "Table 2: actions to retrieve all targets",
               "table3": "Table 3: collisions (contact events; actions in contact beside)"}
-    from cnnav.jobs.report import columns
+    from cnnav.jobs.report import columns, heading_columns
 
     for key, title in titles.items():
         t = Table(title=f"{title} (ours: mean ± 95 % CI over {counted(n_seeds, 'seed')}; "
@@ -691,8 +697,7 @@ def _print_tables(tables, n_seeds: int) -> None:
         if rows is None:
             continue
         t = Table(title=f"{table.title} (mean ± std)")
-        pols = ("fixed", "learned") + tuple(
-            b for b in ("ppo",) if any(b in r.ours for r in rows.values()))
+        pols = heading_columns(rows)
         for col in ("", *pols, "paper fixed", "paper learned"):
             t.add_column(col, justify="right")
         for key, row in rows.items():
@@ -714,7 +719,9 @@ app.add_typer(baseline_app, name="baseline")
 
 @baseline_app.command("train")
 def baseline_train_cmd(
-    name: Annotated[str, typer.Argument(help="the baseline: ppo")],
+    name: Annotated[str, typer.Argument(help="the baseline: sac, ppo (the task reward), "
+                                        "sac-drf, ppo-drf, sac-weights, ppo-weights, "
+                                        "sac-pose (docs/baselines.md)")],
     steps: Annotated[
         int | None,
         typer.Option("--steps", help="training budget, in actions (default baseline.steps, else "
@@ -726,12 +733,14 @@ def baseline_train_cmd(
     out: OutOpt = None,
     quiet: QuietOpt = False,
 ) -> None:
-    """Train a baseline in the learning arena, one seeded run: model.zip, curves.json,
-    curves.png, summary.json (with the training wall time)."""
+    """Train a deep-RL baseline in the learning arena, one seeded run: model.zip,
+    curves.json, curves.png, summary.json (the training wall time and where it went, every
+    hyperparameter)."""
+    from cnnav.evaluation import SB3_BASELINES
     from cnnav.jobs.baseline import run_baseline_train
     from cnnav.rl.baseline import check_baselines
 
-    check_baselines([name])
+    check_baselines([name], SB3_BASELINES, "baseline")
     cfg = _config(config, set_, seed)
     with _progress(f"{name} training", quiet=quiet) as bar:
         path, s = run_baseline_train(

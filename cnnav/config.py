@@ -161,6 +161,12 @@ class LearningConfig(Frozen):
     target_clearance_m: float = Field(
         0.4, ge=0, le=2, description="random targets: least distance to a wall or obstacle [m]"
     )
+    signal: Literal["drf", "task"] = Field(
+        "drf",
+        description="what the motor map learns from (Eq. 5 and the baseline b_q, and the "
+        "afferent rule's 'unsuccessful'): 'drf', DRF = RF(t) - RF(t-1) (the paper), or 'task', "
+        "the per-step task reward of reward.task (docs/baselines.md: the learned-task policy)",
+    )
     phase_deg: float = Field(
         0.0, ge=0, le=90,
         description="per-pattern action phase (§4.1: 'the phase of the actions associated "
@@ -171,8 +177,22 @@ class LearningConfig(Frozen):
 
 
 # --------------------------------------------------------------------------- reward (SPEC §7)
+class TaskRewardConfig(Frozen):
+    """The task reward (cnnav's, not the paper's: :func:`cnnav.model.reward.task_reward`,
+    docs/baselines.md), per action: ``target_bonus`` per target found, plus
+    ``progress_per_m`` times the decrease of the geodesic distance to the target active at
+    the action's start, minus ``contact_penalty`` per contact event, minus ``step_cost``."""
+
+    target_bonus: float = Field(10.0, ge=0, description="per target found [reward]")
+    progress_per_m: float = Field(1.0, ge=0, description="per metre of geodesic distance to "
+                                  "the active target won (lost: negative) [reward/m]")
+    contact_penalty: float = Field(1.0, ge=0, description="per contact event (an action in "
+                                   "which a contact began) [reward]")
+    step_cost: float = Field(0.01, ge=0, description="per action [reward]")
+
+
 class RewardConfig(Frozen):
-    """RF = h_o RF_o + h_a RF_a + h_p RF_p (Eq. 2-3)."""
+    """RF = h_o RF_o + h_a RF_a + h_p RF_p (Eq. 2-3), and the task reward."""
 
     h_o: float = Field(1.0, ge=0, description="weight of the optomotor term [dimensionless]")
     h_a: float = Field(10.0, ge=0, description="weight of the avoidance term [dimensionless]")
@@ -180,6 +200,9 @@ class RewardConfig(Frozen):
     obstacle_gain: float = Field(
         8.0, gt=0, description="r_i = -exp(-gain (d_i + 1)) on scaled distances [dimensionless]"
     )
+    task: TaskRewardConfig = Field(
+        TaskRewardConfig(), description="the task reward of the deep-RL baselines and of "
+        "learning.signal: task")
 
 
 # --------------------------------------------------------------------------- behaviours (SPEC §6)
@@ -474,26 +497,76 @@ class CeilingConfig(Frozen):
 
 
 # --------------------------------------------------------------------------- P3-AT link (SPEC §9)
+class PPOConfig(Frozen):
+    """PPO's hyperparameters (Stable-Baselines3's defaults; the rest of SB3's are its
+    defaults too, and every one is written into the run's summary)."""
+
+    n_steps: int = Field(2048, ge=2, description="actions per rollout [count]")
+    batch_size: int = Field(64, ge=2, description="minibatch size [count]")
+    n_epochs: int = Field(10, ge=1, description="epochs per rollout [count]")
+    learning_rate: float = Field(3e-4, gt=0, description="Adam step size [dimensionless]")
+    gamma: float = Field(0.99, gt=0, le=1, description="discount per action [dimensionless]")
+
+
+class SACConfig(Frozen):
+    """SAC's hyperparameters (Stable-Baselines3's defaults, but ``train_freq`` and
+    ``gradient_steps``: docs/baselines.md; the rest of SB3's are its defaults too, and every
+    one is written into the run's summary)."""
+
+    learning_rate: float = Field(3e-4, gt=0, description="Adam step size of every network "
+                                 "[dimensionless]")
+    buffer_size: int = Field(1_000_000, ge=1, description="replay buffer [transitions]")
+    learning_starts: int = Field(100, ge=0, description="actions before the first gradient "
+                                 "step [count]")
+    batch_size: int = Field(256, ge=1, description="minibatch size [count]")
+    tau: float = Field(0.005, gt=0, le=1, description="soft (Polyak) update of the target "
+                       "networks [dimensionless]")
+    gamma: float = Field(0.99, gt=0, le=1, description="discount per action [dimensionless]")
+    train_freq: int = Field(1, ge=1, description="a training round every this many actions "
+                            "[count] (SB3's default: 1)")
+    gradient_steps: int = Field(1, ge=1, description="gradient steps per training round "
+                                "[count] (SB3's default: 1)")
+
+
 class BaselineConfig(Frozen):
-    """The deep-RL baseline (``cnnav baseline train ppo``, ``cnnav compare --baselines ppo``):
-    PPO of Stable-Baselines3 on the Gymnasium environment (:mod:`cnnav.rl.env`) in the
-    learning arena, on the learning phase's targets. The PPO hyperparameters are SB3's
-    defaults."""
+    """The deep-RL baselines (``cnnav baseline train sac|ppo``, ``cnnav compare --baselines
+    sac,ppo``): SAC and PPO of Stable-Baselines3 on the Gymnasium environment
+    (:mod:`cnnav.rl.env`) in the learning arena, on the learning phase's targets
+    (docs/baselines.md)."""
 
     steps: int | None = Field(
         None, ge=1, description="training budget [actions]; null: learning.max_actions, the "
         "motor map's budget")
-    reward: Literal["drf", "rf"] = Field(
-        "drf", description="the environment's reward: DRF = RF(t) - RF(t-1), what the motor map "
-        "learns from, or RF itself (cnnav/rl/env.py)")
+    reward: Literal["task", "drf", "rf"] = Field(
+        "task", description="the environment's reward: the task reward (reward.task), DRF = "
+        "RF(t) - RF(t-1), what the motor map learns from, or RF itself (cnnav/rl/env.py); "
+        "the -drf baselines always take drf")
     episode_actions: int | None = Field(
         None, ge=1, description="a training episode is truncated after this many actions "
         "[count]; null: test.max_actions")
-    n_steps: int = Field(2048, ge=2, description="PPO: actions per rollout [count]")
-    batch_size: int = Field(64, ge=2, description="PPO: minibatch size [count]")
-    n_epochs: int = Field(10, ge=1, description="PPO: epochs per rollout [count]")
-    learning_rate: float = Field(3e-4, gt=0, description="PPO: Adam step size [dimensionless]")
-    gamma: float = Field(0.99, gt=0, le=1, description="PPO: discount per action [dimensionless]")
+    evaluation: Literal["both", "deterministic", "stochastic"] = Field(
+        "both", description="how the compare plays a trained policy: its deterministic action "
+        "(the column NAME), an action sampled from it (NAME-stoch), or both")
+    curve_points: int = Field(
+        5, ge=0, le=50, description="the learning-curve figure of compare --baselines: every "
+        "learner tested on P0-P3 after this many equal shares of its budget (the last is the "
+        "final model); 0 or 1: no curve [count]")
+    ppo: PPOConfig = PPOConfig()
+    sac: SACConfig = SACConfig()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _flat_ppo(cls, data: Any) -> Any:
+        """A config written before SAC (``baseline.n_steps`` ...): its PPO keys move into
+        ``baseline.ppo``."""
+        if isinstance(data, dict):
+            flat = {k: data[k] for k in PPOConfig.model_fields if k in data}
+            if flat:
+                data = {k: v for k, v in data.items() if k not in flat}
+                ppo = data.get("ppo")
+                data["ppo"] = ({**flat, **ppo} if isinstance(ppo, dict)
+                               else flat if ppo is None else ppo)
+        return data
 
 
 class LinkConfig(Frozen):
@@ -639,7 +712,7 @@ MODEL_SECTIONS: dict[str, frozenset[str]] = {
 DIGEST_ADDED_FIELDS: dict[str, dict[str, Any]] = {
     "sensing": {"inputs": "six", "monotone": False, "afferent": "negative"},
     "learning": {"weights": "clip", "weight_sum": 1.0, "targets": "places",
-                 "target_clearance_m": 0.4, "phase_deg": 0.0},
+                 "target_clearance_m": 0.4, "phase_deg": 0.0, "signal": "drf"},
 }
 
 

@@ -17,10 +17,47 @@ POLICY_ORDER = ("random", "fixed", "learned")
 #: learning arena (``ceiling.table``) and, with ``--oracle``, the one searched in each heading
 #: table's own arena (Tables 4-5 only)
 BOUND_ORDER = ("ceiling", "oracle")
-#: the deep-RL baselines a compare may add (``--baselines``), after the bounds
-BASELINE_ORDER = ("ppo",)
+#: the motor map learning from the task reward (``--baselines learned-task``)
+MOTOR_MAP_BASELINES = ("learned-task",)
+#: the deep-RL baselines (Stable-Baselines3, :mod:`cnnav.rl.baseline`): SAC and PPO with the
+#: config's reward (default: the task reward), with DRF, with the reflex weights as their
+#: action (the paper's action space), and SAC with the true pose and target position in its
+#: observation (an upper bound)
+SB3_BASELINES = ("sac", "sac-drf", "sac-weights", "sac-pose", "ppo", "ppo-drf", "ppo-weights")
+#: the suffix of a deep-RL baseline's column played with actions sampled from its policy
+STOCHASTIC = "-stoch"
+#: the baselines a compare may add (``--baselines``), after the bounds: each deep-RL one
+#: played deterministically and, its NAME-stoch column, stochastically
+BASELINE_ORDER = MOTOR_MAP_BASELINES + tuple(c for b in SB3_BASELINES
+                                             for c in (b, b + STOCHASTIC))
 #: every policy a compare table may hold, in column order
 COMPARED_ORDER = POLICY_ORDER + BOUND_ORDER + BASELINE_ORDER
+#: column titles of the deep-RL baselines (their -stoch columns: " stoch." added)
+_SB3_LABELS = {"sac": "SAC", "sac-drf": "SAC DRF", "sac-weights": "SAC k-action",
+               "sac-pose": "SAC + pose (upper bound)", "ppo": "PPO", "ppo-drf": "PPO DRF",
+               "ppo-weights": "PPO k-action"}
+#: column titles of the policies, bounds and baselines
+LABELS = {"random": "Random", "fixed": "Fixed", "learned": "Learned", "ceiling": "Ceiling",
+          "oracle": "Oracle", "learned-task": "Learned (task)", **_SB3_LABELS,
+          **{k + STOCHASTIC: v + " stoch." for k, v in _SB3_LABELS.items()}}
+assert set(LABELS) == set(COMPARED_ORDER)
+
+#: the learners of a 2 x 2 of learner and reward: column -> (learner, reward); a column
+#: whose reward follows the config (learned: learning.signal; sac: baseline.reward) says so
+#: with None
+LEARNER_REWARD = {"learned": ("motor map", None), "learned-task": ("motor map", "task"),
+                  "sac": ("SAC", None), "sac-drf": ("SAC", "drf"),
+                  "ppo": ("PPO", None), "ppo-drf": ("PPO", "drf")}
+
+
+def curve_steps(total: int, points: int) -> tuple[int, ...]:
+    """The training actions after which a learning curve tests a learner: ``points`` equal
+    shares of ``total`` (the last is ``total``); none for fewer than two points."""
+    if points < 2:
+        return ()
+    return tuple(sorted({max(1, round(total * i / points)) for i in range(1, points + 1)}))
+
+
 #: the policies of the heading tables (Tables 4-5), in column order
 HEADING_ORDER = ("fixed", "learned") + BOUND_ORDER + BASELINE_ORDER
 

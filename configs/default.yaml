@@ -41,11 +41,17 @@ learning:         # SPEC §5
   weight_sum: 1.0
   targets: places      # places (random order over the arena's targets) | random (random free points)
   target_clearance_m: 0.4
+  signal: drf          # drf (the paper's DRF) | task (reward.task: the learned-task policy, docs/baselines.md)
 
 reward:           # SPEC §7
   h_o: 1.0
   h_a: 10.0
   h_p: 10.0
+  task:                # the task reward (cnnav's; the baselines' default, docs/baselines.md)
+    target_bonus: 10.0   # per target found
+    progress_per_m: 1.0  # per metre of geodesic distance to the active target won
+    contact_penalty: 1.0 # per contact event
+    step_cost: 0.01      # per action
 
 behaviours:       # SPEC §6
   max_turn_deg: 90.0
@@ -80,15 +86,27 @@ test:
   second_arena: second_arena   # Table 4: ten headings in an arena never learned in
   third_arena: third_arena     # Table 5: the same protocol in a third one (null: none)
 
-baseline:         # the deep-RL baseline: PPO (Stable-Baselines3) on cnnav/NavArena-v0, pip install 'cnnav[rl]'
+baseline:         # the deep-RL baselines: SAC, PPO (Stable-Baselines3) on cnnav/NavArena-v0, pip install 'cnnav[rl]' (docs/baselines.md)
   steps: null          # training budget [actions]; null: learning.max_actions (the motor map's)
-  reward: drf          # drf (RF(t) - RF(t-1), what the motor map learns from) | rf
+  reward: task         # task (target bonus, geodesic progress, contact and step costs: reward.task) | drf | rf
   episode_actions: null  # a training episode's cap; null: test.max_actions
-  n_steps: 2048        # PPO hyperparameters: SB3's defaults
-  batch_size: 64
-  n_epochs: 10
-  learning_rate: 3.0e-4
-  gamma: 0.99
+  evaluation: both     # compare plays a policy deterministically (NAME), sampled (NAME-stoch), or both
+  curve_points: 5      # compare --baselines: the learning curve's test points per learner (0: none)
+  ppo:                 # PPO hyperparameters: SB3's defaults
+    n_steps: 2048
+    batch_size: 64
+    n_epochs: 10
+    learning_rate: 3.0e-4
+    gamma: 0.99
+  sac:                 # SAC hyperparameters: SB3's defaults but train_freq / gradient_steps (docs/baselines.md)
+    learning_rate: 3.0e-4
+    buffer_size: 1000000
+    learning_starts: 100
+    batch_size: 256
+    tau: 0.005
+    gamma: 0.99
+    train_freq: 1
+    gradient_steps: 1
 
 link:             # the P3-AT / MobileSim link (SPEC §9); an action is driven by velocity commands
   speed_mm_s: 500      # top speeds of an action [mm/s], [deg/s] (also sent as SETV / SETRV)

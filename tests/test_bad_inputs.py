@@ -166,7 +166,7 @@ CASES = [
     ("grid-huge", ["basins", "--grid", "100000", "--out", "new"], "--grid: must be in 2..1001"),
     ("grid-text", ["basins", "--grid", "many"], "--grid"),
     ("unknown-option", ["learn", "--speed", "2"], "--speed"),
-    ("baseline-name", ["baseline", "train", "nosuch", "--out", "new"], "--baselines: nosuch"),
+    ("baseline-name", ["baseline", "train", "nosuch", "--out", "new"], "baseline: nosuch"),
     ("sweep-grid-inf", ["sweep", "--grid", "rdcnn.t_max=inf,1", "--out", "new"],
      "--grid: rdcnn.t_max: Input should be a finite number"),
     ("sweep-file", ["sweep", "none.yaml", "--out", "new"], "none.yaml: file not found"),

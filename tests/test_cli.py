@@ -200,7 +200,7 @@ def test_help_shows_choices_flags_without_placeholder_and_arguments_in_capitals(
         text = invoke(*args, "-h").stdout
         assert "<bool>" not in text and not re.search(r"\{\w+\}", text), (args, text)
     text = invoke("test", "-h").stdout
-    assert "<learned|fixed|random|ceili" in text and "<sim|p3at|mobilesim>" in text
+    assert "<learned|learned-task|fixe" in text and "<sim|p3at|mobilesim>" in text
     assert "<sequence|moving-target>" in text and "[deg]" in text  # units are not markup
     assert "Usage: root config validate [OPTIONS] FILE" in invoke("config", "validate",
                                                                   "-h").stdout

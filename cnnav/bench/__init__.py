@@ -4,7 +4,8 @@ Every row is measured after a JIT warm-up (numba ``cache=True`` also keeps the c
 between runs). Rows: RD-CNN single settle, batched settles, the 201x201 basins map, the
 simulated world alone, the MCAP log, actions over the P3-AT link against the emulated MobileSim
 (real time, ~30 s), a full default learning run; ``--only compare`` adds the
-default ``cnnav compare`` (minutes).
+default ``cnnav compare`` (minutes), ``--only sac`` a SAC training of the motor map's budget
+and where its time goes (minutes; the rl extra).
 """
 
 from __future__ import annotations
@@ -204,6 +205,33 @@ def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5)
                     wall, "s", "<= 900", wall <= 900)
 
 
+def bench_sac(config: ExperimentConfig) -> list[BenchRow]:
+    """A SAC training run of the motor map's budget (15,000 actions, the default baseline:
+    task reward, SB3's SAC with the config's ``train_freq`` / ``gradient_steps``) and where
+    its time goes; opt-in: ``--only sac``. Needs the rl extra."""
+    from cnnav.rl.baseline import budget, require_rl, train_baseline
+
+    require_rl()
+    out = train_baseline(config, "sac")
+    t, n = out.time_split, budget(config)
+    s = config.baseline.sac
+    updates = max(0, (n - s.learning_starts) // s.train_freq) * s.gradient_steps
+    return [
+        BenchRow("sac_15k_s", f"SAC training, {n:,} actions (train_freq {s.train_freq}, "
+                 f"gradient_steps {s.gradient_steps})", out.wall_s, "s", "<= 120",
+                 out.wall_s <= 120),
+        BenchRow("sac_gradient_s", f"  of it: {updates:,} gradient steps", t["gradient_steps"],
+                 "s", "", None),
+        BenchRow("sac_gradient_ms", "  one gradient step (batch "
+                 f"{s.batch_size})", 1e3 * t["gradient_steps"] / max(updates, 1), "ms", "",
+                 None),
+        BenchRow("sac_env_s", f"  of it: {n:,} environment steps", t["env_steps"], "s", "",
+                 None),
+        BenchRow("sac_rest_s", "  of it: the rest (the policy's actions, the buffer)",
+                 t["rest"], "s", "", None),
+    ]
+
+
 #: the benchmarks, in table order
 BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_settle_single,
@@ -216,10 +244,11 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_compare,
     bench_sweep,
     bench_generalise,
+    bench_sac,
 )
 #: run only when asked for by name (``--only compare``, ``--only sweep``, ``--only
-#: generalise``): they take minutes
-OPT_IN = ("compare", "sweep", "generalise")
+#: generalise``, ``--only sac``): they take minutes
+OPT_IN = ("compare", "sweep", "generalise", "sac")
 #: run after the others (their rows keep their place in the table): numba's parallel kernels
 #: leave OpenMP threads spinning on the other core for a while, and a single-threaded row
 #: measured after them ran up to 30 % slower (world 12,300 actions/s after the batch row,

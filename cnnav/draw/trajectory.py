@@ -15,7 +15,12 @@ from cnnav.draw.arena import TARGET, draw_arena
 from cnnav.draw.common import draw_pattern, save_png
 
 POLICY_COLOURS = {"random": "tab:purple", "fixed": "tab:orange", "learned": "tab:blue",
-                  "ceiling": "tab:gray", "oracle": "tab:olive", "ppo": "tab:green"}
+                  "ceiling": "tab:gray", "oracle": "tab:olive", "learned-task": "tab:cyan",
+                  "sac": "tab:red", "sac-drf": "tab:pink", "sac-weights": "tab:brown",
+                  "sac-pose": "black", "ppo": "tab:green", "ppo-drf": "yellowgreen",
+                  "ppo-weights": "darkgreen"}
+POLICY_COLOURS.update({k + "-stoch": v for k, v in list(POLICY_COLOURS.items())
+                       if k.startswith(("sac", "ppo"))})
 
 
 def draw_path(ax, arena, traj, result, colour=None) -> None:

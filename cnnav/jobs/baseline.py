@@ -1,18 +1,21 @@
-"""``cnnav baseline train ppo``: one seeded PPO training run (:func:`cnnav.rl.baseline.train_ppo`)
-into a fresh run directory: ``model.zip`` (Stable-Baselines3), ``curves.json`` and
-``curves.png`` (targets and contact events per window, episode returns), ``summary.json``
-(budget, actions, training wall time, ...), the manifest and the resolved config."""
+"""``cnnav baseline train sac|ppo|...``: one seeded training run of a deep-RL baseline
+(:func:`cnnav.rl.baseline.train_baseline`) into a fresh run directory: ``model.zip``
+(Stable-Baselines3), ``curves.json`` and ``curves.png`` (targets and contact events per window,
+episode returns), ``summary.json`` (budget, actions, training wall time and where it went, the
+reward, action and observation, every hyperparameter as the model holds it), the manifest and
+the resolved config."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from cnnav.config import ExperimentConfig
-from cnnav.rl.baseline import PPOOutcome, check_baselines, train_ppo
+from cnnav.evaluation import SB3_BASELINES
+from cnnav.rl.baseline import VARIANTS, BaselineOutcome, check_baselines, train_baseline
 from cnnav.runs import Run, atomic_write_bytes, atomic_write_json
 
 
-def write_baseline(run_dir: Path, config: ExperimentConfig, outcome: PPOOutcome,
+def write_baseline(run_dir: Path, config: ExperimentConfig, outcome: BaselineOutcome,
                    figures: bool = True) -> dict:
     """A training run's files; returns its summary."""
     atomic_write_bytes(run_dir / "model.zip", outcome.model_zip)
@@ -22,8 +25,10 @@ def write_baseline(run_dir: Path, config: ExperimentConfig, outcome: PPOOutcome,
     if figures:
         from cnnav.draw.baseline import plot_baseline_curves
 
+        v = VARIANTS[outcome.name]
         plot_baseline_curves(curves, run_dir / "curves.png",
-                             f"PPO, seed {outcome.seed}: {outcome.actions} actions, "
+                             f"{outcome.name} ({v.algo.upper()}, reward {v.reward_of(config)}), "
+                             f"seed {outcome.seed}: {outcome.actions} actions, "
                              f"{summary['targets_found']} targets, "
                              f"{outcome.wall_s:.0f} s of training")
     atomic_write_json(run_dir / "summary.json", summary)
@@ -32,9 +37,9 @@ def write_baseline(run_dir: Path, config: ExperimentConfig, outcome: PPOOutcome,
 
 def run_baseline_train(config: ExperimentConfig, name: str, steps: int | None = None,
                        out: Path | None = None, progress=None) -> tuple[Path, dict]:
-    """Train the baseline ``name`` (ppo) with ``config.seed`` into a fresh run directory."""
-    check_baselines([name])
+    """Train the baseline ``name`` with ``config.seed`` into a fresh run directory."""
+    check_baselines([name], SB3_BASELINES, "baseline")
     with Run.create(config, "baseline", out, baseline=name, steps=steps) as run:
-        outcome = train_ppo(config, steps, progress=progress)
+        outcome = train_baseline(config, name, steps, progress=progress)
         summary = write_baseline(run.path, config, outcome)
     return run.path, summary

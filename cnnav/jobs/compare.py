@@ -15,10 +15,17 @@ Outputs in the run directory: ``table2.*`` ... ``table5.*`` (Markdown, CSV, JSON
 ``table4.png``, ``table5.png``), ``learning.*`` (the learning runs' diagnostics, one row per
 seed) and ``learn/seed-N/`` with each learning run.
 
-``--baselines ppo`` adds, per seed, a PPO training run in the learning arena with the motor
-map's budget (``baseline/ppo-seed-N/``, :mod:`cnnav.jobs.baseline`) and a PPO column to
-Tables 2-5 and the figures: the same episodes, seeds, caps and CIs; ``baselines.md`` reports
-the training wall times beside the tables.
+``--baselines sac,ppo,...`` adds, per seed, a training run of each deep-RL baseline in the
+learning arena with the motor map's budget (``baseline/NAME-seed-N/``,
+:mod:`cnnav.jobs.baseline`) and its columns to Tables 2-5 and the figures: the same episodes,
+seeds, caps and CIs, played with the policy's deterministic action (NAME) and with actions
+sampled from it (NAME-stoch; ``baseline.evaluation``). ``learned-task`` adds the motor map
+learning from the task reward (``learning.signal: task``, ``learn-task/seed-N/``).
+``baselines.md`` reports the training runs (wall times and where they went), every column's
+learner, reward, action and observation with its results over P0-P3, the 2 x 2 of learner
+(motor map, SAC) and reward (DRF, task), and the reflex-weight ablation;
+``learning_curve.*`` the learners' P0-P3 test actions against their training actions
+(``baseline.curve_points``).
 """
 
 from __future__ import annotations
@@ -30,10 +37,17 @@ from pathlib import Path
 from cnnav.config import ExperimentConfig
 from cnnav.connect import RobotSpec
 from cnnav.errors import CnnavError
-from cnnav.evaluation import HEADING_ORDER, POLICY_ORDER
+from cnnav.evaluation import (
+    HEADING_ORDER,
+    MOTOR_MAP_BASELINES,
+    POLICY_ORDER,
+    STOCHASTIC,
+    curve_steps,
+)
+from cnnav.jobs.baseline_report import learning_curves
 from cnnav.jobs.diagnostics import write_learning_table
 from cnnav.jobs.executor import Interrupted, check_executor, make_executor, stop_signals
-from cnnav.jobs.learn import LearnOutcome, learn, write_learn
+from cnnav.jobs.learn import LearnOutcome, LearnSummary, learn, write_learn
 from cnnav.jobs.report import (
     CompareSummary,
     LearnedSeed,
@@ -70,20 +84,21 @@ def learn_task(config: ExperimentConfig, log_path: str | None,
                  checkpoint_dir=Path(checkpoint_dir) if checkpoint_dir else None)
 
 
-def baseline_task(config: ExperimentConfig, name: str, steps: int | None):
-    """A seed's baseline training run (:func:`cnnav.rl.baseline.train_ppo`); returns its
-    :class:`~cnnav.rl.baseline.PPOOutcome` (the parent writes its files)."""
-    from cnnav.rl.baseline import train_ppo
+def baseline_task(config: ExperimentConfig, name: str, steps: int | None, snapshots=()):
+    """A seed's baseline training run (:func:`cnnav.rl.baseline.train_baseline`, keeping the
+    models after the ``snapshots`` actions); returns its
+    :class:`~cnnav.rl.baseline.BaselineOutcome` (the parent writes its files)."""
+    from cnnav.rl.baseline import train_baseline
 
-    return train_ppo(config, steps)
+    return train_baseline(config, name, steps, snapshots=snapshots)
 
 
 def baseline_episode_task(config: ExperimentConfig, spec: EpisodeSpec, model_zip: bytes,
                           keep_traj: bool) -> tuple[EpisodeResult, TrajectoryRecorder | None]:
-    """A baseline's episode (:func:`cnnav.rl.baseline.ppo_episode`)."""
-    from cnnav.rl.baseline import ppo_episode
+    """A baseline's episode (:func:`cnnav.rl.baseline.baseline_episode`)."""
+    from cnnav.rl.baseline import baseline_episode
 
-    return ppo_episode(config, spec, model_zip, keep_traj)
+    return baseline_episode(config, spec, model_zip, keep_traj)
 
 
 def episode_task(config: ExperimentConfig, spec: EpisodeSpec,
@@ -164,6 +179,58 @@ def search_oracles(config: ExperimentConfig, run_dir: Path, jobs, executor, addr
     return out
 
 
+def baseline_columns(config: ExperimentConfig, baselines) -> tuple[str, ...]:
+    """The compare columns of ``baselines``: learned-task's own, each deep-RL baseline's
+    per ``baseline.evaluation``."""
+    from cnnav.rl.baseline import evaluation_columns
+
+    return tuple(c for b in baselines for c in (
+        (b,) if b in MOTOR_MAP_BASELINES else evaluation_columns(config, b)))
+
+
+#: a training action's share of the work against a learning action's (the progress bar's
+#: estimate: SAC ~ 8 ms, PPO ~ 1 ms, the motor map ~ 0.2 ms per action here)
+TRAINING_COST = {"sac": 40, "ppo": 5}
+
+
+def training_units(name: str, steps: int, learn_units: int) -> int:
+    """A baseline's training run in units of work (:data:`TRAINING_COST`)."""
+    if name in MOTOR_MAP_BASELINES:
+        return learn_units
+    return steps * TRAINING_COST[name.split("-")[0]]
+
+
+def task_config(config: ExperimentConfig) -> ExperimentConfig:
+    """``config`` with the motor map learning from the task reward (learned-task)."""
+    return config.model_copy(update={"learning": config.learning.model_copy(
+        update={"signal": "task"})})
+
+
+def curve_plan(config: ExperimentConfig, learning: bool, motor, sb3, b_units: int
+               ) -> dict[str, tuple[int, ...]]:
+    """The learning curve's points below each learner's budget: per learner column, the
+    training actions after which it is tested on P0-P3 (its final model is the compare's
+    own column); the motor map's (learned, if ``learning``, and learned-task) at shares of
+    ``learning.max_actions``, the baselines' at shares of ``b_units``. Empty without a
+    baseline or with ``baseline.curve_points`` below 2."""
+    points = config.baseline.curve_points
+    if not (motor or sb3) or points < 2:
+        return {}
+    own = curve_steps(config.learning.max_actions, points)[:-1]
+    plan = {"learned": own} if learning else {}
+    plan.update({m: own for m in motor})
+    plan.update({b: curve_steps(b_units, points)[:-1] for b in sb3})
+    return plan
+
+
+def motor_summary(summary: LearnSummary, signal: str) -> dict:
+    """A motor-map learning run as a row of the baselines' training table."""
+    return {"baseline": "motor map", "algorithm": "motor map", "seed": summary.seed,
+            "budget_actions": summary.actions, "actions": summary.actions,
+            "training_wall_s": summary.wall_s, "targets_found": summary.targets_found,
+            "collisions": summary.collisions, "reward": signal}
+
+
 #: seconds an interrupted compare waits for the running tasks to stop after their current
 #: action (a learning run then saves its model so far)
 GRACE_S = 20.0
@@ -203,12 +270,20 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     elif executor == "local" and jobs == 1:
         executor = "inline"
     check_executor(executor, jobs, address)
+    sb3: tuple[str, ...] = ()
+    motor: tuple[str, ...] = ()
+    b_units = 0
     if baselines:
         from cnnav.rl.baseline import budget, check_baselines
 
         baselines = check_baselines(baselines)
         if robot is not None and not robot.simulated:
             raise CnnavError(f"--baselines: the simulator only (not --robot {robot.kind})")
+        if model is not None and "learned-task" in baselines:
+            raise CnnavError("--baselines learned-task: not with --model (it learns, per seed, "
+                             "from the task reward)")
+        motor = tuple(b for b in baselines if b in MOTOR_MAP_BASELINES)
+        sb3 = tuple(b for b in baselines if b not in MOTOR_MAP_BASELINES)
         b_units = budget(config, baseline_steps)
     if executor == "ray" and log:
         raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
@@ -233,18 +308,24 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     kind = (robot or RobotSpec()).kind
     n_eps = len(episode_specs(config, seed_list[0], model_path))
     total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
+    plan = curve_plan(config, model_path is None, motor, sb3, b_units)
     if baselines:
-        n_b = len(episode_specs(config, seed_list[0], None, baselines))
-        total += len(seed_list) * (n_b * ep_units + b_units)
+        n_b = len(episode_specs(config, seed_list[0], None, baseline_columns(config, baselines)))
+        n_curve = sum(len(v) for v in plan.values()) * len(config.test.sequences)
+        total += len(seed_list) * (n_b * ep_units + n_curve * ep_units
+                                   + sum(training_units(b, b_units, learn_units)
+                                         for b in baselines)
+                                   + sum(sum(v) for k, v in plan.items() if k in POLICIES))
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
                     robot=kind, executor=executor, baselines=list(baselines),
                     baseline_steps=baseline_steps) as run, stop_signals() as got:
         episodes: list[EpisodeResult] = []
         trajectories: dict[tuple[str, str], TrajectoryRecorder] = {}
         learned: dict[int, LearnedSeed] = {}
-        learn_runs: dict[int, Run] = {}
+        learn_runs: dict[tuple[str, int], Run] = {}
         baseline_runs: dict[tuple[str, int], Run] = {}
         trained: dict[str, dict[int, dict]] = {b: {} for b in baselines}
+        curve_eps: dict[str, dict[int, list[EpisodeResult]]] = {}
         failure: CnnavError | None = None
         done = {"units": 0, "stopped": False}
         fresh = tuple(p for p in policies if not POLICIES[p].uses_model)
@@ -252,23 +333,36 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         ex = make_executor(executor, jobs, address)
         panelled = [t.name for t, _ in heading_tables(config)]
 
-        def submit_episodes(seed, policies, m_path, m):
+        def keep_traj(seed, spec) -> bool:
+            return (figures and seed == seed_list[0] and not spec.policy.endswith(STOCHASTIC)
+                    and spec.sequence_name in ("P0", *panelled)
+                    and spec.heading_deg in (None, config.test.headings_deg[0]))
+
+        def submit_episodes(seed, policies, m_path, m, curve=None):
             for spec in episode_specs(config, seed, m_path, policies, oracles):
-                keep = figures and seed == seed_list[0] and spec.sequence_name in (
-                    "P0", *panelled) and spec.heading_deg in (None, config.test.headings_deg[0])
+                if curve is not None and spec.sequence_name not in config.test.sequences:
+                    continue  # a learning curve's point: P0-P3 only
+                keep = curve is None and keep_traj(seed, spec)
                 kind = POLICIES[spec.policy]
                 content = (m if kind.uses_model else contents.get(
                     f"oracle:{spec.sequence_name}" if spec.policy == "oracle"
                     else spec.policy))
-                ex.submit(("episode", seed, ep_units), episode_task,
-                          config.model_copy(update={"seed": seed}), spec, content, keep, robot)
+                key = ("episode", seed, ep_units) if curve is None else (
+                    "curve", seed, ep_units, spec.policy, curve)
+                ex.submit(key, episode_task, config.model_copy(update={"seed": seed}), spec,
+                          content, keep, robot)
 
-        def submit_baseline_episodes(seed, name, model_zip):
-            for spec in episode_specs(config, seed, None, (name,)):
-                keep = figures and seed == seed_list[0] and spec.sequence_name in (
-                    "P0", *panelled) and spec.heading_deg in (None, config.test.headings_deg[0])
-                ex.submit(("episode", seed, ep_units), baseline_episode_task,
-                          config.model_copy(update={"seed": seed}), spec, model_zip, keep)
+        def submit_baseline_episodes(seed, name, model_zip, curve=None):
+            from cnnav.rl.baseline import evaluation_columns
+
+            cols = evaluation_columns(config, name) if curve is None else (name,)
+            for spec in episode_specs(config, seed, None, cols):
+                if curve is not None and spec.sequence_name not in config.test.sequences:
+                    continue
+                key = ("episode", seed, ep_units) if curve is None else (
+                    "curve", seed, ep_units, name, curve)
+                ex.submit(key, baseline_episode_task, config.model_copy(update={"seed": seed}),
+                          spec, model_zip, curve is None and keep_traj(seed, spec))
 
         def take(key, res, late=False):
             """One finished task; returns False when it was interrupted."""
@@ -286,25 +380,50 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 brun.write_manifest("complete", ended=now())
                 if not late:
                     submit_baseline_episodes(seed, name, res.model_zip)
+                    for step, zip_ in sorted(res.snapshots.items()):
+                        submit_baseline_episodes(seed, name, zip_, curve=step)
                 return True
-            if what == "learn":
-                lrun = learn_runs.pop(seed)
+            if what in ("learn", "learn-task"):
+                lrun = learn_runs.pop((what, seed))
                 summary = write_learn(lrun.path, res, figures)
                 lrun.write_manifest("interrupted" if res.result.interrupted else "complete",
                                     ended=now())
-                learned[seed] = LearnedSeed(model=str(lrun.path / "model.json"), summary=summary)
+                path = str(lrun.path / "model.json")
+                if what == "learn":
+                    learned[seed] = LearnedSeed(model=path, summary=summary)
+                else:
+                    trained["learned-task"][seed] = motor_summary(summary, "task")
                 if res.result.interrupted:
                     return False
                 if not late:
-                    submit_episodes(seed, MODEL_POLICIES, learned[seed].model, res.model)
+                    pol = MODEL_POLICIES if what == "learn" else ("learned-task",)
+                    submit_episodes(seed, pol, path, res.model)
+                return True
+            if what == "curve-learn":
+                if res.result.interrupted:
+                    return False
+                if not late:
+                    submit_episodes(seed, (key[3],), None, res.model, curve=key[4])
                 return True
             result, traj = res
             if result.stop_reason == "interrupted":
                 return False
+            if what == "curve":
+                curve_eps.setdefault(key[3], {}).setdefault(key[4], []).append(result)
+                return True
             episodes.append(result)
             if traj is not None:
                 trajectories[(result.spec.policy, result.spec.sequence_name)] = traj
             return True
+
+        def submit_learn(what, seed, cfg, folder):
+            lrun = Run.create(cfg, "learn", run.path / folder / f"seed-{seed}",
+                              resumed_from=None, first_step=0, robot=kind)
+            learn_runs[(what, seed)] = lrun
+            # Ray's workers would write on their own disks
+            ex.submit((what, seed, learn_units), learn_task, cfg,
+                      str(lrun.path / "log.mcap") if log else None, robot,
+                      None if executor == "ray" else str(lrun.path))
 
         if progress:
             progress(0, total, "starting")
@@ -316,29 +435,35 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                                                       address, figures, progress))
                         contents.update({f"oracle:{n}": load_ceiling(p)
                                          for n, p in oracles.items()})
-                    for seed in seed_list:
-                        if model_path is None:
-                            cfg = config.model_copy(update={"seed": seed})
-                            lrun = Run.create(cfg, "learn", run.path / "learn" / f"seed-{seed}",
-                                              resumed_from=None, first_step=0, robot=kind)
-                            learn_runs[seed] = lrun
-                            # Ray's workers would write on their own disks
-                            ex.submit(("learn", seed, learn_units), learn_task, cfg,
-                                      str(lrun.path / "log.mcap") if log else None, robot,
-                                      None if executor == "ray" else str(lrun.path))
-                            submit_episodes(seed, fresh + tuple(oracles and ("oracle",)),
-                                            None, None)
-                        else:
-                            submit_episodes(seed, policies + tuple(oracles and ("oracle",)),
-                                            model_path, model_file)
-                        for name in baselines:
+                    for name in sb3:  # the longest tasks first
+                        for seed in seed_list:
                             cfg = config.model_copy(update={"seed": seed})
                             brun = Run.create(cfg, "baseline",
                                               run.path / "baseline" / f"{name}-seed-{seed}",
                                               baseline=name, steps=b_units)
                             baseline_runs[(name, seed)] = brun
-                            ex.submit(("baseline", seed, b_units, name), baseline_task, cfg,
-                                      name, baseline_steps)
+                            ex.submit(("baseline", seed, training_units(name, b_units,
+                                                                         learn_units), name),
+                                      baseline_task, cfg, name, baseline_steps,
+                                      plan.get(name, ()))
+                    for seed in seed_list:
+                        cfg = config.model_copy(update={"seed": seed})
+                        if model_path is None:
+                            submit_learn("learn", seed, cfg, "learn")
+                            submit_episodes(seed, fresh + tuple(oracles and ("oracle",)),
+                                            None, None)
+                        else:
+                            submit_episodes(seed, policies + tuple(oracles and ("oracle",)),
+                                            model_path, model_file)
+                        if "learned-task" in motor:
+                            submit_learn("learn-task", seed, task_config(cfg), "learn-task")
+                        for learner in (p for p in plan if p in POLICIES):
+                            for step in plan[learner]:
+                                c = task_config(cfg) if learner == "learned-task" else cfg
+                                c = c.model_copy(update={"learning": c.learning.model_copy(
+                                    update={"max_actions": step})})
+                                ex.submit(("curve-learn", seed, step, learner, step),
+                                          learn_task, c, None, robot, None)
                     for key, res in ex.as_completed():
                         if not take(key, res):
                             raise Interrupted(got["signal"] or signal.SIGINT)
@@ -353,9 +478,13 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
         finally:
             for lrun in [*learn_runs.values(), *baseline_runs.values()]:  # never came back
                 lrun.write_manifest(run.status or "failed", ended=now())
+        if learned and baselines:  # the motor map's own training, beside the baselines'
+            trained = {"learned": {s: motor_summary(x.summary, config.learning.signal)
+                                   for s, x in learned.items()}} | trained
+        curves = learning_curves(config, episodes, curve_eps, plan, b_units) if plan else None
         summary = write_report(run.path, config, episodes, trajectories, learned, seed_list,
                                model_path, figures=figures, baselines=trained,
-                               notes=warnings)
+                               notes=warnings, curves=curves)
         write_learning_table(run.path, {s: x.summary for s, x in learned.items()})
         if run.status == "interrupted":
             summary = replace(summary, interrupted=got["signal"] or signal.SIGINT)

@@ -317,7 +317,8 @@ def learn(config: ExperimentConfig, *, model: ModelFile | None = None,
     remaining = config.learning.max_actions - first_step
     opened = nullcontext(robot) if isinstance(robot, Robot) else make_robot(robot, config, arena)
     with opened as bot:
-        controller = Controller(config, rng, LearnedPolicy(model), learning=True)
+        controller = Controller(config, rng, LearnedPolicy(model), learning=True,
+                                task=task_ground(config, arena))
         if state is not None:
             controller.step = first_step
         curves = CurveRecorder()
@@ -477,6 +478,16 @@ def run_learn(config: ExperimentConfig, out: Path | None = None, resume: Path | 
         raise type(result.error)(*result.error.problems,
                                  f"what was done is saved in {run.path}") from None
     return run.path, summary
+
+
+def task_ground(config: ExperimentConfig, arena: Arena):
+    """The task reward's ground truth for ``learning.signal: task`` (the geodesic distance
+    field of the arena: :class:`cnnav.robot.geodesic.GeodesicField`); None for ``drf``."""
+    if config.learning.signal != "task":
+        return None
+    from cnnav.robot.geodesic import GeodesicField
+
+    return GeodesicField(arena)
 
 
 def learning_targets(config: ExperimentConfig, arena: Arena, rng: np.random.Generator,

@@ -23,6 +23,7 @@ from cnnav.config import ExperimentConfig
 from cnnav.evaluation import (
     COMPARED_ORDER,
     HEADING_ORDER,
+    LABELS,
     PAPER_TABLE2,
     PAPER_TABLE3,
     PAPER_TABLE4,
@@ -43,11 +44,6 @@ METRICS = {"table2": ("actions", PAPER_TABLE2), "table3": ("collisions", PAPER_T
 SECONDARY = {"table3": "contact_actions"}
 #: the paper's policies of Table 4
 TABLE4_POLICIES = ("fixed", "learned")
-#: column titles of the policies, bounds and baselines
-LABELS = {"random": "Random", "fixed": "Fixed", "learned": "Learned", "ceiling": "Ceiling",
-          "oracle": "Oracle", "ppo": "PPO"}
-
-
 def columns(rows) -> tuple[str, ...]:
     """The policy columns of a Table 2-3: the paper's three, then each bound and baseline
     with a cell."""
@@ -492,9 +488,11 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
                  learned: dict[int, LearnedSeed], seeds: list[int],
                  model: str | None, figures: bool = True,
                  baselines: dict[str, dict[int, dict]] | None = None,
-                 notes=()) -> CompareSummary:
+                 notes=(), curves: dict | None = None) -> CompareSummary:
     """Write tables (md, csv, json), episodes.json, figures (unless not ``figures``) and
-    summary.json. ``trajectories``: by (policy, sequence), the first seed's, for the
+    summary.json; with ``baselines`` (their training runs' summaries) ``baselines.md`` and
+    ``learners.json`` (:mod:`cnnav.jobs.baseline_report`), with ``curves``
+    (:func:`~cnnav.jobs.baseline_report.learning_curves`) ``learning_curve.*``. ``trajectories``: by (policy, sequence), the first seed's, for the
     Figs. 8-9 panels. Without ``figures`` matplotlib is not imported (a sweep's per-cell
     reports, ``compare --no-figures``: 0.3 s of a process's start)."""
     if figures:
@@ -537,9 +535,24 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
                                                  for t, rows in shares.items()})
     baselines = baselines or {}
     if baselines:
-        text = baselines_markdown(baselines)
+        from cnnav.jobs.baseline_report import baselines_markdown, column_results
+
+        results = column_results(config, episodes, [t.name for t, _ in wanted])
+        text = baselines_markdown(config, baselines, results)
         md.append(text)
         atomic_write_text(out / "baselines.md", text)
+        atomic_write_json(out / "learners.json", {c: r.to_json() for c, r in results.items()})
+    if curves:
+        from cnnav.jobs.baseline_report import curves_markdown
+
+        text = curves_markdown(curves)
+        md.append(text)
+        atomic_write_text(out / "learning_curve.md", text)
+        atomic_write_json(out / "learning_curve.json", curves)
+        if figures:
+            from cnnav.draw.baseline import plot_learning_curves
+
+            plot_learning_curves(curves, out / "learning_curve.png")
     if notes:
         md.insert(0, "".join(f"> note: {n}\n" for n in notes))
     atomic_write_text(out / "tables.md", "\n".join(md))
@@ -550,26 +563,6 @@ def write_report(out: Path, config: ExperimentConfig, episodes: list[EpisodeResu
                              notes=list(notes))
     atomic_write_json(out / "summary.json", summary.to_json())
     return summary
-
-
-def baselines_markdown(baselines: dict[str, dict[int, dict]]) -> str:
-    """The baselines' training runs beside the tables: per baseline and seed, the budget, the
-    actions taken, targets and contact events while training, the training wall time."""
-    lines = ["### Baselines: training runs (learning arena; the motor map learns for learning.max_actions)", "",
-             "| Baseline | Seed | Budget [actions] | Reward | Targets while training | "
-             "Contact events while training | Training wall time [s] |",
-             "|---|---|---|---|---|---|---|"]
-    for name, runs in baselines.items():
-        for seed in sorted(runs):
-            r = runs[seed]
-            lines.append(f"| {LABELS.get(name, name)} | {seed} | {r['budget_actions']} | "
-                         f"{r['reward']} | {r['targets_found']} | {r['collisions']} | "
-                         f"{r['training_wall_s']:.1f} |")
-        walls = [runs[s]["training_wall_s"] for s in runs]
-        if walls:
-            lines.append(f"| {LABELS.get(name, name)} | mean | | | | | "
-                         f"{sum(walls) / len(walls):.1f} |")
-    return "\n".join(lines) + "\n"
 
 
 def _panels(out, config, episodes: list[EpisodeResult], trajectories) -> list[str]:

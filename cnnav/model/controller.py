@@ -23,7 +23,14 @@ from cnnav.config import ExperimentConfig
 from cnnav.model.behaviours import BEHAVIOURS, behaviour_rotations, bumper_escape, final_action
 from cnnav.model.policies import Policy
 from cnnav.model.rdcnn import STIMULUS_NAMES, Settler, initial_conditions, settler_for
-from cnnav.model.reward import COMPONENT_SN, Reward, reading_reward, worst_component
+from cnnav.model.reward import (
+    COMPONENT_SN,
+    Reward,
+    TaskGround,
+    reading_reward,
+    reading_task_reward,
+    worst_component,
+)
 from cnnav.model.selection import (
     PatternState,
     PatternVector,
@@ -86,9 +93,13 @@ class Outcome:
 
     reward: Reward = quantity("RF(t) and its terms")
     drf: float = quantity("DRF = RF(t) - RF(t-1)")
-    efferent: bool = quantity("the motor map moved k (DRF > b_q)")
+    efferent: bool = quantity("the motor map moved k (its signal > b_q: DRF, or the task "
+                              "reward with learning.signal task)")
     afferent: str | None = quantity("reward component (o, F, L, R, p) whose SN was perturbed; "
                                     "absent if none")
+    task: float | None = quantity("the task reward of the action (learning.signal: task, "
+                                  "what the motor map then learns from); absent otherwise",
+                                  key="task_reward", default=None)
 
 
 class Controller:
@@ -107,12 +118,23 @@ class Controller:
     R SN outputs to the lattice (the other stimulus cells start at 0) and perturbs only
     those two SNs: the worst component is chosen among L and R (paper §2.3.2, Fig. 3(b)). All randomness comes from ``rng``, the run's one
     generator.
+    ``learning.signal: task`` puts the task reward (:func:`~cnnav.model.reward.task_reward`)
+    where the paper has DRF: Eq. 5's test against b_q, b_q's running mean and the afferent
+    rule's "unsuccessful" (the SN it perturbs is still the RF component that fell most);
+    its ground truth, the geodesic progress to the target, is ``task``'s (the arena's:
+    :class:`cnnav.robot.geodesic.GeodesicField`).
     """
 
     def __init__(self, config: ExperimentConfig, rng: np.random.Generator, policy: Policy,
-                 learning: bool = False, settler: Settler | None = None):
+                 learning: bool = False, settler: Settler | None = None,
+                 task: TaskGround | None = None):
         if learning and not policy.learns:
             raise ValueError(f"the {policy.name} policy does not learn")
+        if learning and config.learning.signal == "task" and task is None:
+            raise ValueError("learning.signal task needs the task reward's ground truth (task=)")
+        #: the task reward's ground truth (None: the task reward is not computed)
+        self.task = task if config.learning.signal == "task" else None
+        self._before: Reading | None = None
         self.config = config
         self.rng = rng
         self.policy = policy
@@ -161,6 +183,7 @@ class Controller:
         x1, x2 = initial_conditions(sn, self.rng, cfg.rdcnn.x2_init)
         res = self.settle.code(x1, x2)
         code = int(res.codes)
+        self._before = reading
         phase_deg = cfg.learning.phase_deg
         entry, new = self.patterns.get_or_create(code, self.step, cfg.learning.sigma0, self.rng,
                                                  phase_deg)
@@ -194,18 +217,22 @@ class Controller:
         a_f = decision.action.rotation_deg
         rw = self._reward(a_f, after)
         drf = rw.rf - self.prev_reward.rf
+        task = (None if self.task is None else
+                reading_task_reward(self._before, after, self.task, self.config.reward.task))
+        signal = drf if task is None else task  # what the motor map learns from
         entry = decision.entry
         moved, afferent = False, None
         if self.learning and not decision.reflex:
             lc = self.config.learning
             b = entry.b
-            entry.k, moved = efferent_update(entry.k, np.array(decision.noise), drf, b, lc)
+            entry.k, moved = efferent_update(entry.k, np.array(decision.noise), signal, b, lc)
             if lc.phase_deg > 0:
-                entry.phase = phase_update(entry.phase, lc.eps * decision.phase_noise, drf, b,
-                                           self.config.behaviours.max_turn_deg)
+                entry.phase = phase_update(entry.phase, lc.eps * decision.phase_noise, signal,
+                                           b, self.config.behaviours.max_turn_deg)
             entry.sigma = decay_sigma(entry.sigma, lc)
-            entry.b = update_baseline(entry.b, drf, lc)
-            if drf < (b if self.config.sensing.afferent == "below_baseline" else 0.0):
+            entry.b = update_baseline(entry.b, signal, lc)
+            aff = drf if __import__("os").environ.get("CNNAV_AFF") == "drf" else signal
+            if aff < (b if self.config.sensing.afferent == "below_baseline" else 0.0):
                 afferent = worst_component(rw, self.prev_reward, self.config.reward,
                                            self.components)
                 sn = COMPONENT_SN[afferent]
@@ -219,7 +246,7 @@ class Controller:
         self.prev_reflex = decision.reflex
         self.prev_reward = rw
         self.step += 1
-        return Outcome(rw, drf, moved, afferent)
+        return Outcome(rw, drf, moved, afferent, task)
 
     # -- helpers ----------------------------------------------------------------------------
     def _moved_frac(self, reading: Reading) -> float:

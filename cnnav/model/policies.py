@@ -6,6 +6,9 @@ entry, says whether it may learn and what learned state the controller starts fr
 
   ``learned`` -- :class:`LearnedPolicy`: the entry's own k; starts from a model's pattern
                  vector and sensing neurons (or from nothing, to learn); the one that learns;
+  ``learned-task`` -- :class:`LearnedTaskPolicy`: the same, for a model learned with
+                 ``learning.signal: task`` (the motor map learning from the task reward; a
+                 compare column of its own, ``--baselines learned-task``);
   ``fixed``   -- :class:`FixedPolicy`: K_o, K_a, K_p of the config for every pattern (the
                  architecture without the RD-CNN's modulation);
   ``random``  -- :class:`RandomPolicy`: the entry's k, fresh simplex-random per pattern,
@@ -83,6 +86,14 @@ class LearnedPolicy:
     @classmethod
     def from_config(cls, config: ExperimentConfig, model: ModelFile | None) -> LearnedPolicy:
         return cls(model)
+
+
+@dataclass(frozen=True)
+class LearnedTaskPolicy(LearnedPolicy):
+    """The pattern vector's own weights of a model learned from the task reward
+    (``learning.signal: task``): what the motor map makes of the deep-RL baselines' reward."""
+
+    name: ClassVar[str] = "learned-task"
 
 
 @dataclass(frozen=True, eq=False)
@@ -169,7 +180,8 @@ class OraclePolicy(CeilingPolicy):
 #: name -> policy class
 POLICIES: dict[str, type[LearnedPolicy] | type[FixedPolicy] | type[RandomPolicy]
                | type[CeilingPolicy]] = {
-    p.name: p for p in (LearnedPolicy, FixedPolicy, RandomPolicy, CeilingPolicy, OraclePolicy)
+    p.name: p for p in (LearnedPolicy, LearnedTaskPolicy, FixedPolicy, RandomPolicy,
+                        CeilingPolicy, OraclePolicy)
 }
 
 

@@ -4,17 +4,24 @@
 ``RF_o = -|A_F(t-1)| / max_turn``, ``RF_a = r_F + r_L + r_R``,
 ``r_i = -exp(-gain (d_i + 1))`` on the scaled distances d_i, and
 ``RF_p = -|p_true| / 180`` (p_true the true bearing of the active target [deg]).
+
+The task reward (:func:`task_reward`, cnnav's, not the paper's; docs/baselines.md) pays for the
+task itself: a bonus per target found, the progress along the geodesic distance to the active
+target, a penalty per contact event and a cost per action. Its ground truth, the geodesic
+progress, comes from the arena (a :class:`TaskGround`, :class:`cnnav.robot.geodesic.GeodesicField`).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
-from cnnav.config import ExperimentConfig, RewardConfig
+from cnnav.config import ExperimentConfig, RewardConfig, TaskRewardConfig
 from cnnav.model.rdcnn import STIMULUS_NAMES
 from cnnav.model.stimuli import scale_distance
 from cnnav.quantities import quantity
+from cnnav.robot.interface import Reading
 
 #: the afferent components (§2.3.4) and the index of the stimulus (SN) each one trains:
 #: o -> O, F -> F, L -> L, R -> R, p -> P
@@ -85,3 +92,26 @@ def worst_component(now: Reward, before: Reward, cfg: RewardConfig,
     b = before.weighted_components(cfg)
     names = [c for c in a if among is None or c in among]
     return min(names, key=lambda c: a[c] - b[c])
+
+
+class TaskGround(Protocol):
+    """The ground truth of the task reward: how much an action brought the robot nearer the
+    target active when it began, along the free space [m] (negative: farther)."""
+
+    def progress_m(self, before: Reading, after: Reading) -> float: ...
+
+
+def task_reward(found: int, progress_m: float, new_contact: bool,
+                cfg: TaskRewardConfig) -> float:
+    """The task reward of one action: ``target_bonus`` per target ``found``, plus
+    ``progress_per_m`` times the geodesic ``progress_m`` [m], minus ``contact_penalty`` if a
+    contact began (``new_contact``), minus ``step_cost``."""
+    return (cfg.target_bonus * found + cfg.progress_per_m * progress_m
+            - cfg.contact_penalty * float(new_contact) - cfg.step_cost)
+
+
+def reading_task_reward(before: Reading, after: Reading, ground: TaskGround,
+                        cfg: TaskRewardConfig) -> float:
+    """:func:`task_reward` of the action from the reading ``before`` to ``after``."""
+    return task_reward(len(after.targets_found), ground.progress_m(before, after),
+                       after.new_contact, cfg)

@@ -164,3 +164,22 @@ def test_learn_log_holds_every_action_also_after_ctrl_c(default_config_path, tmp
     info = log_info(tmp_path / "cut.mcap")
     assert s.stop_reason == "interrupted"
     assert info["complete"] and _counts(info)["/metrics"] == 50
+
+
+def test_learning_from_the_task_reward_is_seeded_and_learns_otherwise(default_config_path,
+                                                                     tmp_path):
+    """``learning.signal: task``: the arena's geodesic field is the ground truth; the same
+    seed gives the same model, and the task reward makes another one than DRF does."""
+    from cnnav.jobs.learn import task_ground
+    from cnnav.robot.geodesic import GeodesicField
+    from cnnav.robot.placement import load_placed_arena
+
+    c = cfg(default_config_path, tmp_path, "learning.max_actions=300", "seed=4")
+    t = c.model_copy(update={"learning": c.learning.model_copy(update={"signal": "task"})})
+    arena = load_placed_arena(c.arena, c.robot.body)
+    assert task_ground(c, arena) is None and isinstance(task_ground(t, arena), GeodesicField)
+    a, b, d = learn(t), learn(t), learn(c)
+    bytes_a = save_model(a.model, tmp_path / "a.json").read_bytes()
+    assert bytes_a == save_model(b.model, tmp_path / "b.json").read_bytes()
+    assert bytes_a != save_model(d.model, tmp_path / "d.json").read_bytes()
+    assert a.model.config_digest != d.model.config_digest  # learning.signal is in the digest

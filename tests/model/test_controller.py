@@ -239,3 +239,56 @@ def test_below_baseline_perturbs_the_sns_when_drf_falls_under_the_patterns_avera
         out = c.observe(d, reading(d_left=3.0, bearing=29.0))  # a small gain, below 5
         assert out.drf > 0
         assert (out.afferent is not None) == (trigger == "below_baseline")
+
+
+class StubGround:
+    """A task ground truth of a fixed progress per action [m]."""
+
+    def __init__(self, progress_m):
+        self.progress = progress_m
+        self.calls = []
+
+    def progress_m(self, before, after):
+        self.calls.append((before, after))
+        return self.progress
+
+
+TASK = CFG.model_copy(update={"learning": CFG.learning.model_copy(update={"signal": "task"})})
+
+
+def test_learning_from_the_task_reward_needs_its_ground_truth():
+    with pytest.raises(ValueError, match="learning.signal task needs"):
+        Controller(TASK, np.random.default_rng(0), LearnedPolicy(), learning=True)
+    # testing (no learning) needs none, and computes no task reward
+    c = Controller(TASK, np.random.default_rng(0), LearnedPolicy())
+    c.start(reading())
+    assert c.observe(c.decide(reading()), reading()).task is None
+
+
+@pytest.mark.parametrize("progress, moves", [(0.5, True), (-0.5, False)])
+def test_the_task_signal_drives_eq5_the_baseline_and_the_afferent_rule(progress, moves):
+    """With learning.signal task the motor map moves k when the task reward (here the
+    progress minus the step cost, whatever DRF says) beats b_q, b_q follows it, and the
+    afferent rule perturbs an SN when it is negative."""
+    ground = StubGround(progress)
+    c = Controller(TASK, np.random.default_rng(1), LearnedPolicy(), learning=True, task=ground)
+    c.start(reading())
+    before = reading(bearing=0.0)
+    d = c.decide(before)
+    k0, theta0 = d.entry.k.copy(), c.theta.copy()
+    after = reading(bearing=90.0)  # RF falls: DRF < 0
+    out = c.observe(d, after)
+    assert ground.calls == [(before, after)]
+    assert out.drf < 0 and out.task == pytest.approx(progress - 0.01)
+    assert out.efferent is moves
+    assert np.array_equal(d.entry.k, k0) is not moves
+    assert d.entry.b == pytest.approx(0.1 * out.task)  # b_q <- b_q + beta (signal - b_q)
+    assert (out.afferent is not None) is (not moves)
+    assert np.array_equal(c.theta, theta0) is moves
+
+
+def test_the_drf_signal_computes_no_task_reward_and_learns_from_drf():
+    c = learning_controller(1)
+    d = c.decide(reading(bearing=0.0))
+    out = c.observe(d, reading(bearing=90.0))
+    assert out.task is None and not out.efferent and d.entry.b == pytest.approx(0.1 * out.drf)

@@ -8,6 +8,7 @@ from cnnav.model.policies import (
     CeilingPolicy,
     FixedPolicy,
     LearnedPolicy,
+    LearnedTaskPolicy,
     OraclePolicy,
     RandomPolicy,
     make_policy,
@@ -43,7 +44,8 @@ def reading(d_left=5.0):
 
 
 def test_registry_names_the_classes():
-    assert POLICIES == {"learned": LearnedPolicy, "fixed": FixedPolicy, "random": RandomPolicy,
+    assert POLICIES == {"learned": LearnedPolicy, "learned-task": LearnedTaskPolicy,
+                        "fixed": FixedPolicy, "random": RandomPolicy,
                         "ceiling": CeilingPolicy, "oracle": OraclePolicy}
     for name, cls in POLICIES.items():
         assert cls.name == name

@@ -342,9 +342,11 @@ METRIC_KEYS = {
     "found_total", "done", "x", "y", "theta_deg", "turned_deg", "moved_m", "d_front", "d_left",
     "d_right", "target_detected", "target_phase_deg", "target_distance_m", "target_bearing_deg",
     "active_target", "bumpers", "reflex", "reverse_m", "action_phase", "action_phase_noise",
+    "task_reward",
 }  # fmt: skip
 OPTIONAL_KEYS = {
     "afferent",
+    "task_reward",
     "target_phase_deg",
     "target_distance_m",
     "target_bearing_deg",

@@ -13,9 +13,11 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 
 from cnnav.config import ExperimentConfig  # noqa: E402
+from cnnav.model.behaviours import behaviour_rotations, final_action  # noqa: E402
 from cnnav.model.reward import reading_reward  # noqa: E402
 from cnnav.rl import ENV_ID  # noqa: E402
 from cnnav.rl.env import EnvArgumentError, NavArenaEnv  # noqa: E402
+from cnnav.robot.geodesic import GeodesicField  # noqa: E402
 
 #: in the default arena, the start pose sees target 4 and a steer-to-bearing driver reaches
 #: it in a few actions (target 1 is behind walls)
@@ -44,18 +46,20 @@ def rollout(env, seed: int, n: int = 60, action_seed: int = 7):
     return out
 
 
-@pytest.mark.parametrize("raw", [False, True])
-def test_passes_gymnasium_and_sb3_checkers(raw):
+@pytest.mark.parametrize("raw, action, pose", [(False, "rotation", False),
+                                                (True, "weights", True)])
+def test_passes_gymnasium_and_sb3_checkers(raw, action, pose):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
-    env = NavArenaEnv(raw_sensors=raw, render_mode="rgb_array")
+    kw = {"raw_sensors": raw, "action": action, "pose": pose}
+    env = NavArenaEnv(render_mode="rgb_array", **kw)
     check_env(env, skip_render_check=False)
-    check_env(gymnasium.make(ENV_ID, raw_sensors=raw, render_mode="rgb_array").unwrapped)
-    sb3_check_env(NavArenaEnv(raw_sensors=raw), warn=True)
-    n = 6 + (len(env.config.robot.sonar.ring) + 2 if raw else 0)
+    check_env(gymnasium.make(ENV_ID, render_mode="rgb_array", **kw).unwrapped)
+    sb3_check_env(NavArenaEnv(**kw), warn=True)
+    n = 6 + (len(env.config.robot.sonar.ring) + 2 if raw else 0) + (6 if pose else 0)
     assert env.observation_space.shape == (n,)
-    assert env.action_space.shape == (1,)
+    assert env.action_space.shape == ((3,) if action == "weights" else (1,))
 
 
 def test_made_by_id_is_registered():
@@ -147,6 +151,81 @@ def test_rewards_are_rf_and_its_increase():
     assert obs[4] == 0.0 and drf._observation(drf._reading)[4] == pytest.approx(1.0)  # O = A_F/90
 
 
+def test_the_task_reward_term_by_term():
+    """The default reward: 10 per target found + the geodesic progress to the target active
+    when the action began [m] - 1 per contact event - 0.01 per action; its ground truth
+    recomputed here from the true poses and an independent distance field."""
+    env = NavArenaEnv(sequence=[NEAR_TARGET, 1])
+    assert env.reward_kind == "task"
+    field = GeodesicField(env.arena)
+    env.reset(seed=0)
+    found = bumped = 0
+    for i in range(60):
+        before = env._reading
+        action = steer(env) if i % 7 else np.array([1.0], np.float32)  # some wall contact
+        _, r, term, _, info = env.step(action)
+        after = env._reading
+        progress = (field.distance(after.pose.x, after.pose.y, before.target_xy) * -1
+                    + field.distance(before.pose.x, before.pose.y, before.target_xy))
+        assert info["progress_m"] == pytest.approx(progress, abs=1e-12)
+        assert r == info["task"] == pytest.approx(
+            10.0 * len(info["found_now"]) + progress - 1.0 * info["new_contact"] - 0.01,
+            abs=1e-12)
+        found += len(info["found_now"])
+        bumped += info["new_contact"]
+        if term:
+            break
+    assert found == 2  # both bonuses were paid
+    # a find's action ends nearer the found target than it began: a positive progress too
+    assert r > 10.0 - 1.0 - 0.01
+
+
+def test_the_geodesic_progress_of_a_straight_drive_is_the_distance_driven():
+    """In the start room, driving straight at target 4 (in sight, no wall between): each
+    action's progress is its forward move, to the grid metric's 3 %."""
+    env = NavArenaEnv(sequence=[NEAR_TARGET])
+    env.reset(seed=0)
+    env.step(steer(env))  # face it
+    for _ in range(3):
+        *_, info = env.step(np.zeros(1, np.float32) + steer(env))
+        assert info["progress_m"] == pytest.approx(env._reading.moved_m, rel=0.03)
+        assert env._reading.moved_m > 0.2
+
+
+def test_the_weights_action_is_eq4_with_the_controllers_reflexes():
+    cfg = ExperimentConfig()
+    env = NavArenaEnv(action="weights", sequence=[NEAR_TARGET, 1])
+    env.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(25):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        before, prev = env._reading, env._prev_rotation
+        *_, info = env.step(a)
+        if info["reflex"]:
+            continue
+        k = ((a.astype(np.float64) + 1) / 2).tolist()
+        rot = behaviour_rotations(before, prev, cfg.behaviours, cfg.robot.sonar)
+        assert info["rotation_deg"] == pytest.approx(final_action(k, rot, 90.0), abs=1e-9)
+    # k_p = 1 alone: turn by the heard target phase (phonotaxis), nothing else
+    env = NavArenaEnv(action="weights", sequence=[NEAR_TARGET], heading_deg=180.0)
+    env.reset(seed=2)
+    phase = env._reading.target_phase_deg
+    *_, info = env.step(np.array([-1, -1, 1], np.float32))
+    assert env._reading.turned_deg == pytest.approx(phase, abs=1.0) and phase != 0
+
+
+def test_the_pose_observation_is_the_true_pose_and_target_scaled():
+    env = NavArenaEnv(pose=True, sequence=[NEAR_TARGET])
+    obs, info = env.reset(seed=0)
+    b, t = env.arena.bounds, env._reading.target_xy
+    x, y, c, s, tx, ty = obs[6:].astype(np.float64)
+    assert (x + 1) / 2 * b.width + b.xmin == pytest.approx(info["pose"][0], abs=1e-5)
+    assert (y + 1) / 2 * b.height + b.ymin == pytest.approx(info["pose"][1], abs=1e-5)
+    assert np.degrees(np.arctan2(s, c)) == pytest.approx(info["pose"][2], abs=1e-4)
+    assert ((tx + 1) / 2 * b.width, (ty + 1) / 2 * b.height) == pytest.approx(t, abs=1e-5)
+    np.testing.assert_array_equal(obs[:6], NavArenaEnv(sequence=[NEAR_TARGET]).reset(seed=0)[0])
+
+
 def test_info_counts_contact_events_and_actions_in_contact():
     env = NavArenaEnv()
     env.reset(seed=0)
@@ -194,7 +273,8 @@ def test_start_heading_and_arena_options(tmp_path):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    ({"reward": "return"}, "reward='return': choose one of drf, rf"),
+    ({"reward": "return"}, "reward='return': choose one of task, drf, rf"),
+    ({"action": "torque"}, "action='torque': choose one of rotation, weights"),
     ({"sequence": [99]}, "sequence=[99]: targets [99] are not in the arena"),
     ({"sequence": "P9"}, "sequence='P9': 'P9' is not a sequence name"),
     ({"sequence": [1.5]}, "need a name or target numbers"),
