@@ -11,7 +11,7 @@ from pathlib import Path
 
 from cnnav.config import ExperimentConfig
 from cnnav.evaluation import SB3_BASELINES
-from cnnav.rl.baseline import VARIANTS, BaselineOutcome, check_baselines, train_baseline
+from cnnav.rl.baseline import VARIANTS, BaselineOutcome, budget, check_baselines, train_baseline
 from cnnav.runs import Run, atomic_write_bytes, atomic_write_json
 
 
@@ -39,6 +39,7 @@ def run_baseline_train(config: ExperimentConfig, name: str, steps: int | None = 
                        out: Path | None = None, progress=None) -> tuple[Path, dict]:
     """Train the baseline ``name`` with ``config.seed`` into a fresh run directory."""
     check_baselines([name], SB3_BASELINES, "baseline")
+    budget(config, steps)  # a bad --steps before anything is made
     with Run.create(config, "baseline", out, baseline=name, steps=steps) as run:
         outcome = train_baseline(config, name, steps, progress=progress)
         summary = write_baseline(run.path, config, outcome)

@@ -109,7 +109,7 @@ def episode_task(config: ExperimentConfig, spec: EpisodeSpec,
     ``keep_traj`` (for the figures)."""
     result, traj = run_episode(config, spec, model=model, robot=robot)
     if result.error is not None:
-        raise CnnavError(f"{spec.policy} {spec.sequence_name}: the robot's link was lost")
+        raise CnnavError(f"{spec.policy} {spec.sequence_name}: {result.error}")
     return result, traj if keep_traj else None
 
 
@@ -234,6 +234,10 @@ def motor_summary(summary: LearnSummary, signal: str) -> dict:
 #: seconds an interrupted compare waits for the running tasks to stop after their current
 #: action (a learning run then saves its model so far)
 GRACE_S = 20.0
+#: the most seeds of a compare (or a sweep's cell), and episodes of a compare: each seed is
+#: a learning run of seconds; 10^12 seeds grew to 4.5 GB before the first was run
+MAX_SEEDS = 1000
+MAX_EPISODES = 100_000
 
 
 def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: int = 5,
@@ -258,8 +262,8 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     tables and no PNG (nor the learning runs' figures). SIGINT and SIGTERM stop the workers,
     keep what finished and write its tables; the summary's ``interrupted`` says which."""
     warnings: list[str] = []
-    if seeds < 1:
-        raise CnnavError(f"--seeds: must be at least 1 (got {seeds})")
+    if not 1 <= seeds <= MAX_SEEDS:
+        raise CnnavError(f"--seeds: must be in 1..{MAX_SEEDS:,} (got {seeds:,})")
     if jobs is not None and jobs < 1:
         raise CnnavError(f"--jobs: must be at least 1 (got {jobs})")
     # a real robot is one: run everything in this process, one task after the other
@@ -284,7 +288,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                              "from the task reward)")
         motor = tuple(b for b in baselines if b in MOTOR_MAP_BASELINES)
         sb3 = tuple(b for b in baselines if b not in MOTOR_MAP_BASELINES)
-        b_units = budget(config, baseline_steps)
+        b_units = budget(config, baseline_steps, "--baseline-steps")
     if executor == "ray" and log:
         raise CnnavError("--logs: not with --executor ray (the workers would write the logs "
                          "on their own disks)")
@@ -309,6 +313,7 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
     n_eps = len(episode_specs(config, seed_list[0], model_path))
     total = len(seed_list) * n_eps * ep_units + (0 if model_path else len(seed_list) * learn_units)
     plan = curve_plan(config, model_path is None, motor, sb3, b_units)
+    n_b = n_curve = 0
     if baselines:
         n_b = len(episode_specs(config, seed_list[0], None, baseline_columns(config, baselines)))
         n_curve = sum(len(v) for v in plan.values()) * len(config.test.sequences)
@@ -316,6 +321,11 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                                    + sum(training_units(b, b_units, learn_units)
                                          for b in baselines)
                                    + sum(sum(v) for k, v in plan.items() if k in POLICIES))
+    n_all = n_eps + n_b + n_curve
+    if len(seed_list) * n_all > MAX_EPISODES:
+        raise CnnavError(f"compare: {len(seed_list) * n_all:,} episodes ({seeds:,} "
+                         f"seeds x {n_all:,}); at most {MAX_EPISODES:,} (fewer --seeds, "
+                         "test.headings_deg, test.sequences or baseline.curve_points)")
     with Run.create(config, "compare", out, seeds=seed_list, model=model_path,
                     robot=kind, executor=executor, baselines=list(baselines),
                     baseline_steps=baseline_steps) as run, stop_signals() as got:
@@ -376,8 +386,8 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 name = key[3]
                 brun = baseline_runs.pop((name, seed))
                 cfg = config.model_copy(update={"seed": seed})
-                trained[name][seed] = write_baseline(brun.path, cfg, res, figures)
-                brun.write_manifest("complete", ended=now())
+                with brun:  # its manifest's end, also when its files cannot be written
+                    trained[name][seed] = write_baseline(brun.path, cfg, res, figures)
                 if not late:
                     submit_baseline_episodes(seed, name, res.model_zip)
                     for step, zip_ in sorted(res.snapshots.items()):
@@ -385,9 +395,10 @@ def run_compare(config: ExperimentConfig, *, model: Path | None = None, seeds: i
                 return True
             if what in ("learn", "learn-task"):
                 lrun = learn_runs.pop((what, seed))
-                summary = write_learn(lrun.path, res, figures)
-                lrun.write_manifest("interrupted" if res.result.interrupted else "complete",
-                                    ended=now())
+                with lrun:  # its manifest's end, also when its files cannot be written
+                    if res.result.interrupted:
+                        lrun.status = "interrupted"
+                    summary = write_learn(lrun.path, res, figures)
                 path = str(lrun.path / "model.json")
                 if what == "learn":
                     learned[seed] = LearnedSeed(model=path, summary=summary)

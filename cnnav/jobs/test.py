@@ -23,12 +23,19 @@ from cnnav.errors import CnnavError, ConfigError, located
 from cnnav.jobs.common import open_log
 from cnnav.model.controller import Controller
 from cnnav.model.policies import POLICIES, make_policy
-from cnnav.modelfile import CeilingFile, ModelFile, load_ceiling, load_model, resolve_model_path
+from cnnav.modelfile import (  # noqa: F401 - check_finished_run: compare's name for it
+    CeilingFile,
+    ModelFile,
+    check_finished_run,
+    load_ceiling,
+    load_model,
+    resolve_model_path,
+)
 from cnnav.phases import Phase
 from cnnav.recording.trajectory import TrajectoryRecorder
 from cnnav.robot.interface import Pose, Robot
 from cnnav.robot.placement import load_placed_arena
-from cnnav.runs import DIED, Run, atomic_write_json, read_manifest, still_running
+from cnnav.runs import Run, atomic_write_json, read_manifest
 
 SCENARIOS = ("sequence", "moving-target")
 
@@ -79,6 +86,9 @@ class EpisodeResult:
     error: str | None = None
     caught: bool | None = None
     caught_at: int | None = None
+    #: how a robot's link drove the actions (``P3atRobot.motion_summary``; None on the
+    #: simulator): actions outside tolerance, blocked, the largest errors
+    link: dict | None = None
 
     @property
     def moving(self) -> bool:
@@ -105,6 +115,8 @@ class EpisodeResult:
         if self.moving:
             out["caught"] = self.caught
             out["caught_at"] = self.caught_at
+        if self.link is not None:
+            out["link"] = self.link
         return out
 
     @classmethod
@@ -119,7 +131,8 @@ class EpisodeResult:
                    stop_reason=d["stop_reason"], targets_found=tuple(d["targets_found"]),
                    found_at=tuple(d["found_at"]), patterns_used=d["patterns_used"],
                    unseen_patterns=d["unseen_patterns"], path_length_m=d["path_length_m"],
-                   wall_s=d["wall_s"], caught=d.get("caught"), caught_at=d.get("caught_at"))
+                   wall_s=d["wall_s"], caught=d.get("caught"), caught_at=d.get("caught_at"),
+                   link=d.get("link"))
 
     def without_timing(self) -> EpisodeResult:
         """The same episode with ``wall_s`` zeroed: what a rerun must reproduce."""
@@ -133,6 +146,10 @@ def resolve_sequence(config: ExperimentConfig, arena: Arena, text: str | None,
     arena's own sequence."""
     if text is None:
         text = "P0" if default_arena and "P0" in config.test.sequences else "arena"
+    if not text.strip():
+        raise ConfigError(located("--sequence", None, "empty: give a sequence name "
+                                  f"({', '.join(config.test.sequences)}), arena, or target "
+                                  "numbers like 1,3,5"))
     if text == "arena":
         name, ids = "arena", arena.default_sequence()
     elif text in config.test.sequences:
@@ -173,24 +190,6 @@ def latest_model(config: ExperimentConfig) -> Path:
                      f"{base}/{others}; run `cnnav learn` first, or use --policy fixed|random)")
 
 
-def check_finished_run(model: Path) -> None:
-    """Refuse ``--model RUN`` when the learn run in that directory is still running or died
-    (its model.json is then a checkpoint); ``--model RUN/model.json`` takes the file as it
-    is."""
-    m = read_manifest(model) if Path(model).is_dir() else None
-    if m is None or m.get("command") != "learn":
-        return
-    if who := still_running(m):
-        why = f"is still running ({who})"
-    elif m.get("status") == DIED:
-        why = "died (its process is gone)"
-    else:
-        return
-    raise CnnavError(f"--model {model}: the learn run {why}, so its model.json is only its "
-                     f"last checkpoint; `cnnav learn --resume {model}` finishes it, or pass "
-                     f"{Path(model) / 'model.json'} to test that checkpoint")
-
-
 def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *,
                 model: ModelFile | CeilingFile | None = None,
                 arena: Arena | None = None, log_path: Path | None = None,
@@ -228,6 +227,10 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *,
         try:
             result = Phase(bot, controller, "test", spec.max_actions, recorders,
                            progress=progress).run(reading)
+            link = bot.motion_summary() if hasattr(bot, "motion_summary") else None
+            for r in recorders:  # the log holds the link's account too
+                if link is not None and hasattr(r, "add_metadata"):
+                    r.add_metadata("link", link)
         finally:
             for r in recorders:
                 r.close()
@@ -250,6 +253,7 @@ def run_episode(config: ExperimentConfig, spec: EpisodeSpec, *,
         error=str(result.error) if result.error is not None else None,
         caught=result.done if moving else None,
         caught_at=(result.found_at[0] + 1 if result.found_at else None) if moving else None,
+        link=link,
     )
     return out, traj
 
@@ -318,6 +322,7 @@ def run_test(config: ExperimentConfig, spec: EpisodeSpec, out: Path | None = Non
     ) as run:
         result, traj = run_episode(config, spec, arena=arena, robot=bot, progress=progress,
                                    log_path=run.path / "log.mcap" if log else None)
+        bot.close()  # a robot is stopped and its link closed before the figures are drawn
         write_test(run.path, arena, result, traj)
         if result.stop_reason == "interrupted":
             run.status = "interrupted"

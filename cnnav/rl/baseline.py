@@ -110,12 +110,12 @@ def evaluation_columns(config: ExperimentConfig, name: str) -> tuple[str, ...]:
                  if mode == "both" or (mode == "stochastic") == s)
 
 
-def budget(config: ExperimentConfig, steps: int | None = None) -> int:
-    """The training budget [actions]: ``steps``, else ``baseline.steps``, else the motor map's
-    ``learning.max_actions``."""
+def budget(config: ExperimentConfig, steps: int | None = None, flag: str = "--steps") -> int:
+    """The training budget [actions]: ``steps`` (the option ``flag``), else ``baseline.steps``,
+    else the motor map's ``learning.max_actions``."""
     if steps is not None:
         if steps < 1:
-            raise CnnavError(f"--steps: must be at least 1 (got {steps})")
+            raise CnnavError(f"{flag}: must be at least 1 (got {steps})")
         return steps
     return config.baseline.steps or config.learning.max_actions
 
