@@ -302,6 +302,28 @@ CASES = [
      "cannot open serial port /nonexistent/tty"),
     ("robot-port-not-serial", ["test", "--policy", "fixed", "--robot", "p3at", "--port",
                                "/dev/null", "--out", "new"], "cannot open serial port /dev/null"),
+    # issue 24: the baselines' keys and names
+    ("compare-baselines-unknown", ["compare", "--baselines", "sac,nosuch", "--out", "new"],
+     "--baselines: nosuch: choose"),
+    ("baseline-train-motor-map", ["baseline", "train", "learned-task", "--out", "new"],
+     "baseline: learned-task: choose"),
+    ("baseline-reward", ["baseline", "train", "sac", "--set", "baseline.reward=win",
+                         "--out", "new"], "--set: baseline.reward:"),
+    ("baseline-evaluation", ["compare", "--baselines", "sac", "--set",
+                             "baseline.evaluation=often", "--out", "new"],
+     "--set: baseline.evaluation:"),
+    ("sac-train-freq-zero", ["baseline", "train", "sac", "--set", "baseline.sac.train_freq=0",
+                             "--out", "new"], "--set: baseline.sac.train_freq:"),
+    ("task-reward-negative", ["learn", "--set", "reward.task.step_cost=-1", "--out", "new"],
+     "--set: reward.task.step_cost:"),
+    ("learning-signal", ["learn", "--set", "learning.signal=rf", "--out", "new"],
+     "--set: learning.signal:"),
+    ("curve-points-huge", ["compare", "--baselines", "sac", "--set",
+                           "baseline.curve_points=1000", "--out", "new"],
+     "--set: baseline.curve_points:"),
+    ("compare-learned-task-model", ["compare", "--baselines", "learned-task", "--model",
+                                    "full", "--out", "new"],
+     "--baselines learned-task: not with --model"),
 ]
 
 
