@@ -225,30 +225,43 @@ def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5)
 
 
 def bench_sac(config: ExperimentConfig) -> list[BenchRow]:
-    """A SAC training run of the motor map's budget (15,000 actions, the default baseline:
-    task reward, SB3's SAC with the config's ``train_freq`` / ``gradient_steps``) and where
-    its time goes; opt-in: ``--only sac``. Needs the rl extra."""
+    """SAC training runs of the motor map's budget (15,000 actions, the default baseline: task
+    reward) and where their time goes, as an A/B pair in one run: SB3's default
+    ``train_freq`` 1 / ``gradient_steps`` 1, then the config's (``baseline.sac``; skipped when
+    they are the same). The CPU time of this process beside the wall time shows how much of
+    the machine the runs had. Opt-in: ``--only sac``. Needs the rl extra."""
     from cnnav.rl.baseline import budget, require_rl, train_baseline
 
     require_rl()
-    out = train_baseline(config, "sac")
-    t, n = out.time_split, budget(config)
-    s = config.baseline.sac
-    updates = max(0, (n - s.learning_starts) // s.train_freq) * s.gradient_steps
-    return [
-        BenchRow("sac_15k_s", f"SAC training, {n:,} actions (train_freq {s.train_freq}, "
-                 f"gradient_steps {s.gradient_steps})", out.wall_s, "s", "<= 120",
-                 out.wall_s <= 120),
-        BenchRow("sac_gradient_s", f"  of it: {updates:,} gradient steps", t["gradient_steps"],
-                 "s", "", None),
-        BenchRow("sac_gradient_ms", "  one gradient step (batch "
-                 f"{s.batch_size})", 1e3 * t["gradient_steps"] / max(updates, 1), "ms", "",
-                 None),
-        BenchRow("sac_env_s", f"  of it: {n:,} environment steps", t["env_steps"], "s", "",
-                 None),
-        BenchRow("sac_rest_s", "  of it: the rest (the policy's actions, the buffer)",
-                 t["rest"], "s", "", None),
-    ]
+    n = budget(config)
+    sac = config.baseline.sac
+    settings = [(1, 1)] + ([(sac.train_freq, sac.gradient_steps)]
+                           if (sac.train_freq, sac.gradient_steps) != (1, 1) else [])
+    rows: list[BenchRow] = []
+    for freq, grad in settings:
+        s = sac.model_copy(update={"train_freq": freq, "gradient_steps": grad})
+        cfg = config.model_copy(update={"baseline": config.baseline.model_copy(
+            update={"sac": s})})
+        cpu0 = time.process_time()
+        out = train_baseline(cfg, "sac")
+        cpu = time.process_time() - cpu0
+        t = out.time_split
+        updates = max(0, (n - s.learning_starts) // freq) * grad
+        key = f"sac_tf{freq}_g{grad}"
+        rows += [
+            BenchRow(f"{key}_s", f"SAC training, {n:,} actions, train_freq {freq}, "
+                     f"gradient_steps {grad}", out.wall_s, "s", "<= 120", out.wall_s <= 120),
+            BenchRow(f"{key}_cpu_s", "  its CPU time (this process)", cpu, "s", "", None),
+            BenchRow(f"{key}_gradient_s", f"  of the wall time: {updates:,} gradient steps",
+                     t["gradient_steps"], "s", "", None),
+            BenchRow(f"{key}_gradient_ms", f"  one gradient step (batch {s.batch_size})",
+                     1e3 * t["gradient_steps"] / max(updates, 1), "ms", "", None),
+            BenchRow(f"{key}_env_s", f"  of the wall time: {n:,} environment steps",
+                     t["env_steps"], "s", "", None),
+            BenchRow(f"{key}_rest_s", "  of the wall time: the rest (the policy's actions, "
+                     "the buffer)", t["rest"], "s", "", None),
+        ]
+    return rows
 
 
 #: the benchmarks, in table order

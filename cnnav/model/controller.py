@@ -231,8 +231,7 @@ class Controller:
                                            b, self.config.behaviours.max_turn_deg)
             entry.sigma = decay_sigma(entry.sigma, lc)
             entry.b = update_baseline(entry.b, signal, lc)
-            aff = drf if __import__("os").environ.get("CNNAV_AFF") == "drf" else signal
-            if aff < (b if self.config.sensing.afferent == "below_baseline" else 0.0):
+            if signal < (b if self.config.sensing.afferent == "below_baseline" else 0.0):
                 afferent = worst_component(rw, self.prev_reward, self.config.reward,
                                            self.components)
                 sn = COMPONENT_SN[afferent]
