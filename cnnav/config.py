@@ -633,8 +633,8 @@ class PPOConfig(Frozen):
 
 
 class SACConfig(Frozen):
-    """SAC's hyperparameters (Stable-Baselines3's defaults, but ``train_freq`` and
-    ``gradient_steps``: docs/baselines.md; the rest of SB3's are its defaults too, and every
+    """SAC's hyperparameters (Stable-Baselines3's defaults, but ``train_freq``, 4 instead of
+    1: docs/baselines.md; the rest of SB3's are its defaults too, and every
     one is written into the run's summary)."""
 
     learning_rate: float = Field(3e-4, gt=0, description="Adam step size of every network "
@@ -646,8 +646,8 @@ class SACConfig(Frozen):
     tau: float = Field(0.005, gt=0, le=1, description="soft (Polyak) update of the target "
                        "networks [dimensionless]")
     gamma: float = Field(0.99, gt=0, le=1, description="discount per action [dimensionless]")
-    train_freq: int = Field(1, ge=1, description="a training round every this many actions "
-                            "[count] (SB3's default: 1)")
+    train_freq: int = Field(4, ge=1, description="a training round every this many actions "
+                            "[count] (SB3's default: 1; 4 measured: docs/baselines.md)")
     gradient_steps: int = Field(1, ge=1, description="gradient steps per training round "
                                 "[count] (SB3's default: 1)")
 

@@ -98,14 +98,14 @@ baseline:         # the deep-RL baselines: SAC, PPO (Stable-Baselines3) on cnnav
     n_epochs: 10
     learning_rate: 3.0e-4
     gamma: 0.99
-  sac:                 # SAC hyperparameters: SB3's defaults but train_freq / gradient_steps (docs/baselines.md)
+  sac:                 # SAC hyperparameters: SB3's defaults but train_freq (docs/baselines.md)
     learning_rate: 3.0e-4
     buffer_size: 1000000
     learning_starts: 100
     batch_size: 256
     tau: 0.005
     gamma: 0.99
-    train_freq: 1
+    train_freq: 4        # SB3's default is 1: a quarter of the gradient steps, measured (docs/baselines.md)
     gradient_steps: 1
 
 link:             # the P3-AT / MobileSim link (SPEC §9); an action is driven by velocity commands
