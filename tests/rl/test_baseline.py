@@ -216,3 +216,18 @@ def test_check_baselines_dedups_and_the_motor_map_needs_no_extra(monkeypatch):
     assert check_baselines(["learned-task"]) == ("learned-task",)
     with pytest.raises(CnnavError, match="need the rl extra"):
         check_baselines(["learned-task", "sac"])
+
+
+def test_bench_sac_is_an_ab_pair_of_sb3s_train_freq_and_the_configs():
+    from cnnav.bench import bench_sac
+
+    cfg = tiny(0, "learning.max_actions=150", "baseline.sac.train_freq=2")
+    rows = {r.key: r for r in bench_sac(cfg)}
+    for key, updates in (("sac_tf1_g1", 100), ("sac_tf2_g1", 50)):  # (150 - 50) / train_freq
+        assert f"{updates:,} gradient steps" in rows[f"{key}_gradient_s"].label
+        parts = sum(rows[f"{key}_{p}_s"].value for p in ("gradient", "env", "rest"))
+        assert parts == pytest.approx(rows[f"{key}_s"].value)
+        assert rows[f"{key}_env_s"].value > 0 and rows[f"{key}_gradient_s"].value > 0
+        assert rows[f"{key}_s"].target == "<= 120"
+    same = tiny(0, "learning.max_actions=120", "baseline.sac.train_freq=1")
+    assert {r.key for r in bench_sac(same)} == {k for k in rows if k.startswith("sac_tf1_g1")}
