@@ -98,7 +98,14 @@ def validate_model(model, data):
         obj = model.model_validate(data)
     except ValidationError as exc:
         keys = {key for key, _ in bools}
-        raise Invalid(bools + [(k, m) for k, m in validation_problems(exc) if k not in keys]
+
+        def covered(k) -> bool:
+            """A problem of a boolean's key, or of a model around it (its validator saw the
+            boolean read as a number: ``rear_x_m: true`` is not "behind front_x_m")."""
+            return any(b == k or (b is not None and (k is None or b.startswith(k + ".")))
+                       for b in keys)
+
+        raise Invalid(bools + [(k, m) for k, m in validation_problems(exc) if not covered(k)]
                       ) from None
     if bools:
         raise Invalid(bools)

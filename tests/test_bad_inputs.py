@@ -321,6 +321,8 @@ CASES = [
     ("curve-points-huge", ["compare", "--baselines", "sac", "--set",
                            "baseline.curve_points=1000", "--out", "new"],
      "--set: baseline.curve_points:"),
+    ("set-bool-in-checked-model", ["config", "show", "--set", "robot.bumpers.rear_x_m=true"],
+     "--set: robot.bumpers.rear_x_m: Input should be a number, not a boolean"),
     ("compare-learned-task-model", ["compare", "--baselines", "learned-task", "--model",
                                     "full", "--out", "new"],
      "--baselines learned-task: not with --model"),
