@@ -4,7 +4,8 @@ Every row is measured after a JIT warm-up (numba ``cache=True`` also keeps the c
 between runs). Rows: RD-CNN single settle, batched settles, the 201x201 basins map, the
 simulated world alone, the MCAP log, actions over the P3-AT link against the emulated MobileSim
 (real time, ~30 s), a full default learning run; ``--only compare`` adds the
-default ``cnnav compare`` (minutes).
+default ``cnnav compare`` (minutes), ``--only sac`` a SAC training of the motor map's budget
+and where its time goes (minutes; the rl extra).
 """
 
 from __future__ import annotations
@@ -239,6 +240,46 @@ def bench_generalise(config: ExperimentConfig, arenas: int = 20, seeds: int = 5)
     return rows
 
 
+def bench_sac(config: ExperimentConfig) -> list[BenchRow]:
+    """SAC training runs of the motor map's budget (15,000 actions, the default baseline: task
+    reward) and where their time goes, as an A/B pair in one run: SB3's default
+    ``train_freq`` 1 / ``gradient_steps`` 1, then the config's (``baseline.sac``; skipped when
+    they are the same). The CPU time of this process beside the wall time shows how much of
+    the machine the runs had. Opt-in: ``--only sac``. Needs the rl extra."""
+    from cnnav.rl.baseline import budget, require_rl, train_baseline
+
+    require_rl()
+    n = budget(config)
+    sac = config.baseline.sac
+    settings = [(1, 1)] + ([(sac.train_freq, sac.gradient_steps)]
+                           if (sac.train_freq, sac.gradient_steps) != (1, 1) else [])
+    rows: list[BenchRow] = []
+    for freq, grad in settings:
+        s = sac.model_copy(update={"train_freq": freq, "gradient_steps": grad})
+        cfg = config.model_copy(update={"baseline": config.baseline.model_copy(
+            update={"sac": s})})
+        cpu0 = time.process_time()
+        out = train_baseline(cfg, "sac")
+        cpu = time.process_time() - cpu0
+        t = out.time_split
+        updates = max(0, (n - s.learning_starts) // freq) * grad
+        key = f"sac_tf{freq}_g{grad}"
+        rows += [
+            BenchRow(f"{key}_s", f"SAC training, {n:,} actions, train_freq {freq}, "
+                     f"gradient_steps {grad}", out.wall_s, "s", "<= 120", out.wall_s <= 120),
+            BenchRow(f"{key}_cpu_s", "  its CPU time (this process)", cpu, "s", "", None),
+            BenchRow(f"{key}_gradient_s", f"  of the wall time: {updates:,} gradient steps",
+                     t["gradient_steps"], "s", "", None),
+            BenchRow(f"{key}_gradient_ms", f"  one gradient step (batch {s.batch_size})",
+                     1e3 * t["gradient_steps"] / max(updates, 1), "ms", "", None),
+            BenchRow(f"{key}_env_s", f"  of the wall time: {n:,} environment steps",
+                     t["env_steps"], "s", "", None),
+            BenchRow(f"{key}_rest_s", "  of the wall time: the rest (the policy's actions, "
+                     "the buffer)", t["rest"], "s", "", None),
+        ]
+    return rows
+
+
 #: the benchmarks, in table order
 BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_settle_single,
@@ -251,10 +292,12 @@ BENCHES: tuple[Callable[[ExperimentConfig], BenchRow | list[BenchRow]], ...] = (
     bench_compare,
     bench_sweep,
     bench_generalise,
+    bench_sac,
 )
 #: run only when asked for by name (``--only compare``, ``--only sweep``, ``--only
-#: generalise``, ``--only link``): they take minutes (the link runs in real time)
-OPT_IN = ("compare", "sweep", "generalise", "link")
+#: generalise``, ``--only link``, ``--only sac``): they take minutes (the link runs in real
+#: time)
+OPT_IN = ("compare", "sweep", "generalise", "link", "sac")
 #: run after the others (their rows keep their place in the table): numba's parallel kernels
 #: leave OpenMP threads spinning on the other core for a while, and a single-threaded row
 #: measured after them ran up to 30 % slower (world 12,300 actions/s after the batch row,
