@@ -206,16 +206,12 @@ def load_ceiling(value: str | Path) -> CeilingFile:
 
 
 def _read_ceiling(p: Path) -> CeilingFile:
-    data = _read_json(p, "ceiling file")
-    try:
-        return validate_model(CeilingFile, data)
-    except Invalid as exc:
-        raise ConfigError(*exc.located(p)) from None
+    return _read_file(p, CeilingFile, "ceiling file")
 
 
 def ceiling_text(ceiling: CeilingFile) -> str:
     """The text of a ceiling file."""
-    return ceiling.model_dump_json(indent=1) + "\n"
+    return _file_text(ceiling)
 
 
 def resolve_model_path(path: str | Path) -> Path:
@@ -299,17 +295,28 @@ def _read_json(p: Path, what: str) -> dict:
     return data
 
 
-def _read_model(p: Path) -> ModelFile:
-    data = _read_json(p, "model file")
+def _read_file(p: Path, schema: type[BaseModel], what: str):
+    """The JSON file ``p`` as a ``schema`` (a model or a ceiling file); ConfigError naming
+    ``p`` and every key that is wrong otherwise."""
+    data = _read_json(p, what)
     try:
-        return validate_model(ModelFile, data)
+        return validate_model(schema, data)
     except Invalid as exc:
         raise ConfigError(*exc.located(p)) from None
 
 
+def _file_text(file: BaseModel) -> str:
+    """The text a model or ceiling file is written as (one-space indented JSON)."""
+    return file.model_dump_json(indent=1) + "\n"
+
+
+def _read_model(p: Path) -> ModelFile:
+    return _read_file(p, ModelFile, "model file")
+
+
 def model_text(model: ModelFile) -> str:
     """The text of a model file."""
-    return model.model_dump_json(indent=1) + "\n"
+    return _file_text(model)
 
 
 def save_model(model: ModelFile, path: str | Path) -> Path:

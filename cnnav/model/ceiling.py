@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import bisect
 from collections.abc import Sequence
+from itertools import pairwise
 
 from cnnav.robot.interface import Reading
 
@@ -45,24 +46,19 @@ def reading_context(reading: Reading, front_m: Sequence[float],
     return context(reading.d_front, phase, front_m, phase_edges_deg)
 
 
+def _bin_labels(edges: Sequence[float], name: str, unit: str, no_edges: str) -> list[str]:
+    """A label per bin that ``edges`` cut ``name`` into, e.g. ``d_F<0.6 m``,
+    ``0.6<=d_F<1.2 m``, ``d_F>=1.2 m``; ``[no_edges]`` without edges."""
+    e = list(edges)
+    if not e:
+        return [no_edges]
+    return ([f"{name}<{e[0]:g}{unit}"]
+            + [f"{lo:g}<={name}<{hi:g}{unit}" for lo, hi in pairwise(e)]
+            + [f"{name}>={e[-1]:g}{unit}"])
+
+
 def context_names(front_m: Sequence[float], phase_edges_deg: Sequence[float]) -> list[str]:
     """A label per row, e.g. ``d_F<0.6 m, |p|<30`` (for tables and figures)."""
-    fronts = []
-    edges = list(front_m)
-    for i in range(len(edges) + 1):
-        if i == 0:
-            fronts.append(f"d_F<{edges[0]:g} m" if edges else "any d_F")
-        elif i == len(edges):
-            fronts.append(f"d_F>={edges[-1]:g} m")
-        else:
-            fronts.append(f"{edges[i - 1]:g}<=d_F<{edges[i]:g} m")
-    targets = ["unheard"]
-    pe = list(phase_edges_deg)
-    for i in range(len(pe) + 1):
-        if i == 0:
-            targets.append(f"|p|<{pe[0]:g}" if pe else "heard")
-        elif i == len(pe):
-            targets.append(f"|p|>={pe[-1]:g}")
-        else:
-            targets.append(f"{pe[i - 1]:g}<=|p|<{pe[i]:g}")
+    fronts = _bin_labels(front_m, "d_F", " m", "any d_F")
+    targets = ["unheard", *_bin_labels(phase_edges_deg, "|p|", "", "heard")]
     return [f"{f}, {t}" for f in fronts for t in targets]
