@@ -41,15 +41,17 @@ def learning_curves_figure(curves: dict) -> Figure:
     from cnnav.draw.trajectory import POLICY_COLOURS
     from cnnav.evaluation import LABELS
 
-    fig = Figure(figsize=(8, 4.8))
+    fig = Figure(figsize=(9.5, 4.8))
     ax = fig.subplots()
+    # many learners: fainter CI bands, so the lines stay readable where the bands overlap
+    band = 0.12 if len(curves["learners"]) <= 4 else 0.05
     for learner, points in curves["learners"].items():
         x = np.array([p["actions"] for p in points], dtype=float)
         y = np.array([p["mean"] for p in points])
         ci = np.array([p["ci95"] or 0.0 for p in points])
         c = POLICY_COLOURS.get(learner, "tab:blue")
         ax.plot(x, y, "o-", color=c, ms=4, label=LABELS.get(learner, learner))
-        ax.fill_between(x, np.clip(y - ci, 0, None), y + ci, color=c, alpha=0.12)
+        ax.fill_between(x, np.clip(y - ci, 0, None), y + ci, color=c, alpha=band)
         last = points[-1]
         ax.annotate(f"{last['finished']}/{last['runs']}", (x[-1], y[-1]), xytext=(4, 0),
                     textcoords="offset points", fontsize=7, color=c, va="center")
@@ -60,7 +62,7 @@ def learning_curves_figure(curves: dict) -> Figure:
     ax.set_ylabel("P0-P3 test actions (mean over seeds)")
     ax.set_ylim(0, curves["cap"] * 1.08)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower left")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.06, 1.0))
     ax.set_title("Learning curves: test actions against training actions (number: sequences "
                  "finished at the end)", fontsize=9)
     fig.tight_layout()

@@ -259,6 +259,25 @@ def learning_curves(config: ExperimentConfig, episodes: list[EpisodeResult],
     return {"cap": config.test.max_actions, "sequences": seqs, "learners": out}
 
 
+def merge_curves(curves: list[dict]) -> dict:
+    """The learning curves of several compares (each :func:`learning_curves`) as one: a
+    learner's points from every run, sorted by training actions; at a number of actions two
+    runs share (the same learner, seeds and budget) the first run's point is kept. The runs'
+    caps and sequences must agree (else ValueError)."""
+    caps = {c["cap"] for c in curves}
+    seqs = {tuple(c["sequences"]) for c in curves}
+    if len(caps) != 1 or len(seqs) != 1:
+        raise ValueError(f"the runs' caps {sorted(caps)} or sequences {sorted(seqs)} differ")
+    learners: dict[str, dict[int, dict]] = {}
+    for c in curves:
+        for name, points in c["learners"].items():
+            mine = learners.setdefault(name, {})
+            for p in points:
+                mine.setdefault(p["actions"], p)
+    return {"cap": caps.pop(), "sequences": list(seqs.pop()),
+            "learners": {n: [pts[a] for a in sorted(pts)] for n, pts in learners.items()}}
+
+
 def curves_markdown(curves: dict) -> str:
     """The learning curves as a table: a row per learner and point."""
     lines = ["### Learning curves: P0-P3 test actions against training actions", "",

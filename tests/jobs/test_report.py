@@ -340,3 +340,29 @@ def test_a_report_without_figures_imports_no_drawing(config, tmp_path):
     assert summary.figures == [] and summary.panels == [] and not list(tmp_path.glob("*.png"))
     assert json.loads((tmp_path / "table2.json").read_text())["P0"] == \
         summary.tables.table2["P0"].to_json()
+
+
+def test_merge_curves_joins_runs_sorted_and_keeps_the_first_runs_shared_point():
+    from cnnav.jobs.baseline_report import merge_curves
+
+    def pt(actions, mean):
+        return {"actions": actions, "seeds": 3, "mean": mean, "ci95": 1.0, "finished": 12,
+                "runs": 12}
+
+    small = {"cap": 2000, "sequences": ["P0", "P1"],
+             "learners": {"sac": [pt(3000, 300.0), pt(15000, 210.0)],
+                          "learned": [pt(15000, 330.0)]}}
+    big = {"cap": 2000, "sequences": ["P0", "P1"],
+           "learners": {"sac": [pt(150000, 150.0), pt(30000, 190.0)],
+                        "learned": [pt(15000, 999.0), pt(150000, 280.0)],
+                        "ppo": [pt(30000, 400.0)]}}
+    m = merge_curves([small, big])
+    assert m["cap"] == 2000 and m["sequences"] == ["P0", "P1"]
+    assert [(p["actions"], p["mean"]) for p in m["learners"]["sac"]] == \
+        [(3000, 300.0), (15000, 210.0), (30000, 190.0), (150000, 150.0)]
+    # the shared point (15000) is the first run's, not the second's
+    assert [(p["actions"], p["mean"]) for p in m["learners"]["learned"]] == \
+        [(15000, 330.0), (150000, 280.0)]
+    assert list(m["learners"]) == ["sac", "learned", "ppo"]
+    with pytest.raises(ValueError, match="caps"):
+        merge_curves([small, {**big, "cap": 1000}])
